@@ -1,0 +1,133 @@
+"""Collision geometry: the FCL world of a layout, and the occupancy grid derived from it.
+
+This module is the one owner of collision checks. :class:`CollisionWorld` holds the layout's
+box obstacles (with yaw) and its four enclosing walls as python-fcl objects in broad-phase
+managers and answers point, footprint (disc) and swept-segment (capsule) queries. The 2-D
+world is modelled as a unit-thick slab: boxes and walls span ``z`` in ``[-0.5, 0.5]``, the disc
+footprint is a cylinder over the same span and a swept disc is a capsule lying in ``z = 0``,
+so every 3-D intersection is exactly the 2-D one.
+
+:func:`occupancy_grid` rasterises a layout: a cell is blocked iff the vehicle footprint
+centred on it collides, as FCL decides; obstacles take precedence over walls for the kind.
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import fcl
+import numpy as np
+
+from warehouse.layout import Box, Layout, Point
+
+FREE = 0
+"""Grid code of a free cell."""
+OBSTACLE = 1
+"""Grid code of a cell whose footprint touches an obstacle."""
+WALL = 2
+"""Grid code of a cell whose footprint touches a wall (also used for the padding outside)."""
+
+_SLAB = 1.0
+
+
+def _rotation_z(yaw_rad: float) -> np.ndarray:
+    c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _box_object(box: Box) -> fcl.CollisionObject:
+    geom = fcl.Box(box.size[0], box.size[1], _SLAB)
+    tf = fcl.Transform(_rotation_z(math.radians(box.yaw_deg)), np.array([*box.center, 0.0]))
+    return fcl.CollisionObject(geom, tf)
+
+
+def wall_boxes(layout: Layout) -> tuple[Box, ...]:
+    """The four enclosing walls as boxes just outside ``[0, width] x [0, height]``."""
+    w, h = layout.size
+    t = layout.wall_thickness
+    return (
+        Box(center=(w / 2, -t / 2), size=(w + 2 * t, t)),
+        Box(center=(w / 2, h + t / 2), size=(w + 2 * t, t)),
+        Box(center=(-t / 2, h / 2), size=(t, h)),
+        Box(center=(w + t / 2, h / 2), size=(t, h)),
+    )
+
+
+def _manager(boxes: tuple[Box, ...]) -> fcl.DynamicAABBTreeCollisionManager:
+    manager = fcl.DynamicAABBTreeCollisionManager()
+    if boxes:
+        manager.registerObjects([_box_object(b) for b in boxes])
+    manager.setup()
+    return manager
+
+
+class CollisionWorld:
+    """FCL collision queries against a layout's obstacles and walls.
+
+    Args:
+        layout: the layout whose obstacles and walls make up the world.
+
+    A query returns the grid code of what it hits: ``OBSTACLE``, ``WALL`` or ``FREE``.
+    """
+
+    def __init__(self, layout: Layout):
+        self.layout = layout
+        self._obstacles = _manager(layout.obstacles)
+        self._walls = _manager(wall_boxes(layout))
+        self._has_obstacles = bool(layout.obstacles)
+        self._disc = fcl.CollisionObject(fcl.Cylinder(layout.vehicle_radius, _SLAB), fcl.Transform())
+        self._point = fcl.CollisionObject(fcl.Sphere(1e-9), fcl.Transform())
+        self.queries = 0
+
+    def _hit(self, obj: fcl.CollisionObject) -> int:
+        self.queries += 1
+        if self._has_obstacles:
+            data = fcl.CollisionData(request=fcl.CollisionRequest())
+            self._obstacles.collide(obj, data, fcl.defaultCollisionCallback)
+            if data.result.is_collision:
+                return OBSTACLE
+        data = fcl.CollisionData(request=fcl.CollisionRequest())
+        self._walls.collide(obj, data, fcl.defaultCollisionCallback)
+        return WALL if data.result.is_collision else FREE
+
+    def point(self, x: float, y: float) -> int:
+        """What the point ``(x, y)`` lies in."""
+        self._point.setTranslation(np.array([x, y, 0.0]))
+        return self._hit(self._point)
+
+    def footprint(self, x: float, y: float) -> int:
+        """What the vehicle's disc footprint centred at ``(x, y)`` touches."""
+        self._disc.setTranslation(np.array([x, y, 0.0]))
+        return self._hit(self._disc)
+
+    def segment(self, start: Point, end: Point) -> int:
+        """What the footprint touches when swept along the straight segment ``start -> end``."""
+        dx, dy = end[0] - start[0], end[1] - start[1]
+        length = math.hypot(dx, dy)
+        if length < 1e-12:
+            return self.footprint(*start)
+        # An FCL capsule's axis is z; tip it into the plane, then turn it along the segment.
+        tilt = np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]])
+        rotation = _rotation_z(math.atan2(dy, dx)) @ tilt
+        centre = np.array([(start[0] + end[0]) / 2, (start[1] + end[1]) / 2, 0.0])
+        capsule = fcl.CollisionObject(
+            fcl.Capsule(self.layout.vehicle_radius, length), fcl.Transform(rotation, centre)
+        )
+        return self._hit(capsule)
+
+
+@lru_cache(maxsize=64)
+def occupancy_grid(layout: Layout) -> np.ndarray:
+    """The ``(rows, cols)`` int8 grid of ``FREE``/``OBSTACLE``/``WALL`` codes of a layout.
+
+    Cached per layout (layouts are immutable and hashable); the returned array is read-only.
+    """
+    world = CollisionWorld(layout)
+    rows, cols = layout.shape
+    grid = np.zeros((rows, cols), dtype=np.int8)
+    for r in range(rows):
+        for c in range(cols):
+            grid[r, c] = world.footprint(*layout.cell_center(c, r))
+    grid.setflags(write=False)
+    return grid
