@@ -1,0 +1,57 @@
+"""The warehouse world of the SDRL paper: layouts, FCL geometry and fast RL environments.
+
+Importing the package registers the gymnasium ids ``warehouse/Dynamic-v0``,
+``warehouse/SimpleFixed-v0``, ``warehouse/ComplexFixed-v0`` and ``warehouse/Custom-v0``
+(``layout=<Layout or path>``), each with the batched engine as its vector entry point.
+"""
+
+from __future__ import annotations
+
+from gymnasium.envs.registration import register, registry
+
+from warehouse.errors import (
+    ActionError,
+    ConfigError,
+    LayoutError,
+    ResetNeededError,
+    WarehouseError,
+)
+from warehouse.layout import Box, Layout, load_layout, load_movingai_map
+from warehouse.parallel import parallel_env
+from warehouse.rewards import RewardConfig
+from warehouse.scenarios import SCENARIOS, EnvConfig, get_scenario
+
+ENV_IDS = {
+    "dynamic": "warehouse/Dynamic-v0",
+    "simple-fixed": "warehouse/SimpleFixed-v0",
+    "complex-fixed": "warehouse/ComplexFixed-v0",
+}
+CUSTOM_ENV_ID = "warehouse/Custom-v0"
+
+for _scenario, _env_id in [*ENV_IDS.items(), (None, CUSTOM_ENV_ID)]:
+    if _env_id not in registry:
+        register(
+            id=_env_id,
+            entry_point="warehouse.env:WarehouseEnv",
+            vector_entry_point="warehouse.vector:WarehouseVectorEnv",
+            kwargs={"scenario": _scenario},
+        )
+
+__all__ = [
+    "CUSTOM_ENV_ID",
+    "ENV_IDS",
+    "SCENARIOS",
+    "ActionError",
+    "Box",
+    "ConfigError",
+    "EnvConfig",
+    "Layout",
+    "LayoutError",
+    "ResetNeededError",
+    "RewardConfig",
+    "WarehouseError",
+    "get_scenario",
+    "load_layout",
+    "load_movingai_map",
+    "parallel_env",
+]

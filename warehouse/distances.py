@@ -6,6 +6,8 @@ import numpy as np
 
 UNREACHABLE = -1
 """Distance value of a cell that cannot be reached."""
+FAR = 30000
+"""Distance the env stores for collected cargo and unreachable cells (fits int16 tables)."""
 
 
 def bfs_distances(free: np.ndarray, sources: np.ndarray) -> np.ndarray:

@@ -76,7 +76,9 @@ class CollisionWorld:
         self._obstacles = _manager(layout.obstacles)
         self._walls = _manager(wall_boxes(layout))
         self._has_obstacles = bool(layout.obstacles)
-        self._disc = fcl.CollisionObject(fcl.Cylinder(layout.vehicle_radius, _SLAB), fcl.Transform())
+        self._disc = fcl.CollisionObject(
+            fcl.Cylinder(layout.vehicle_radius, _SLAB), fcl.Transform()
+        )
         self._point = fcl.CollisionObject(fcl.Sphere(1e-9), fcl.Transform())
         self.queries = 0
 

@@ -28,8 +28,17 @@ from warehouse.errors import LayoutError
 Point = tuple[float, float]
 
 LAYOUT_KEYS = frozenset(
-    {"name", "size", "cell_size", "vehicle_radius", "wall_thickness", "obstacles", "cargo",
-     "vehicles", "description"}
+    {
+        "name",
+        "size",
+        "cell_size",
+        "vehicle_radius",
+        "wall_thickness",
+        "obstacles",
+        "cargo",
+        "vehicles",
+        "description",
+    }
 )
 OBSTACLE_KEYS = frozenset({"center", "size", "yaw"})
 MAP_BLOCKED = frozenset("@TOW")
@@ -109,11 +118,15 @@ class Layout:
     def replace_agents(self, vehicles: np.ndarray, cargo: np.ndarray) -> Layout:
         """A copy with vehicles and cargo moved to the centres of the given ``(col, row)`` cells."""
         return Layout(
-            name=self.name, size=self.size, cell_size=self.cell_size,
-            vehicle_radius=self.vehicle_radius, obstacles=self.obstacles,
+            name=self.name,
+            size=self.size,
+            cell_size=self.cell_size,
+            vehicle_radius=self.vehicle_radius,
+            obstacles=self.obstacles,
             cargo=tuple(self.cell_center(int(c), int(r)) for c, r in cargo),
             vehicles=tuple(self.cell_center(int(c), int(r)) for c, r in vehicles),
-            wall_thickness=self.wall_thickness, source=self.source,
+            wall_thickness=self.wall_thickness,
+            source=self.source,
         )
 
 
@@ -289,13 +302,17 @@ def load_movingai_map(
         if not words or words[0] != key or (key != "map" and len(words) != 2):
             shown = lines[i] if i < len(lines) else "<end of file>"
             form = "map" if key == "map" else f"{key} <value>"
-            raise LayoutError(f"{path}:{i + 1}: malformed map header: expected '{form}', got {shown!r}")
+            raise LayoutError(
+                f"{path}:{i + 1}: malformed map header: expected '{form}', got {shown!r}"
+            )
         if key != "map":
             header[key] = words[1]
     try:
         height, width = int(header["height"]), int(header["width"])
     except ValueError:
-        raise LayoutError(f"{path}:2: malformed map header: height and width must be integers") from None
+        raise LayoutError(
+            f"{path}:2: malformed map header: height and width must be integers"
+        ) from None
     if height <= 0 or width <= 0:
         raise LayoutError(f"{path}:2: malformed map header: height and width must be positive")
     rows = lines[4 : 4 + height]
@@ -304,7 +321,9 @@ def load_movingai_map(
     boxes: list[Box] = []
     for r, row in enumerate(rows):
         if len(row) != width:
-            raise LayoutError(f"{path}:{r + 5}: row has {len(row)} cells, header says width {width}")
+            raise LayoutError(
+                f"{path}:{r + 5}: row has {len(row)} cells, header says width {width}"
+            )
         bad = set(row) - MAP_BLOCKED - MAP_FREE
         if bad:
             raise LayoutError(f"{path}:{r + 5}: unknown terrain character {sorted(bad)[0]!r}")
@@ -323,8 +342,12 @@ def load_movingai_map(
             else:
                 c += 1
     return Layout(
-        name=path.stem, size=(width * cell_size, height * cell_size), cell_size=cell_size,
-        vehicle_radius=vehicle_radius, obstacles=tuple(boxes), source=str(path),
+        name=path.stem,
+        size=(width * cell_size, height * cell_size),
+        cell_size=cell_size,
+        vehicle_radius=vehicle_radius,
+        obstacles=tuple(boxes),
+        source=str(path),
     )
 
 

@@ -41,10 +41,14 @@ def validate_layout(layout: Layout, fail: Fail | None = None) -> None:
     width, height = layout.size
     for i, box in enumerate(layout.obstacles):
         corners = box.corners()
-        if (corners < -_EPS).any() or (corners[:, 0] > width + _EPS).any() or (
-            corners[:, 1] > height + _EPS
-        ).any():
-            raise fail(f"obstacles[{i}]", f"obstacles[{i}] extends outside the {width} x {height} m world")
+        if (
+            (corners < -_EPS).any()
+            or (corners[:, 0] > width + _EPS).any()
+            or (corners[:, 1] > height + _EPS).any()
+        ):
+            raise fail(
+                f"obstacles[{i}]", f"obstacles[{i}] extends outside the {width} x {height} m world"
+            )
     grid = occupancy_grid(layout)
     for kind, points in (("cargo", layout.cargo), ("vehicles", layout.vehicles)):
         seen: dict[tuple[int, int], int] = {}
@@ -60,7 +64,10 @@ def validate_layout(layout: Layout, fail: Fail | None = None) -> None:
                     "for the vehicle footprint); move it to a free cell",
                 )
             if cell in seen:
-                raise fail(path, f"{path} shares cell {cell} with {kind}[{seen[cell]}]; give each its own cell")
+                raise fail(
+                    path,
+                    f"{path} shares cell {cell} with {kind}[{seen[cell]}]; give each its own cell",
+                )
             seen[cell] = i
     start_cells = {layout.cell_of(p): i for i, p in enumerate(layout.vehicles)}
     for i, point in enumerate(layout.cargo):
@@ -68,7 +75,8 @@ def validate_layout(layout: Layout, fail: Fail | None = None) -> None:
         if cell in start_cells:
             raise fail(
                 f"cargo[{i}]",
-                f"cargo[{i}] is on the start cell of vehicles[{start_cells[cell]}]; move one of them",
+                f"cargo[{i}] is on the start cell of vehicles[{start_cells[cell]}]; "
+                "move one of them",
             )
     reach = reachable_from(grid == FREE, layout.vehicle_cells())
     for i, (col, row) in enumerate(layout.cargo_cells()):

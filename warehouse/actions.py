@@ -1,0 +1,33 @@
+"""The lattice action table shared by the env and the planners' path converters."""
+
+from __future__ import annotations
+
+import numpy as np
+
+WAIT = 0
+NORTH = 1
+"""Move to row - 1 (y decreases: up in the map files)."""
+EAST = 2
+"""Move to col + 1."""
+SOUTH = 3
+"""Move to row + 1."""
+WEST = 4
+"""Move to col - 1."""
+NUM_ACTIONS = 5
+
+ACTION_NAMES = ("wait", "north", "east", "south", "west")
+MOVES = np.array([[0, 0], [0, -1], [1, 0], [0, 1], [-1, 0]], dtype=np.int64)
+"""``MOVES[a]`` is the ``(dcol, drow)`` of action ``a``."""
+
+
+def action_between(a: tuple[int, int], b: tuple[int, int]) -> int:
+    """The action that moves a vehicle from cell ``a`` to the 4-neighbour or same cell ``b``.
+
+    Raises:
+        ValueError: if ``b`` is neither ``a`` nor one of its 4-neighbours.
+    """
+    delta = (b[0] - a[0], b[1] - a[1])
+    for action, move in enumerate(MOVES.tolist()):
+        if tuple(move) == delta:
+            return action
+    raise ValueError(f"cells {a} and {b} are not 4-neighbours; no single lattice action joins them")

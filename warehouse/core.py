@@ -1,0 +1,313 @@
+"""The batched lattice engine: B warehouse envs x n vehicles stepped with array operations.
+
+Every face of the environment (the gymnasium env at B = 1, the vector env at B = n, the
+PettingZoo env) drives this one class, so they agree by construction and there is one step
+function to optimise.
+
+State lives in flat arrays over a padded grid (POGEMA-style): the occupancy grid is padded
+by ``pad = obs_radius`` cells coded ``WALL``, so a move off the world is a wall hit without
+bounds checks and an observation window is a fixed set of flat offsets. Cells are flat
+indices ``(row + pad) * padded_cols + (col + pad)``.
+
+Step semantics (lattice, MAPF-exact): each vehicle proposes a move; a move into an obstacle
+or wall fails (the vehicle stays, obstacle/wall penalty). Then vehicles that would end in one
+cell (vertex conflict) or swap cells (swap conflict) all stay with the agent penalty; this
+repeats until no conflict is left (a vehicle bumped back can block another, at most n
+rounds). A vehicle that ends on an uncollected cargo picks it.
+
+Resets draw positions with each env's own ``np.random.Generator`` (a short loop over the
+envs being reset); ``step`` itself has no Python loop over envs or vehicles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from warehouse.actions import MOVES, NUM_ACTIONS
+from warehouse.distances import FAR, UNREACHABLE, bfs_distances, reachable_from
+from warehouse.errors import ActionError, ConfigError, ResetNeededError
+from warehouse.geometry import FREE, OBSTACLE, WALL, occupancy_grid
+from warehouse.layout import Layout
+from warehouse.observe import Observer
+from warehouse.rewards import REWARD_TERMS
+from warehouse.scenarios import EnvConfig
+
+_MAX_TABLE = 40_000_000
+"""Largest geodesic distance table (entries) built for randomised instances."""
+COLLISION_KINDS = ("obstacle", "wall", "agent")
+
+
+class WarehouseCore:
+    """State and step of ``num_envs`` independent warehouse episodes on one layout.
+
+    Args:
+        layout: the warehouse (its vehicles and cargo are the fixed instance).
+        config: environment options.
+        num_envs: batch size B.
+    """
+
+    def __init__(self, layout: Layout, config: EnvConfig, num_envs: int):
+        if num_envs < 1:
+            raise ConfigError(f"num_envs must be >= 1, got {num_envs}")
+        if not layout.vehicles or not layout.cargo:
+            raise ConfigError(
+                f"layout {layout.name!r} ({layout.source}) needs at least one vehicle and one "
+                "cargo to host an episode"
+            )
+        self.layout, self.config, self.num_envs = layout, config, num_envs
+        self.n_vehicles, self.n_cargo = len(layout.vehicles), len(layout.cargo)
+        grid = occupancy_grid(layout)
+        self.rows, self.cols = grid.shape
+        pad = self.pad = config.obs_radius
+        self.padded_cols = self.cols + 2 * pad
+        padded = np.full((self.rows + 2 * pad, self.padded_cols), WALL, dtype=np.int8)
+        padded[pad : pad + self.rows, pad : pad + self.cols] = grid
+        self.static = padded.ravel()
+        self.cells_per_env = self.static.size
+        self.moves = MOVES[:, 1] * self.padded_cols + MOVES[:, 0]
+
+        free = grid == FREE
+        component = reachable_from(free, layout.vehicle_cells())
+        self.candidates = self.to_flat(np.argwhere(component)[:, ::-1])
+        self.fixed_vehicles = self.to_flat(layout.vehicle_cells())
+        self.fixed_cargo = self.to_flat(layout.cargo_cells())
+        if config.randomize and len(self.candidates) < self.n_vehicles + self.n_cargo:
+            raise ConfigError(
+                f"layout {layout.name!r} has {len(self.candidates)} connected free cells, too "
+                f"few to place {self.n_vehicles} vehicles and {self.n_cargo} cargoes apart"
+            )
+        self.geodesic = config.rewards.distance == "geodesic"
+        self.paper_shaping = config.rewards.shaping == "paper"
+        if self.geodesic:
+            self._build_distance_table(free)
+        self.observer = Observer(self)
+
+        b, n, k = num_envs, self.n_vehicles, self.n_cargo
+        self.cell = np.zeros((b, n), dtype=np.int64)
+        self.cargo_cell = np.zeros((b, k), dtype=np.int64)
+        self.cargo_row = np.zeros((b, k), dtype=np.int64)
+        self.alive = np.zeros((b, k), dtype=bool)
+        self.cargo_grid = np.full((b, self.cells_per_env), -1, dtype=np.int16)
+        self.vehicle_grid = np.zeros((b, self.cells_per_env), dtype=np.int8)
+        self.dist_now = np.zeros((b, n, k), dtype=np.int64)
+        self.steps = np.zeros(b, dtype=np.int64)
+        self.ep_return = np.zeros((b, n), dtype=np.float64)
+        self.ep_collisions = np.zeros((b, 3), dtype=np.int64)
+        self.needs_reset = np.ones(b, dtype=bool)
+        self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(b)]
+        self._not_self = ~np.eye(n, dtype=bool)[None]
+
+    # ------------------------------------------------------------------ coordinates
+    def to_flat(self, cells: np.ndarray) -> np.ndarray:
+        """``(..., 2)`` ``(col, row)`` cells to flat padded indices."""
+        cells = np.asarray(cells, dtype=np.int64)
+        return (cells[..., 1] + self.pad) * self.padded_cols + cells[..., 0] + self.pad
+
+    def to_cells(self, flat: np.ndarray) -> np.ndarray:
+        """Flat padded indices to ``(..., 2)`` ``(col, row)`` cells."""
+        row, col = np.divmod(flat, self.padded_cols)
+        return np.stack([col - self.pad, row - self.pad], axis=-1)
+
+    # ------------------------------------------------------------------ distances
+    def _build_distance_table(self, free: np.ndarray) -> None:
+        sources = self.candidates if self.config.randomize else self.fixed_cargo
+        if len(sources) * self.cells_per_env > _MAX_TABLE:
+            raise ConfigError(
+                f"layout {self.layout.name!r} is too large for geodesic shaping with randomised "
+                "positions; pass rewards={'distance': 'manhattan'}"
+            )
+        dist = bfs_distances(free, self.to_cells(sources))
+        dist[dist == UNREACHABLE] = FAR
+        table = np.full((len(sources), self.cells_per_env), FAR, dtype=np.int16)
+        table.reshape(len(sources), -1, self.padded_cols)[
+            :, self.pad : self.pad + self.rows, self.pad : self.pad + self.cols
+        ] = dist
+        self.table = table.ravel()
+        self.table_row_of = np.full(self.cells_per_env, -1, dtype=np.int64)
+        self.table_row_of[sources] = np.arange(len(sources))
+
+    def distances(
+        self, cell: np.ndarray, cargo_cell: np.ndarray, cargo_row: np.ndarray
+    ) -> np.ndarray:
+        """``(b, n, k)`` distances from vehicle cells to every cargo (collected or not)."""
+        if self.geodesic:
+            index = cargo_row[:, None, :] * self.cells_per_env + cell[:, :, None]
+            return self.table[index].astype(np.int64)
+        vr, vc = np.divmod(cell, self.padded_cols)
+        cr, cc = np.divmod(cargo_cell, self.padded_cols)
+        return np.abs(vr[:, :, None] - cr[:, None, :]) + np.abs(vc[:, :, None] - cc[:, None, :])
+
+    # ------------------------------------------------------------------ reset
+    def seed(self, env_index: int, seed: int | None) -> None:
+        """Re-seed one env's generator (gymnasium's ``np_random`` construction)."""
+        self.rngs[env_index] = seeding.np_random(seed)[0]
+
+    def reset(self, envs: np.ndarray) -> None:
+        """Start new episodes in the envs whose indices are given."""
+        envs = np.asarray(envs, dtype=np.int64)
+        if envs.size == 0:
+            return
+        n, k = self.n_vehicles, self.n_cargo
+        if self.config.randomize:
+            picks = np.stack(
+                [self.rngs[i].choice(len(self.candidates), n + k, replace=False) for i in envs]
+            )
+            drawn = self.candidates[picks]
+            vehicles, cargo = drawn[:, :n], drawn[:, n:]
+        else:
+            vehicles = np.broadcast_to(self.fixed_vehicles, (len(envs), n))
+            cargo = np.broadcast_to(self.fixed_cargo, (len(envs), k))
+        self.cell[envs] = vehicles
+        self.cargo_cell[envs] = cargo
+        if self.geodesic:
+            self.cargo_row[envs] = self.table_row_of[cargo]
+        self.alive[envs] = True
+        self.cargo_grid[envs] = -1
+        self.cargo_grid[envs[:, None], cargo] = np.arange(k, dtype=np.int16)
+        self.vehicle_grid[envs] = 0
+        self.vehicle_grid[envs[:, None], vehicles] = 1
+        self.dist_now[envs] = self.distances(vehicles, cargo, self.cargo_row[envs])
+        self.steps[envs] = 0
+        self.ep_return[envs] = 0.0
+        self.ep_collisions[envs] = 0
+        self.needs_reset[envs] = False
+
+    # ------------------------------------------------------------------ step
+    def check_actions(self, actions: np.ndarray) -> np.ndarray:
+        """Validate a ``(B, n)`` integer action array and return it as int64."""
+        actions = np.asarray(actions)
+        if actions.shape != (self.num_envs, self.n_vehicles):
+            raise ActionError(
+                f"actions must have shape {(self.num_envs, self.n_vehicles)} (envs, vehicles), "
+                f"got {actions.shape}"
+            )
+        if not np.issubdtype(actions.dtype, np.integer) and not np.all(np.mod(actions, 1) == 0):
+            raise ActionError(f"actions must be integers in [0, {NUM_ACTIONS - 1}]")
+        actions = actions.astype(np.int64)
+        bad = (actions < 0) | (actions >= NUM_ACTIONS)
+        if bad.any():
+            env, vehicle = np.argwhere(bad)[0]
+            raise ActionError(
+                f"action {actions[env, vehicle]} of vehicle {vehicle} in env {env} is out of "
+                f"range; valid actions are 0..{NUM_ACTIONS - 1} (wait, north, east, south, west)"
+            )
+        return actions
+
+    def _resolve_vehicle_conflicts(
+        self, current: np.ndarray, target: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        hit = np.zeros(target.shape, dtype=bool)
+        for _ in range(self.n_vehicles):
+            vertex = (target[:, :, None] == target[:, None, :]) & self._not_self
+            swap = (
+                (target[:, :, None] == current[:, None, :])
+                & (target[:, None, :] == current[:, :, None])
+                & self._not_self
+            )
+            conflict = (vertex | swap).any(axis=2)
+            if not conflict.any():
+                break
+            hit |= conflict
+            target = np.where(conflict, current, target)
+        return target, hit
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """Advance every env one step.
+
+        Returns:
+            ``(vehicle_rewards (B, n), terminated (B,), truncated (B,), terms)`` where
+            ``terms`` maps each reward term to its ``(B, n)`` values.
+        """
+        if self.needs_reset.any():
+            env = int(np.flatnonzero(self.needs_reset)[0])
+            raise ResetNeededError(
+                f"env {env} must be reset before stepping (not started, or its episode ended)"
+            )
+        actions = self.check_actions(actions)
+        rewards_cfg = self.config.rewards
+        current = self.cell
+        proposed = current + self.moves[actions]
+        code = self.static[proposed]
+        hit_obstacle = code == OBSTACLE
+        hit_wall = code == WALL
+        target = np.where(code == FREE, proposed, current)
+        if self.n_vehicles > 1:
+            target, hit_agent = self._resolve_vehicle_conflicts(current, target)
+        else:
+            hit_agent = np.zeros_like(hit_obstacle)
+
+        rows = np.arange(self.num_envs)[:, None]
+        cargo_here = self.cargo_grid[rows, target]
+        picked = cargo_here >= 0
+        if picked.any():
+            env_idx, veh_idx = np.nonzero(picked)
+            self.alive[env_idx, cargo_here[env_idx, veh_idx]] = False
+            self.cargo_grid[env_idx, target[env_idx, veh_idx]] = -1
+        self.vehicle_grid[rows, current] = 0
+        self.vehicle_grid[rows, target] = 1
+        self.cell = target
+
+        d_after_all = self.distances(target, self.cargo_cell, self.cargo_row)
+        alive_mask = self.alive[:, None, :]
+        if self.paper_shaping:
+            chosen = np.argmin(self.dist_now, axis=2)[:, :, None]
+            before = np.take_along_axis(self.dist_now, chosen, axis=2)[:, :, 0]
+            after = np.take_along_axis(d_after_all, chosen, axis=2)[:, :, 0]
+            closer = np.where(after < before, rewards_cfg.closer, 0.0)
+        else:
+            before = self.dist_now.min(axis=2)
+            after = np.where(alive_mask, d_after_all, FAR).min(axis=2)
+            after = np.where(after >= FAR, 0, after)
+            closer = rewards_cfg.closer * (before - rewards_cfg.gamma * after)
+        self.dist_now = np.where(alive_mask, d_after_all, FAR)
+
+        all_done = np.logical_not(self.alive.any(axis=1))
+        terms = {
+            "step": np.full(actions.shape, rewards_cfg.step),
+            "closer": closer,
+            "pick": picked * rewards_cfg.pick,
+            "complete": (picked & all_done[:, None]) * rewards_cfg.complete,
+            "obstacle": hit_obstacle * rewards_cfg.obstacle,
+            "wall": hit_wall * rewards_cfg.wall,
+            "agent": hit_agent * rewards_cfg.agent,
+        }
+        vehicle_rewards = sum(terms[t] for t in REWARD_TERMS)
+        self.steps += 1
+        self.ep_return += vehicle_rewards
+        self.ep_collisions += np.stack(
+            [hit_obstacle.sum(1), hit_wall.sum(1), hit_agent.sum(1)], axis=1
+        )
+        terminated: np.ndarray = all_done
+        if self.config.reset_on_collision:
+            terminated = terminated | (hit_obstacle | hit_wall | hit_agent).any(axis=1)
+        truncated = (self.steps >= self.config.max_steps) & ~terminated
+        self.needs_reset |= terminated | truncated
+        return vehicle_rewards, terminated, truncated, terms
+
+    # ------------------------------------------------------------------ reporting
+    def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
+        """``(B, n, obs_dim)`` float32 observations (of the given envs only, if any)."""
+        return self.observer.observe(envs)
+
+    def positions(self) -> np.ndarray:
+        """``(B, n, 2)`` ``(col, row)`` cells of every vehicle."""
+        return self.to_cells(self.cell)
+
+    def cargo_left(self) -> np.ndarray:
+        """``(B,)`` number of uncollected cargoes."""
+        return self.alive.sum(axis=1)
+
+    def episode_metrics(self) -> dict[str, np.ndarray]:
+        """The paper's four metrics (and collisions by kind) of the current episodes, ``(B,)``."""
+        collisions = self.ep_collisions
+        return {
+            "return": self.ep_return.mean(axis=1),
+            "steps": self.steps.copy(),
+            "completion_rate": (self.n_cargo - self.alive.sum(axis=1)) / self.n_cargo,
+            "collisions": collisions.sum(axis=1),
+            **{
+                f"collisions_{kind}": collisions[:, i].copy()
+                for i, kind in enumerate(COLLISION_KINDS)
+            },
+        }

@@ -1,0 +1,135 @@
+"""The gymnasium environment: the batched engine at B = 1."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from warehouse.actions import NUM_ACTIONS
+from warehouse.core import WarehouseCore
+from warehouse.errors import ActionError, ConfigError
+from warehouse.layout import Layout
+from warehouse.render import render_ansi, render_rgb
+from warehouse.scenarios import resolve
+
+RENDER_MODES = ("rgb_array", "ansi")
+
+
+def step_info(core: WarehouseCore, vehicle_rewards: np.ndarray, terms: dict) -> dict[str, Any]:
+    """The per-step info of every env, batched over the leading axis."""
+    return {
+        "reward_terms": terms,
+        "vehicle_rewards": vehicle_rewards,
+        "positions": core.positions(),
+        "cargo_left": core.cargo_left(),
+    }
+
+
+def first_env(batched: dict[str, Any]) -> dict[str, Any]:
+    """Env 0's slice of a batched info dict (nested dicts too); scalars become Python numbers."""
+    out: dict[str, Any] = {}
+    for key, value in batched.items():
+        if isinstance(value, dict):
+            out[key] = first_env(value)
+        else:
+            out[key] = value[0].item() if value.ndim == 1 else value[0]
+    return out
+
+
+def observation_space(core: WarehouseCore) -> gym.spaces.Box:
+    """The per-env observation space: ``(n_vehicles, obs_dim)`` float32 in [-1, 1]."""
+    shape = (core.n_vehicles, core.observer.size)
+    return gym.spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
+
+
+def check_render_mode(render_mode: str | None) -> None:
+    if render_mode is not None and render_mode not in RENDER_MODES:
+        raise ConfigError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
+
+
+class WarehouseEnv(gym.Env):
+    """ULVs pick up cargo in a warehouse with obstacles (the SDRL paper's environment).
+
+    ## Action space
+    ``MultiDiscrete([5] * n_vehicles)``, one action per vehicle: 0 wait, 1 north (row - 1),
+    2 east (col + 1), 3 south (row + 1), 4 west (col - 1) (``warehouse.actions``).
+
+    ## Observation space
+    ``Box(-1, 1, (n_vehicles, obs_dim), float32)``; row ``i`` is vehicle ``i``'s egocentric
+    view: blocked / other-vehicle / cargo windows of ``(2 r + 1)^2`` cells, the ``m`` nearest
+    cargoes as (dcol, drow, distance, present), and its own position and the cargo left.
+    The exact layout is in :mod:`warehouse.observe`.
+
+    ## Rewards
+    Table 1 of the paper per vehicle (:mod:`warehouse.rewards`); the returned reward is the
+    mean over vehicles, ``info["vehicle_rewards"]`` has each one and
+    ``info["reward_terms"]`` each term per vehicle.
+
+    ## Episode end
+    ``terminated`` when all cargo is collected, or (``reset_on_collision``) at any collision;
+    ``truncated`` after ``max_steps``. Then ``info["episode"]`` holds ``return`` (mean per
+    vehicle), ``steps``, ``completion_rate``, ``collisions`` and ``collisions_obstacle``,
+    ``collisions_wall``, ``collisions_agent``. Every info has ``positions`` ((n, 2) cells)
+    and ``cargo_left``. Stepping an ended episode raises ``ResetNeededError``.
+
+    ## Arguments
+    ``scenario`` (``dynamic``, ``simple-fixed``, ``complex-fixed``) or ``layout`` (a
+    :class:`~warehouse.layout.Layout` or a layout file), ``render_mode`` (``rgb_array`` or
+    ``ansi``), and any :class:`~warehouse.scenarios.EnvConfig` field (``randomize``,
+    ``reset_on_collision``, ``max_steps``, ``rewards``, ``obs_radius``, ``nearest_cargo``).
+
+    ## Version history
+    * v0: first release.
+    """
+
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 8}
+
+    def __init__(
+        self,
+        scenario: str | None = "dynamic",
+        layout: Layout | str | Path | None = None,
+        render_mode: str | None = None,
+        **options: Any,
+    ):
+        check_render_mode(render_mode)
+        self.render_mode = render_mode
+        chosen, config = resolve(scenario, layout, options)
+        self.layout, self.config = chosen, config
+        self.core = WarehouseCore(chosen, config, num_envs=1)
+        self.n_vehicles = self.core.n_vehicles
+        self.observation_space = observation_space(self.core)
+        self.action_space = gym.spaces.MultiDiscrete([NUM_ACTIONS] * self.n_vehicles)
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        self.core.rngs[0] = self.np_random
+        self.core.reset(np.zeros(1, dtype=np.int64))
+        info = first_env({"positions": self.core.positions(), "cargo_left": self.core.cargo_left()})
+        return self.core.observe()[0], info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        action = np.asarray(action)
+        if action.ndim == 0 and self.n_vehicles == 1:
+            action = action.reshape(1)
+        if action.shape != (self.n_vehicles,):
+            raise ActionError(
+                f"action must have shape ({self.n_vehicles},), one per vehicle, got {action.shape}"
+            )
+        rewards, terminated, truncated, terms = self.core.step(action[None])
+        info = first_env(step_info(self.core, rewards, terms))
+        if terminated[0] or truncated[0]:
+            info["episode"] = first_env(self.core.episode_metrics())
+        obs = self.core.observe()[0]
+        return obs, float(rewards[0].mean()), bool(terminated[0]), bool(truncated[0]), info
+
+    def render(self) -> np.ndarray | str | None:
+        if self.render_mode == "rgb_array":
+            return render_rgb(self.core)
+        if self.render_mode == "ansi":
+            return render_ansi(self.core)
+        return None

@@ -1,0 +1,95 @@
+"""The PettingZoo ``ParallelEnv`` face: one agent per vehicle, over the gymnasium env."""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from pettingzoo import ParallelEnv
+
+from warehouse.actions import NUM_ACTIONS
+from warehouse.env import WarehouseEnv
+from warehouse.layout import Layout
+
+
+class WarehouseParallelEnv(ParallelEnv):
+    """Vehicles ``vehicle_0 .. vehicle_{n-1}`` as PettingZoo agents.
+
+    Each agent observes its own row of the gymnasium observation, acts with ``Discrete(5)``
+    and is rewarded with its own vehicle reward. The episode is shared: when it ends every
+    agent terminates (or truncates) together and ``infos[agent]["episode"]`` holds the
+    episode metrics. Arguments are those of :class:`~warehouse.env.WarehouseEnv`.
+    """
+
+    metadata = {
+        "name": "warehouse_v0",
+        "render_modes": ["rgb_array", "ansi"],
+        "is_parallelizable": True,
+    }
+
+    def __init__(
+        self,
+        scenario: str | None = "dynamic",
+        layout: Layout | str | Path | None = None,
+        render_mode: str | None = None,
+        **options: Any,
+    ):
+        self.env = WarehouseEnv(
+            scenario=scenario, layout=layout, render_mode=render_mode, **options
+        )
+        self.render_mode = render_mode
+        self.possible_agents = [f"vehicle_{i}" for i in range(self.env.n_vehicles)]
+        self.agents: list[str] = []
+        self._observation_space = gym.spaces.Box(
+            -1.0, 1.0, shape=(self.env.core.observer.size,), dtype=np.float32
+        )
+
+    @functools.cache  # noqa: B019 - spaces are fixed per agent name
+    def observation_space(self, agent: str) -> gym.spaces.Box:
+        return self._observation_space
+
+    @functools.cache  # noqa: B019
+    def action_space(self, agent: str) -> gym.spaces.Discrete:
+        return gym.spaces.Discrete(NUM_ACTIONS)
+
+    def reset(
+        self, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
+        obs, info = self.env.reset(seed=seed, options=options)
+        self.agents = list(self.possible_agents)
+        return self._split(obs), {agent: dict(info) for agent in self.agents}
+
+    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
+        joint = np.array([actions[agent] for agent in self.possible_agents], dtype=np.int64)
+        obs, _, terminated, truncated, info = self.env.step(joint)
+        rewards = info["vehicle_rewards"]
+        agents = self.agents
+        out = (
+            self._split(obs),
+            {a: float(rewards[i]) for i, a in enumerate(agents)},
+            {a: terminated for a in agents},
+            {a: truncated for a in agents},
+            {a: dict(info) for a in agents},
+        )
+        if terminated or truncated:
+            self.agents = []
+        return out
+
+    def _split(self, obs: np.ndarray) -> dict[str, np.ndarray]:
+        return {agent: obs[i] for i, agent in enumerate(self.possible_agents)}
+
+    def render(self) -> np.ndarray | str | None:
+        return self.env.render()
+
+    def close(self) -> None:
+        self.env.close()
+
+
+def parallel_env(
+    scenario: str | None = "dynamic", layout: Layout | str | Path | None = None, **options: Any
+) -> WarehouseParallelEnv:
+    """A PettingZoo ``ParallelEnv`` of a scenario or layout (options as the gymnasium env)."""
+    return WarehouseParallelEnv(scenario=scenario, layout=layout, **options)

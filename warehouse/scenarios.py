@@ -1,0 +1,121 @@
+"""The paper's three scenarios (Section 3) and the environment options they set.
+
+========================== ======== ========= ======= ============ ==================== =========
+scenario                   world    vehicles  cargo   obstacles    positions            max_steps
+========================== ======== ========= ======= ============ ==================== =========
+``dynamic``                12 x 12  1         10      2            random every reset   200
+``simple-fixed``           10 x 10  1         4       4            fixed                100
+``complex-fixed``          20 x 14  5         20      6 racks + 2  fixed                200
+========================== ======== ========= ======= ============ ==================== =========
+
+``dynamic`` penalises collisions and goes on; the fixed scenarios end the episode
+(``terminated``) on any collision. All end on completion, and are truncated at ``max_steps``.
+The layouts live in ``warehouse/layouts/*.yaml`` and load through the same validating loader
+as user files, so every cargo is reachable.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from warehouse.errors import ConfigError
+from warehouse.layout import Layout, load_layout
+from warehouse.rewards import RewardConfig
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Options of a warehouse environment (the scenario sets defaults, kwargs override)."""
+
+    randomize: bool = False
+    """Draw new vehicle and cargo cells (distinct, free, connected) at every reset."""
+    reset_on_collision: bool = False
+    """End the episode (terminated) as soon as any vehicle collides."""
+    max_steps: int = 200
+    """Truncate the episode after this many steps."""
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    """The external reward table and shaping rule."""
+    obs_radius: int = 3
+    """Radius of the egocentric window: it spans (2 r + 1) x (2 r + 1) cells."""
+    nearest_cargo: int = 3
+    """Number of nearest uncollected cargoes described in the observation vector."""
+
+    def __post_init__(self) -> None:
+        if self.max_steps < 1:
+            raise ConfigError(f"max_steps must be >= 1, got {self.max_steps}")
+        if self.obs_radius < 1:
+            raise ConfigError(f"obs_radius must be >= 1, got {self.obs_radius}")
+        if self.nearest_cargo < 1:
+            raise ConfigError(f"nearest_cargo must be >= 1, got {self.nearest_cargo}")
+        if not isinstance(self.rewards, RewardConfig):
+            raise ConfigError("rewards must be a RewardConfig (or a dict of its fields)")
+
+    def with_options(self, **options: Any) -> EnvConfig:
+        """A copy with the given fields replaced; a dict for ``rewards`` is converted."""
+        known = {f.name for f in fields(self)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ConfigError(
+                f"unknown env option '{unknown[0]}'; allowed: {', '.join(sorted(known))}"
+            )
+        if isinstance(options.get("rewards"), dict):
+            options["rewards"] = RewardConfig.from_dict(options["rewards"])
+        return replace(self, **options)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named layout together with its environment options."""
+
+    name: str
+    layout: Layout
+    config: EnvConfig
+
+
+_OPTIONS = {
+    "dynamic": EnvConfig(randomize=True, reset_on_collision=False, max_steps=200),
+    "simple-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=100),
+    "complex-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=200),
+}
+SCENARIOS = tuple(_OPTIONS)
+"""Names of the built-in scenarios."""
+
+
+@cache
+def builtin_layout(name: str) -> Layout:
+    """The layout of a built-in scenario."""
+    if name not in _OPTIONS:
+        raise ConfigError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
+    with resources.as_file(resources.files("warehouse") / "layouts" / f"{name}.yaml") as path:
+        return load_layout(Path(path))
+
+
+def get_scenario(name: str) -> Scenario:
+    """The built-in scenario ``name`` (``dynamic``, ``simple-fixed`` or ``complex-fixed``)."""
+    return Scenario(name=name, layout=builtin_layout(name), config=_OPTIONS[name])
+
+
+def resolve(
+    scenario: str | None, layout: Layout | str | Path | None, options: dict[str, Any]
+) -> tuple[Layout, EnvConfig]:
+    """The layout and options of an env: a scenario, a layout, or a scenario's options on a layout.
+
+    Args:
+        scenario: a built-in scenario name, or None for a custom layout.
+        layout: a :class:`Layout` or a path to a layout file; replaces the scenario's layout.
+        options: :class:`EnvConfig` fields overriding the defaults.
+    """
+    if layout is None and scenario is None:
+        raise ConfigError("a custom warehouse needs layout=<Layout or path to a layout file>")
+    base = get_scenario(scenario).config if scenario is not None else EnvConfig()
+    if layout is None:
+        chosen = builtin_layout(scenario)  # type: ignore[arg-type]
+    elif isinstance(layout, Layout):
+        chosen = layout
+    else:
+        chosen = load_layout(layout)
+    return chosen, base.with_options(**options)

@@ -1,0 +1,108 @@
+"""The vector environment: the batched engine at B envs, with same-step autoreset."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from warehouse.actions import NUM_ACTIONS
+from warehouse.core import WarehouseCore
+from warehouse.env import RENDER_MODES, check_render_mode, observation_space, step_info
+from warehouse.errors import ConfigError
+from warehouse.layout import Layout
+from warehouse.render import render_ansi, render_rgb
+from warehouse.scenarios import resolve
+
+DEFAULT_NUM_ENVS = 10
+"""The paper trained on ten replicas of the environment."""
+
+
+class WarehouseVectorEnv(VectorEnv):
+    """``num_envs`` warehouse episodes stepped together by array operations.
+
+    Equal, env for env, to ``num_envs`` :class:`~warehouse.env.WarehouseEnv` instances reset
+    with seeds ``seed, seed + 1, ...`` (same engine, same per-env generators).
+
+    Autoreset is ``SAME_STEP``: when episode ``i`` ends, the observation returned for it is
+    the first of its next episode; the last one is ``info["final_obs"][i]`` and its metrics
+    ``info["episode"][key][i]``, both flagged by ``info["_final_obs"]`` / ``info["_episode"]``.
+    Per-step infos (``reward_terms``, ``vehicle_rewards``, ``positions``, ``cargo_left``) are
+    arrays with the env axis first. The reward is the mean over each env's vehicles.
+    """
+
+    metadata = {
+        "render_modes": list(RENDER_MODES),
+        "render_fps": 8,
+        "autoreset_mode": AutoresetMode.SAME_STEP,
+    }
+
+    def __init__(
+        self,
+        num_envs: int = DEFAULT_NUM_ENVS,
+        scenario: str | None = "dynamic",
+        layout: Layout | str | Path | None = None,
+        render_mode: str | None = None,
+        **options: Any,
+    ):
+        check_render_mode(render_mode)
+        self.render_mode = render_mode
+        chosen, config = resolve(scenario, layout, options)
+        self.layout, self.config = chosen, config
+        self.core = WarehouseCore(chosen, config, num_envs)
+        self.num_envs = num_envs
+        self.n_vehicles = self.core.n_vehicles
+        self.single_observation_space = observation_space(self.core)
+        self.single_action_space = gym.spaces.MultiDiscrete([NUM_ACTIONS] * self.n_vehicles)
+        self.observation_space = batch_space(self.single_observation_space, num_envs)
+        self.action_space = batch_space(self.single_action_space, num_envs)
+        self._all = np.arange(num_envs)
+
+    def reset(
+        self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Reset every env (or those in ``options["reset_mask"]``).
+
+        ``seed``: an int seeds env ``i`` with ``seed + i``; a list gives each env its seed.
+        """
+        envs = self._all
+        if options and "reset_mask" in options:
+            envs = np.flatnonzero(np.asarray(options["reset_mask"], dtype=bool))
+        if seed is not None:
+            seeds = [seed + i for i in range(self.num_envs)] if isinstance(seed, int) else seed
+            if len(seeds) != self.num_envs:
+                raise ConfigError(f"reset got {len(seeds)} seeds for {self.num_envs} envs")
+            for i in envs:
+                self.core.seed(int(i), seeds[i])
+        self.core.reset(envs)
+        info = {"positions": self.core.positions(), "cargo_left": self.core.cargo_left()}
+        return self.core.observe(), info
+
+    def step(
+        self, actions: Any
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        rewards, terminated, truncated, terms = self.core.step(actions)
+        obs = self.core.observe()
+        info = step_info(self.core, rewards, terms)
+        done = terminated | truncated
+        if done.any():
+            finished = np.flatnonzero(done)
+            info["episode"] = self.core.episode_metrics()
+            info["_episode"] = done
+            info["final_obs"] = obs.copy()
+            info["_final_obs"] = done
+            self.core.reset(finished)
+            obs[finished] = self.core.observe(finished)
+        return obs, rewards.mean(axis=1), terminated, truncated, info
+
+    def render(self) -> tuple[Any, ...] | None:
+        """Pictures of every env (``rgb_array`` arrays or ``ansi`` strings)."""
+        if self.render_mode == "rgb_array":
+            return tuple(render_rgb(self.core, i) for i in range(self.num_envs))
+        if self.render_mode == "ansi":
+            return tuple(render_ansi(self.core, i) for i in range(self.num_envs))
+        return None
