@@ -29,7 +29,7 @@ from warehouse.distances import FAR, UNREACHABLE, bfs_distances, reachable_from
 from warehouse.errors import ActionError, ConfigError, ResetNeededError
 from warehouse.geometry import FREE, OBSTACLE, WALL, occupancy_grid
 from warehouse.layout import Layout
-from warehouse.observe import Observer
+from warehouse.observe import BLOCKED_BIT, CARGO_BIT, VEHICLE_BIT, Observer, nearest_cargo
 from warehouse.rewards import REWARD_TERMS
 from warehouse.scenarios import EnvConfig
 
@@ -89,8 +89,13 @@ class WarehouseCore:
         self.cargo_row = np.zeros((b, k), dtype=np.int64)
         self.alive = np.zeros((b, k), dtype=bool)
         self.cargo_grid = np.full((b, self.cells_per_env), -1, dtype=np.int16)
-        self.vehicle_grid = np.zeros((b, self.cells_per_env), dtype=np.int8)
+        self.static_bits = np.where(self.static != FREE, BLOCKED_BIT, 0).astype(np.uint8)
+        self.layer = np.zeros((b, self.cells_per_env), dtype=np.uint8)
         self.dist_now = np.zeros((b, n, k), dtype=np.int64)
+        self.nearest_count = min(config.nearest_cargo, k)
+        self.near_idx = np.zeros((b, n, self.nearest_count), dtype=np.int64)
+        self.near_dist = np.zeros((b, n, self.nearest_count), dtype=np.int64)
+        self.left = np.zeros(b, dtype=np.int64)
         self.steps = np.zeros(b, dtype=np.int64)
         self.ep_return = np.zeros((b, n), dtype=np.float64)
         self.ep_collisions = np.zeros((b, 3), dtype=np.int64)
@@ -165,9 +170,14 @@ class WarehouseCore:
         self.alive[envs] = True
         self.cargo_grid[envs] = -1
         self.cargo_grid[envs[:, None], cargo] = np.arange(k, dtype=np.int16)
-        self.vehicle_grid[envs] = 0
-        self.vehicle_grid[envs[:, None], vehicles] = 1
+        self.layer[envs] = self.static_bits
+        self.layer[envs[:, None], cargo] |= CARGO_BIT
+        self.layer[envs[:, None], vehicles] |= VEHICLE_BIT
         self.dist_now[envs] = self.distances(vehicles, cargo, self.cargo_row[envs])
+        self.near_idx[envs], self.near_dist[envs] = nearest_cargo(
+            self.dist_now[envs], self.nearest_count
+        )
+        self.left[envs] = k
         self.steps[envs] = 0
         self.ep_return[envs] = 0.0
         self.ep_collisions[envs] = 0
@@ -243,26 +253,28 @@ class WarehouseCore:
         if picked.any():
             env_idx, veh_idx = np.nonzero(picked)
             self.alive[env_idx, cargo_here[env_idx, veh_idx]] = False
+            np.subtract.at(self.left, env_idx, 1)
             self.cargo_grid[env_idx, target[env_idx, veh_idx]] = -1
-        self.vehicle_grid[rows, current] = 0
-        self.vehicle_grid[rows, target] = 1
+            self.layer[env_idx, target[env_idx, veh_idx]] &= ~CARGO_BIT
+        self.layer[rows, current] &= ~VEHICLE_BIT
+        self.layer[rows, target] |= VEHICLE_BIT
         self.cell = target
 
         d_after_all = self.distances(target, self.cargo_cell, self.cargo_row)
         alive_mask = self.alive[:, None, :]
         if self.paper_shaping:
-            chosen = np.argmin(self.dist_now, axis=2)[:, :, None]
-            before = np.take_along_axis(self.dist_now, chosen, axis=2)[:, :, 0]
-            after = np.take_along_axis(d_after_all, chosen, axis=2)[:, :, 0]
+            before = self.near_dist[:, :, 0]
+            after = np.take_along_axis(d_after_all, self.near_idx[:, :, :1], axis=2)[:, :, 0]
             closer = np.where(after < before, rewards_cfg.closer, 0.0)
         else:
-            before = self.dist_now.min(axis=2)
+            before = self.near_dist[:, :, 0]
             after = np.where(alive_mask, d_after_all, FAR).min(axis=2)
             after = np.where(after >= FAR, 0, after)
             closer = rewards_cfg.closer * (before - rewards_cfg.gamma * after)
         self.dist_now = np.where(alive_mask, d_after_all, FAR)
+        self.near_idx, self.near_dist = nearest_cargo(self.dist_now, self.nearest_count)
 
-        all_done = np.logical_not(self.alive.any(axis=1))
+        all_done = self.left == 0
         terms = {
             "step": np.full(actions.shape, rewards_cfg.step),
             "closer": closer,
@@ -296,7 +308,7 @@ class WarehouseCore:
 
     def cargo_left(self) -> np.ndarray:
         """``(B,)`` number of uncollected cargoes."""
-        return self.alive.sum(axis=1)
+        return self.left.copy()
 
     def episode_metrics(self) -> dict[str, np.ndarray]:
         """The paper's four metrics (and collisions by kind) of the current episodes, ``(B,)``."""
@@ -304,7 +316,7 @@ class WarehouseCore:
         return {
             "return": self.ep_return.mean(axis=1),
             "steps": self.steps.copy(),
-            "completion_rate": (self.n_cargo - self.alive.sum(axis=1)) / self.n_cargo,
+            "completion_rate": (self.n_cargo - self.left) / self.n_cargo,
             "collisions": collisions.sum(axis=1),
             **{
                 f"collisions_{kind}": collisions[:, i].copy()

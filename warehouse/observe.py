@@ -29,10 +29,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from warehouse.distances import FAR
-from warehouse.geometry import FREE
 
 if TYPE_CHECKING:
     from warehouse.core import WarehouseCore
+
+BLOCKED_BIT, VEHICLE_BIT, CARGO_BIT = np.uint8(1), np.uint8(2), np.uint8(4)
+"""Bits of the engine's per-env ``layer`` grid, which an observation reads in one gather."""
 
 
 def observation_size(obs_radius: int, nearest_cargo: int) -> int:
@@ -53,49 +55,58 @@ class Observer:
         self.centre = self.area // 2
         self.nearest = core.config.nearest_cargo
         self.size = observation_size(radius, self.nearest)
-        self.blocked = (core.static != FREE).astype(np.float32)
+        env_start = np.arange(core.num_envs) * core.cells_per_env
+        self.window_at = env_start[:, None, None] + self.window
 
     def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
         """Observations of all envs, or of the envs whose indices are given."""
         core = self.core
-        rows = np.arange(core.num_envs) if envs is None else np.asarray(envs, dtype=np.int64)
-        cell, dist_now = core.cell[rows], core.dist_now[rows]
+        rows: slice | np.ndarray = slice(None) if envs is None else np.asarray(envs, np.int64)
+        cell = core.cell[rows]
         b, n = cell.shape
-        out = np.zeros((b, n, self.size), dtype=np.float32)
-        local = cell[:, :, None] + self.window
+        out = np.empty((b, n, self.size), dtype=np.float32)
         a = self.area
-        out[:, :, :a] = self.blocked[local]
-        env_rows = rows[:, None, None]
-        others = core.vehicle_grid[env_rows, local]
-        others[:, :, self.centre] = 0
-        out[:, :, a : 2 * a] = others
-        out[:, :, 2 * a : 3 * a] = core.cargo_grid[env_rows, local] >= 0
+        index = cell[:, :, None] + self.window_at[rows]
+        bits = np.take(core.layer, index)
+        out[:, :, :a] = bits & BLOCKED_BIT
+        out[:, :, a : 2 * a] = (bits & VEHICLE_BIT) >> 1
+        out[:, :, a + self.centre] = 0
+        out[:, :, 2 * a : 3 * a] = (bits & CARGO_BIT) >> 2
 
-        m = min(self.nearest, core.n_cargo)
-        order = np.argsort(dist_now, axis=2, kind="stable")[:, :, :m]
-        dist = np.take_along_axis(dist_now, order, axis=2)
-        present = dist < FAR
-        target_cell = np.take_along_axis(
-            np.broadcast_to(core.cargo_cell[rows][:, None, :], dist_now.shape), order, axis=2
-        )
+        m = core.near_idx.shape[2]
+        near_idx, near_dist = core.near_idx[rows], core.near_dist[rows]
+        present = near_dist < FAR
+        target_cell = np.take_along_axis(core.cargo_cell[rows][:, None, :], near_idx, axis=2)
         t_row, t_col = np.divmod(target_cell, core.padded_cols)
         v_row, v_col = np.divmod(cell, core.padded_cols)
-        vec = (
-            np.stack(
-                [
-                    (t_col - v_col[:, :, None]) / core.cols,
-                    (t_row - v_row[:, :, None]) / core.rows,
-                    np.minimum(dist / (core.rows + core.cols), 1.0),
-                    np.ones(dist.shape),
-                ],
-                axis=3,
-            )
-            * present[:, :, :, None]
-        )
         start = 3 * a
-        out[:, :, start : start + 4 * m] = vec.reshape(b, n, 4 * m)
+        vec = out[:, :, start : start + 4 * m].reshape(b, n, m, 4)
+        vec[..., 0] = (t_col - v_col[:, :, None]) * present / core.cols
+        vec[..., 1] = (t_row - v_row[:, :, None]) * present / core.rows
+        vec[..., 2] = np.minimum(near_dist * present / (core.rows + core.cols), 1.0)
+        vec[..., 3] = present
+        out[:, :, start + 4 * m : -3] = 0.0
         own = out[:, :, -3:]
         own[:, :, 0] = (v_col - core.pad) / max(core.cols - 1, 1)
         own[:, :, 1] = (v_row - core.pad) / max(core.rows - 1, 1)
-        own[:, :, 2] = (core.alive[rows].sum(axis=1) / core.n_cargo)[:, None]
+        own[:, :, 2] = (core.cargo_left()[rows] / core.n_cargo)[:, None]
         return out
+
+
+def nearest_cargo(dist: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
+    """The ``count`` nearest cargoes per vehicle, ties broken by cargo index.
+
+    Args:
+        dist: ``(B, n, k)`` distances (``FAR`` for collected cargo).
+        count: how many to return (at most ``k``).
+
+    Returns:
+        ``(index, distance)``, both ``(B, n, count)``, nearest first.
+    """
+    k = dist.shape[2]
+    # One integer key per cargo orders by distance, then by index.
+    keys = dist * k + np.arange(k)
+    if count < k:
+        keys = np.partition(keys, count - 1, axis=2)[:, :, :count]
+    keys.sort(axis=2)
+    return keys % k, keys // k
