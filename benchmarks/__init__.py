@@ -1,0 +1,1 @@
+"""Benchmarks run by ``tools/bench.py``; each module exposes ``main(argv) -> int``."""

@@ -1,0 +1,94 @@
+"""Env throughput: agent-steps/s of the single env and the batched vector engine.
+
+For each scenario it times random-action rollouts (observations included, autoreset on) of
+the single gymnasium env, the vector engine at B = 10, 256 and 1024, and, as the baseline
+measured in the same run, ``gymnasium.vector.SyncVectorEnv`` over single envs at the same B.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from collections.abc import Callable
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import warehouse
+from warehouse.env import WarehouseEnv
+from warehouse.vector import WarehouseVectorEnv
+
+TARGET = 1_000_000
+"""Agent-steps/s the vector engine must reach at B = 1024 on ``dynamic`` (one core)."""
+
+
+def _rate(step: Callable[[int], object], agents_per_step: int, seconds: float) -> float:
+    for i in range(3):
+        step(i)
+    count, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < seconds or count < 5:
+        step(count)
+        count += 1
+    return count * agents_per_step / elapsed
+
+
+def single_env_rate(scenario: str, seconds: float) -> float:
+    env = WarehouseEnv(scenario=scenario)
+    env.reset(seed=0)
+    actions = np.random.default_rng(0).integers(0, 5, size=(4096, env.n_vehicles))
+
+    def step(i: int) -> None:
+        *_, terminated, truncated, _ = env.step(actions[i % 4096])
+        if terminated or truncated:
+            env.reset()
+
+    return _rate(step, env.n_vehicles, seconds)
+
+
+def vector_rate(envs: gym.vector.VectorEnv, n_vehicles: int, seconds: float) -> float:
+    envs.reset(seed=0)
+    actions = np.random.default_rng(0).integers(0, 5, size=(64, envs.num_envs, n_vehicles))
+    return _rate(lambda i: envs.step(actions[i % 64]), envs.num_envs * n_vehicles, seconds)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="bench.py env", description=__doc__.splitlines()[0])
+    parser.add_argument("--scenarios", nargs="+", default=list(warehouse.SCENARIOS))
+    parser.add_argument("--batches", nargs="+", type=int, default=[10, 256, 1024])
+    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
+    parser.add_argument("--no-baseline", action="store_true", help="skip SyncVectorEnv")
+    args = parser.parse_args(argv)
+
+    rows = []
+    jobs = [(s, b) for s in args.scenarios for b in [1, *args.batches]]
+    for scenario, batch in tqdm(jobs, desc="env bench", unit="run"):
+        n = WarehouseEnv(scenario=scenario).n_vehicles
+        if batch == 1:
+            rows.append((scenario, 1, single_env_rate(scenario, args.seconds), None))
+            continue
+        engine = vector_rate(WarehouseVectorEnv(batch, scenario=scenario), n, args.seconds)
+        baseline = None
+        if not args.no_baseline:
+            sync = gym.vector.SyncVectorEnv(
+                [lambda s=scenario: WarehouseEnv(scenario=s) for _ in range(batch)],
+                autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
+            )
+            baseline = vector_rate(sync, n, args.seconds)
+        rows.append((scenario, batch, engine, baseline))
+
+    print(f"\n{'scenario':<15}{'B':>6}{'agent-steps/s':>16}{'SyncVectorEnv':>16}{'ratio':>8}")
+    for scenario, batch, rate, baseline in rows:
+        base = f"{baseline:>16,.0f}" if baseline else f"{'-':>16}"
+        ratio = f"{rate / baseline:>7.1f}x" if baseline else f"{'-':>8}"
+        label = "single env" if batch == 1 else str(batch)
+        print(f"{scenario:<15}{label:>6}{rate:>16,.0f}{base}{ratio}")
+    target = [r for r in rows if r[0] == "dynamic" and r[1] == 1024]
+    if target:
+        verdict = "met" if target[0][2] >= TARGET else "NOT met"
+        print(f"\ntarget >= {TARGET:,} agent-steps/s at B=1024 on dynamic: {verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

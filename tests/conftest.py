@@ -1,0 +1,21 @@
+"""Shared test helpers: paths to the benchmark data and small hand-made layouts."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("RERUN_ANALYTICS", "0")
+
+REPO = Path(__file__).resolve().parents[1]
+DATA = REPO.parent / "shared" / "data" / "mapf-benchmark"
+
+
+@pytest.fixture(scope="session")
+def mapf_data() -> Path:
+    """The MovingAI benchmark folder beside the project (``../shared/data``)."""
+    if not DATA.is_dir():
+        raise FileNotFoundError(f"benchmark data not found at {DATA}")
+    return DATA
