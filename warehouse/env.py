@@ -127,6 +127,17 @@ class WarehouseEnv(gym.Env):
         obs = self.core.observe()[0]
         return obs, float(rewards[0].mean()), bool(terminated[0]), bool(truncated[0]), info
 
+    def current_layout(self) -> Layout:
+        """The episode's instance as a layout: vehicles where they stand, the uncollected cargo.
+
+        This is what a planner needs to solve the episode from here (in ``dynamic`` the
+        positions differ at every reset).
+        """
+        core = self.core
+        return self.layout.replace_agents(
+            core.positions()[0], core.to_cells(core.cargo_cell[0][core.alive[0]])
+        )
+
     def render(self) -> np.ndarray | str | None:
         if self.render_mode == "rgb_array":
             return render_rgb(self.core)
