@@ -115,6 +115,9 @@ def resolve(
     if layout is None:
         chosen = builtin_layout(scenario)  # type: ignore[arg-type]
     elif isinstance(layout, Layout):
+        from warehouse.validate import validate_layout
+
+        validate_layout(layout)
         chosen = layout
     else:
         chosen = load_layout(layout)

@@ -213,3 +213,9 @@ def test_render_modes():
     text = WarehouseEnv(scenario=None, layout=CORRIDOR, render_mode="ansi")
     text.reset(seed=0)
     assert text.render() == "..#..\n.0.c.\n....c\n"
+
+
+def test_a_layout_object_is_validated_too():
+    bad = cell_layout((4, 2), vehicles=[(0, 0)], cargo=[(1, 0)], blocked=[(1, 0)])
+    with pytest.raises(warehouse.LayoutError, match=r"cargo\[0\].*inside an obstacle"):
+        WarehouseEnv(scenario=None, layout=bad)
