@@ -1,0 +1,54 @@
+"""Classical planners for warehouse vehicles: grid A*, CBS, large-fleet solvers, cargo tours.
+
+Every planner takes a time limit and returns a frozen :class:`PlanResult` (status, paths as
+``(T, 2)`` ``(col, row)`` arrays, sum of costs, makespan, lower bound, nodes, runtime); bad
+input raises a :class:`PlannerError`. See ``docs/planners.md`` for the guarantees.
+"""
+
+from __future__ import annotations
+
+from planners.actions import actions_to_paths, paths_to_actions
+from planners.errors import InstanceError, PathError, PlannerError, ScenarioFileError
+from planners.grid import (
+    CBSConfig,
+    GridMap,
+    TourAssignment,
+    TourResult,
+    assign_tours,
+    astar,
+    cbs,
+    first_conflict,
+    free_space_graph,
+    lacam,
+    pibt,
+    plan_cargo_tours,
+    prioritized,
+)
+from planners.result import PlanResult, PlanStatus
+from planners.solvers import SOLVERS, solve
+
+__all__ = [
+    "SOLVERS",
+    "CBSConfig",
+    "GridMap",
+    "InstanceError",
+    "PathError",
+    "PlanResult",
+    "PlanStatus",
+    "PlannerError",
+    "ScenarioFileError",
+    "TourAssignment",
+    "TourResult",
+    "actions_to_paths",
+    "assign_tours",
+    "astar",
+    "cbs",
+    "first_conflict",
+    "free_space_graph",
+    "lacam",
+    "paths_to_actions",
+    "pibt",
+    "plan_cargo_tours",
+    "prioritized",
+    "solve",
+]

@@ -1,4 +1,4 @@
-"""Benchmarks: ``python tools/bench.py {env,planners} [options]`` (``--help`` per benchmark).
+"""Benchmarks: ``python tools/bench.py {env,planners,experts,train} [options]`` (``--help`` per benchmark).
 
 Every figure is printed beside a baseline measured in the same run, as a ratio, because
 these machines are noisy.
@@ -15,6 +15,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 BENCHMARKS = {
     "env": "benchmarks.env_bench",
     "planners": "benchmarks.planners_bench",
+    "experts": "benchmarks.experts_bench",
+    "train": "benchmarks.train_bench",
 }
 
 

@@ -1,0 +1,82 @@
+"""Command line: ``python -m planners solve --map M.map --scen S.scen --agents K ...``.
+
+Reads the first ``K`` agents of a MovingAI scenario, runs a solver and prints a summary, or
+with ``--json`` one JSON object (``status``, ``sum_of_costs``, ``makespan``,
+``lower_bound``, ``runtime_s``, ``nodes_expanded``, ``paths`` as ``[x, y]`` per step, and
+``length`` for single-agent A*). Exit status: 0 solved, 1 timeout or infeasible, 2 bad
+arguments or files (with a one-line message).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+from typing import NoReturn
+
+import numpy as np
+
+from planners.errors import PlannerError
+from planners.solvers import SOLVERS, solve
+from warehouse.errors import WarehouseError
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and exit code 2."""
+
+    def error(self, message: str) -> NoReturn:
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``planners`` argument parser."""
+    parser = _Parser(prog="python -m planners", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    solve_cmd = sub.add_parser("solve", help="solve the first K agents of a MovingAI scenario")
+    solve_cmd.add_argument("--map", required=True, help="MovingAI .map file")
+    solve_cmd.add_argument("--scen", required=True, help="MovingAI .scen file")
+    solve_cmd.add_argument("--agents", type=int, required=True, help="number of agents K")
+    solve_cmd.add_argument("--solver", default="cbs", choices=sorted(SOLVERS),
+                           help="cbs (optimal), pp, lacam, pibt (large fleets), astar (K = 1)")
+    solve_cmd.add_argument("--time-limit", type=float, default=60.0, help="seconds")
+    solve_cmd.add_argument("--connectivity", type=int, choices=(4, 8), default=4,
+                           help="8 = single-agent octile A* (needs --agents 1)")
+    solve_cmd.add_argument("--seed", type=int, default=0, help="seed of randomised solvers")
+    solve_cmd.add_argument("--json", action="store_true", help="print one JSON object")
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.time_limit <= 0:
+        parser.error(f"--time-limit must be positive, got {args.time_limit}")
+    if args.connectivity == 8 and args.agents != 1:
+        parser.error("--connectivity 8 is single-agent A*: use --agents 1")
+    from planners.scen import load_problem
+
+    try:
+        problem = load_problem(args.map, args.scen, args.agents)
+        solver = "astar" if args.connectivity == 8 else args.solver
+        result = solve(problem.grid, problem.starts, problem.goals, solver=solver,
+                       time_limit=args.time_limit, connectivity=args.connectivity,
+                       rng=np.random.default_rng(args.seed))
+    except (PlannerError, WarehouseError) as exc:
+        parser.exit(2, f"{parser.prog}: error: {exc}\n")
+    out = result.to_dict()
+    if result.solver == "astar":
+        out["length"] = out["sum_of_costs"]
+    if args.json:
+        print(json.dumps(out))
+    else:
+        for key in ("status", "solver", "sum_of_costs", "makespan", "lower_bound", "runtime_s",
+                    "nodes_expanded", "length", "message"):
+            if out.get(key) not in (None, ""):
+                print(f"{key}: {out[key]}")
+    return 0 if result.status.solved else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,328 @@
+"""Conflict-based search, optimal for the sum of costs (Sharon et al. 2015).
+
+The high level is a best-first search over a constraint tree: a node holds one path per
+agent, each optimal under the constraints on its branch; the lowest node is split on one of
+its conflicts into two children, each forbidding one agent that conflict (a vertex or an
+edge constraint), and only that agent is replanned with space-time A*. The first
+conflict-free node popped is optimal. Conventions are MovingAI's (Stern et al. 2019):
+4-connected moves plus wait, unit costs, an agent's cost is its last arrival at its goal,
+vertex and swap conflicts. Goal sequences (an agent visiting several goals in order) work
+the same way, which is how cargo tours are planned.
+
+Improvements, each switchable in :class:`CBSConfig` so the benchmark can measure it:
+
+* **Conflict prioritisation** (ICBS, Boyarski et al. 2015): conflicts are classified with
+  MDDs as cardinal (both children cost more), semi-cardinal or non-cardinal, and cardinal
+  ones are split first.
+* **Bypass** (Boyarski et al. 2015b): a child with the parent's cost and fewer conflicts
+  gives its path to the parent instead of being added to the tree.
+* **CG heuristic** (Felner et al. 2018): the minimum vertex cover of the graph of agents
+  with cardinal conflicts is an admissible high-level heuristic; it is evaluated lazily
+  when a node is popped and inherited by children (pathmax).
+* **Consistent tie-breaking**: the low level prefers, among optimal paths, the one with the
+  fewest conflicts with the other agents' paths (a conflict-avoidance table); the high
+  level breaks ``f`` ties on fewer conflicts, then depth-first, deterministically.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from planners.grid.conflicts import EDGE, VERTEX, IdConflict, pair_conflicts
+from planners.grid.graph import GridMap
+from planners.grid.instance import Instance, infeasible_result, make_result
+from planners.grid.spacetime import (
+    ConflictTable,
+    SearchTimeout,
+    SpaceTimeTable,
+    build_mdd,
+    space_time_astar,
+)
+from planners.result import PlanResult, PlanStatus
+
+Constraint = tuple[int, int, int, int, int]
+"""``(agent, kind, t, a, b)``: vertex ``a`` at ``t``, or the move ``a -> b`` arriving at ``t``."""
+
+_NON, _CARDINAL = 0, 2
+"""Conflict classes: how many of the two agents' MDDs are one cell wide there (1: semi)."""
+_EXACT_COVER_EDGES = 24
+
+
+@dataclass(frozen=True)
+class CBSConfig:
+    """Which CBS improvements are on (all by default; the benchmark switches them off)."""
+
+    prioritize: bool = True
+    """Split cardinal, then semi-cardinal conflicts first (MDD-based, ICBS)."""
+    bypass: bool = True
+    """Adopt a child's path when it keeps the cost and lowers the conflict count."""
+    heuristic: bool = True
+    """Use the CG heuristic (minimum vertex cover of the cardinal conflict graph)."""
+    conflict_avoidance: bool = True
+    """Low-level tie-breaking on fewest conflicts with the other agents' paths."""
+
+
+class _Node:
+    __slots__ = ("parent", "constraint", "paths", "sets", "cost", "f", "conflicts", "mdds",
+                 "classes", "h")
+
+    def __init__(self, parent: _Node | None, constraint: Constraint | None,
+                 paths: list[list[int]], sets: list[frozenset[int]],
+                 conflicts: list[IdConflict], mdds: list[tuple[frozenset[int], ...] | None]):
+        self.parent = parent
+        self.constraint = constraint
+        self.paths = paths
+        self.sets = sets
+        self.cost = sum(len(p) - 1 for p in paths)
+        self.f = self.cost
+        self.conflicts = conflicts
+        self.mdds = mdds
+        self.classes: list[int] | None = None
+        self.h = 0
+
+
+def _table_of(node: _Node | None, agent: int, n: int) -> SpaceTimeTable:
+    table = SpaceTimeTable(n)
+    while node is not None:
+        c = node.constraint
+        if c is not None and c[0] == agent:
+            if c[1] == VERTEX:
+                table.forbid_vertex(c[3], c[2])
+            else:
+                table.forbid_move(c[3], c[4], c[2])
+        node = node.parent
+    return table
+
+
+def _conflicts_with(agent: int, paths: list[list[int]], sets: list[frozenset[int]]) -> list:
+    out: list[IdConflict] = []
+    pa, sa = paths[agent], sets[agent]
+    for other, (po, so) in enumerate(zip(paths, sets, strict=True)):
+        if other < agent:
+            out += pair_conflicts(other, po, so, agent, pa, sa)
+        elif other > agent:
+            out += pair_conflicts(agent, pa, sa, other, po, so)
+    return out
+
+
+def min_vertex_cover(edges: set[tuple[int, int]]) -> int:
+    """Size of a minimum vertex cover (exact for small graphs, else a matching lower bound).
+
+    Both are admissible as the CG heuristic: a maximal matching never exceeds the optimum.
+    """
+    if len(edges) > _EXACT_COVER_EDGES:
+        covered: set[int] = set()
+        for a, b in sorted(edges):
+            if a not in covered and b not in covered:
+                covered.update((a, b))
+        return len(covered) // 2
+
+    def cover(es: frozenset[tuple[int, int]], budget: int) -> bool:
+        if not es:
+            return True
+        if budget == 0:
+            return False
+        a, b = min(es)
+        return any(cover(frozenset(e for e in es if x not in e), budget - 1) for x in (a, b))
+
+    frozen = frozenset(edges)
+    k = 0
+    while not cover(frozen, k):
+        k += 1
+    return k
+
+
+class _Search:
+    def __init__(self, instance: Instance, config: CBSConfig, deadline: float):
+        self.inst = instance
+        self.cfg = config
+        self.deadline = deadline
+        self.nbrs = instance.grid.nbrs4
+        self.n = instance.grid.n
+        self.stats: dict[str, float] = {
+            "generated": 0, "low_level_expanded": 0, "bypasses": 0, "mdds": 0,
+        }
+
+    def plan(self, node_paths: list[list[int]], agent: int, table: SpaceTimeTable) -> list | None:
+        cat = None
+        if self.cfg.conflict_avoidance:
+            cat = ConflictTable(self.n)
+            for other, path in enumerate(node_paths):
+                if other != agent and path:
+                    cat.add(path)
+        task = self.inst.tasks[agent]
+        return space_time_astar(self.nbrs, task, table, cat, self.deadline, self.stats)
+
+    def root(self) -> _Node | None:
+        paths: list[list[int]] = [[] for _ in range(self.inst.n)]
+        for agent in range(self.inst.n):
+            path = self.plan(paths, agent, SpaceTimeTable(self.n))
+            if path is None:
+                return None
+            paths[agent] = path
+        sets = [frozenset(p) for p in paths]
+        conflicts: list[IdConflict] = []
+        for agent in range(self.inst.n):
+            conflicts += [c for c in _conflicts_with(agent, paths, sets) if c[2] == agent]
+        return _Node(None, None, paths, sets, conflicts, [None] * self.inst.n)
+
+    def mdd(self, node: _Node, agent: int) -> tuple[frozenset[int], ...]:
+        mdd = node.mdds[agent]
+        if mdd is None:
+            table = _table_of(node, agent, self.n)
+            mdd = build_mdd(self.nbrs, self.inst.tasks[agent], table, len(node.paths[agent]) - 1)
+            node.mdds[agent] = mdd
+            self.stats["mdds"] += 1
+        return mdd
+
+    def cardinal_for(self, node: _Node, agent: int, t: int, a: int, b: int, kind: int) -> bool:
+        mdd = self.mdd(node, agent)
+        if kind == VERTEX:
+            return t >= len(mdd) or len(mdd[t]) == 1
+        return t < len(mdd) and mdd[t - 1] == {a} and mdd[t] == {b}
+
+    def classify(self, node: _Node) -> None:
+        classes = []
+        for t, kind, i, j, a, b in node.conflicts:
+            ci = self.cardinal_for(node, i, t, a, b, kind)
+            cj = self.cardinal_for(node, j, t, b, a, kind)
+            classes.append(int(ci) + int(cj))
+        node.classes = classes
+        if self.cfg.heuristic:
+            edges = {(c[2], c[3]) for c, k in zip(node.conflicts, classes, strict=True)
+                     if k == _CARDINAL}
+            node.h = min_vertex_cover(edges)
+
+    def choose(self, node: _Node) -> tuple[IdConflict, int]:
+        if node.classes is None or not self.cfg.prioritize:
+            return min(node.conflicts), _NON
+        k = min(range(len(node.conflicts)),
+                key=lambda x: (-node.classes[x], node.conflicts[x]))  # type: ignore[index]
+        return node.conflicts[k], node.classes[k]
+
+    def child(self, node: _Node, conflict: IdConflict, side: int) -> _Node | None:
+        t, kind, i, j, a, b = conflict
+        agent = (i, j)[side]
+        if kind == VERTEX:
+            constraint: Constraint = (agent, VERTEX, t, a, a)
+        else:
+            constraint = (agent, EDGE, t, a, b) if side == 0 else (agent, EDGE, t, b, a)
+        table = _table_of(node, agent, self.n)
+        if kind == VERTEX:
+            table.forbid_vertex(a, t)
+        else:
+            table.forbid_move(constraint[3], constraint[4], t)
+        path = self.plan(node.paths, agent, table)
+        if path is None:
+            return None
+        self.stats["generated"] += 1
+        paths, sets = list(node.paths), list(node.sets)
+        paths[agent], sets[agent] = path, frozenset(path)
+        kept = [c for c in node.conflicts if c[2] != agent and c[3] != agent]
+        mdds = list(node.mdds)
+        mdds[agent] = None
+        return _Node(node, constraint, paths, sets, kept + _conflicts_with(agent, paths, sets),
+                     mdds)
+
+    def solve(self, began: float) -> PlanResult:
+        inst, cfg = self.inst, self.cfg
+        use_mdd = cfg.prioritize or cfg.heuristic
+        lower = float(inst.lower_bound())
+        expanded = 0
+        try:
+            root = self.root()
+            if root is None:
+                return make_result(inst, "cbs", PlanStatus.INFEASIBLE, began,
+                                   message="an agent has no path", stats=self.stats)
+            seq = 0
+            heap: list[tuple[int, int, int, _Node]] = [(root.f, len(root.conflicts), 0, root)]
+            while heap:
+                if time.perf_counter() > self.deadline:
+                    raise SearchTimeout
+                f, _, _, node = heapq.heappop(heap)
+                lower = max(lower, float(f))
+                while True:
+                    if not node.conflicts:
+                        return make_result(
+                            inst, "cbs", PlanStatus.OPTIMAL, began, paths=node.paths,
+                            nodes=expanded, lower_bound=float(node.cost), stats=self.stats,
+                        )
+                    if use_mdd and node.classes is None:
+                        self.classify(node)
+                        if node.cost + node.h > node.f:
+                            node.f = node.cost + node.h
+                            if heap and heap[0][0] < node.f:
+                                seq += 1
+                                heapq.heappush(heap, (node.f, len(node.conflicts), -seq, node))
+                                break
+                    conflict, klass = self.choose(node)
+                    expanded += 1
+                    kids = [self.child(node, conflict, side) for side in (0, 1)]
+                    if cfg.bypass and klass != _CARDINAL and self.bypass(node, kids, conflict):
+                        continue
+                    for kid in kids:
+                        if kid is not None:
+                            kid.f = max(kid.cost, node.f)
+                            seq += 1
+                            heapq.heappush(heap, (kid.f, len(kid.conflicts), -seq, kid))
+                    break
+            return make_result(inst, "cbs", PlanStatus.INFEASIBLE, began, nodes=expanded,
+                               message="the constraint tree is exhausted", stats=self.stats)
+        except SearchTimeout:
+            return make_result(inst, "cbs", PlanStatus.TIMEOUT, began, nodes=expanded,
+                               lower_bound=lower, message="time limit reached", stats=self.stats)
+
+    def bypass(self, node: _Node, kids: list[_Node | None], conflict: IdConflict) -> bool:
+        for side, kid in enumerate(kids):
+            if kid is not None and kid.cost == node.cost and len(kid.conflicts) < len(
+                node.conflicts
+            ):
+                agent = conflict[2 + side]
+                node.paths[agent], node.sets[agent] = kid.paths[agent], kid.sets[agent]
+                node.conflicts = kid.conflicts
+                node.classes = None
+                self.stats["bypasses"] += 1
+                return True
+        return False
+
+
+def solve_cbs(
+    instance: Instance, *, time_limit: float = 60.0, config: CBSConfig | None = None
+) -> PlanResult:
+    """CBS on a prepared :class:`Instance` (single goals or goal sequences).
+
+    Returns:
+        ``OPTIMAL`` with the optimal sum of costs, ``INFEASIBLE`` when a cheap proof exists
+        or the constraint tree is exhausted, else ``TIMEOUT`` with the best proved
+        ``lower_bound``. Never a non-optimal plan.
+    """
+    began = time.perf_counter()
+    failed = infeasible_result(instance, "cbs", began)
+    if failed is not None:
+        return failed
+    search = _Search(instance, config or CBSConfig(), began + time_limit)
+    return search.solve(began)
+
+
+def cbs(
+    grid: GridMap,
+    starts: np.ndarray | Sequence[Sequence[int]],
+    goals: np.ndarray | Sequence[Sequence[int]],
+    *,
+    time_limit: float = 60.0,
+    config: CBSConfig | None = None,
+) -> PlanResult:
+    """Optimal MAPF (sum of costs) for agents with ``(n, 2)`` start and goal cells.
+
+    Raises:
+        InstanceError: on cells off the grid or blocked, or different numbers of starts and
+            goals.
+    """
+    goal_arr = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
+    instance = Instance(grid, starts, [goal_arr[i : i + 1] for i in range(len(goal_arr))])
+    return solve_cbs(instance, time_limit=time_limit, config=config)

@@ -1,0 +1,176 @@
+"""The lattice as planners see it: free cells, integer ids and neighbour tables.
+
+A :class:`GridMap` numbers the free cells of an occupancy grid ``0 .. N - 1`` (row-major) and
+precomputes their 4- and 8-connected neighbour tables as tuples (what tight Python loops
+index fastest) and as arrays (for numpy wavefronts). Eight-connected moves follow the
+MovingAI convention: a diagonal costs sqrt(2) and may not cut a corner, so both orthogonal
+cells beside it must be free. :func:`free_space_graph` exports the same lattice as a
+``networkx.Graph`` for analysis.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable, Sequence
+from functools import cached_property
+
+import networkx as nx
+import numpy as np
+
+from planners.errors import InstanceError
+from warehouse.geometry import FREE, occupancy_grid
+from warehouse.layout import Layout
+
+Cell = tuple[int, int]
+"""A lattice cell as ``(col, row)``."""
+SQRT2 = math.sqrt(2.0)
+UNREACHABLE = -1
+
+_ORTHO = ((0, -1), (1, 0), (0, 1), (-1, 0))
+_DIAG = ((1, -1), (1, 1), (-1, 1), (-1, -1))
+
+
+class GridMap:
+    """Free cells of a lattice with integer ids and neighbour tables.
+
+    Args:
+        free: ``(rows, cols)`` bool array, True where a vehicle may stand.
+
+    Attributes:
+        rows, cols: lattice shape.
+        free: the read-only bool grid.
+        index: ``(rows, cols)`` int64, the id of each free cell, ``-1`` if blocked.
+        cells: ``(N, 2)`` int64 ``(col, row)`` of each id.
+        nbrs4: for each id, the ids of its free 4-neighbours.
+    """
+
+    def __init__(self, free: np.ndarray):
+        grid = np.asarray(free)
+        if grid.ndim != 2 or grid.size == 0:
+            raise InstanceError(f"a grid must be a non-empty 2-D array, got shape {grid.shape}")
+        self.free = grid.astype(bool)
+        self.free.setflags(write=False)
+        self.rows, self.cols = self.free.shape
+        rr, cc = np.nonzero(self.free)
+        self.cells = np.stack([cc, rr], axis=1).astype(np.int64)
+        self.index = np.full(self.free.shape, -1, dtype=np.int64)
+        self.index[rr, cc] = np.arange(len(rr))
+        self.n = len(rr)
+        self.nbrs4: tuple[tuple[int, ...], ...] = tuple(
+            tuple(self._neighbours(int(c), int(r), _ORTHO)) for c, r in self.cells
+        )
+
+    @classmethod
+    def from_layout(cls, layout: Layout) -> GridMap:
+        """The free cells of a layout's occupancy grid (FCL-rasterised footprint)."""
+        return cls(occupancy_grid(layout) == FREE)
+
+    def _neighbours(self, c: int, r: int, moves: Iterable[Cell]) -> list[int]:
+        out = []
+        for dc, dr in moves:
+            nc, nr = c + dc, r + dr
+            if 0 <= nc < self.cols and 0 <= nr < self.rows and self.free[nr, nc]:
+                out.append(int(self.index[nr, nc]))
+        return out
+
+    @cached_property
+    def nbrs8(self) -> tuple[tuple[tuple[int, float], ...], ...]:
+        """For each id, ``(neighbour id, move cost)`` over 8-connected moves, no corner cutting."""
+        table = []
+        for c, r in self.cells.tolist():
+            moves = [(v, 1.0) for v in self._neighbours(c, r, _ORTHO)]
+            for dc, dr in _DIAG:
+                nc, nr = c + dc, r + dr
+                if (
+                    0 <= nc < self.cols and 0 <= nr < self.rows and self.free[nr, nc]
+                    and self.free[r, nc] and self.free[nr, c]
+                ):
+                    moves.append((int(self.index[nr, nc]), SQRT2))
+            table.append(tuple(moves))
+        return tuple(table)
+
+    @cached_property
+    def nbr_array(self) -> np.ndarray:
+        """``(N + 1, 4)`` int64 4-neighbour ids padded with ``N`` (a sink row of itself)."""
+        arr = np.full((self.n + 1, 4), self.n, dtype=np.int64)
+        for v, nb in enumerate(self.nbrs4):
+            arr[v, : len(nb)] = nb
+        return arr
+
+    def id_of(self, cell: Sequence[int] | np.ndarray, what: str = "cell") -> int:
+        """The id of a free ``(col, row)`` cell.
+
+        Raises:
+            InstanceError: if the cell is off the grid or blocked; ``what`` names it.
+        """
+        c, r = int(cell[0]), int(cell[1])
+        if not (0 <= c < self.cols and 0 <= r < self.rows):
+            raise InstanceError(
+                f"{what} {(c, r)} is outside the {self.cols} x {self.rows} grid (x = column)"
+            )
+        v = int(self.index[r, c])
+        if v < 0:
+            raise InstanceError(f"{what} {(c, r)} is a blocked cell; choose a free cell")
+        return v
+
+    def ids_of(self, cells: np.ndarray | Sequence[Sequence[int]], what: str) -> list[int]:
+        """Ids of an ``(n, 2)`` array of ``(col, row)`` cells (see :meth:`id_of`)."""
+        arr = np.asarray(cells, dtype=np.int64).reshape(-1, 2)
+        return [self.id_of(cell, f"{what}[{i}]") for i, cell in enumerate(arr)]
+
+    def distances(self, sources: Sequence[int]) -> np.ndarray:
+        """4-connected step distances from each source id to every id, ``-1`` if unreachable.
+
+        One wavefront for all sources at once over flat ``source * (N + 1) + id`` indices, so
+        the Python loop runs once per distance level, not once per cell.
+
+        Returns:
+            ``(S, N)`` int32 distances.
+        """
+        n1 = self.n + 1
+        src = np.asarray(sources, dtype=np.int64).reshape(-1)
+        dist = np.full(len(src) * n1, UNREACHABLE, dtype=np.int32)
+        offsets = np.arange(len(src), dtype=np.int64) * n1
+        frontier = offsets + src
+        dist[frontier] = 0
+        nbr = self.nbr_array
+        dist[offsets + self.n] = np.iinfo(np.int32).max  # the sink never enters a frontier
+        level = 0
+        while len(frontier):
+            level += 1
+            base = frontier - frontier % n1
+            cand = (nbr[frontier % n1] + base[:, None]).ravel()
+            cand = np.unique(cand[dist[cand] == UNREACHABLE])
+            dist[cand] = level
+            frontier = cand
+        return dist.reshape(len(src), n1)[:, : self.n]
+
+    def cells_of(self, ids: Sequence[int]) -> np.ndarray:
+        """``(T, 2)`` int64 ``(col, row)`` cells of a sequence of ids."""
+        return self.cells[np.asarray(ids, dtype=np.int64)]
+
+
+def free_space_graph(layout: Layout | GridMap, connectivity: int = 4) -> nx.Graph:
+    """The free-space lattice as a ``networkx.Graph`` with ``(col, row)`` nodes.
+
+    Args:
+        layout: a layout (rasterised with its vehicle footprint) or a :class:`GridMap`.
+        connectivity: 4 or 8; edges carry a ``weight`` of 1 or sqrt(2).
+
+    Raises:
+        InstanceError: for another connectivity.
+    """
+    grid = layout if isinstance(layout, GridMap) else GridMap.from_layout(layout)
+    if connectivity not in (4, 8):
+        raise InstanceError(f"connectivity must be 4 or 8, got {connectivity}")
+    graph = nx.Graph()
+    cells = [tuple(c) for c in grid.cells.tolist()]
+    graph.add_nodes_from(cells)
+    if connectivity == 4:
+        edges = ((cells[u], cells[v], 1.0) for u, nb in enumerate(grid.nbrs4) for v in nb if u < v)
+    else:
+        edges = (
+            (cells[u], cells[v], w) for u, nb in enumerate(grid.nbrs8) for v, w in nb if u < v
+        )
+    graph.add_weighted_edges_from(edges)
+    return graph

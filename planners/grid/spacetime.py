@@ -1,0 +1,292 @@
+"""Space-time A* with constraints, a reservation table and goal sequences (Silver 2005).
+
+The low level of CBS (Sharon et al. 2015) and of prioritized planning. A state is
+``(cell, goals reached, time)`` packed into one int; moves are the four lattice moves plus
+wait, each costing one step, and a path's cost is its last arrival at the final goal. The
+:class:`SpaceTimeTable` holds what the agent must avoid: vertex constraints ``(cell, t)``,
+edge constraints (a move ``u -> w`` arriving at ``t``) and cells blocked from some time on
+(vehicles parked at their goals). After the table's horizon the world is static, so states
+later than the horizon are merged per ``(cell, goals reached)``: the search space is finite
+and an impossible agent is reported, not searched forever.
+
+Goal-holding rule: an agent may finish at its final goal at time ``t`` only if no later
+vertex constraint or reservation touches that cell, since it stays there afterwards.
+Ties on ``f`` prefer fewer conflicts with a conflict-avoidance table of the other agents'
+paths (ICBS, Boyarski et al. 2015), then later time steps. :func:`build_mdd` builds the
+multi-valued decision diagram of all cost-optimal paths (Sharon et al. 2013) used to find
+cardinal conflicts.
+"""
+
+from __future__ import annotations
+
+import heapq
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+
+_CHECK_EVERY = 2048
+
+
+class SearchTimeout(Exception):
+    """Raised inside a search when its deadline passes (caught by the planners)."""
+
+
+@dataclass
+class SpaceTimeTable:
+    """What one agent must avoid, as packed integer codes over ``n`` cells.
+
+    Attributes:
+        n: number of cell ids.
+        vertex: codes ``t * n + v``: cell ``v`` is forbidden at time ``t``.
+        edge: codes ``(t * n + u) * n + w``: the move ``u -> w`` arriving at ``t`` is forbidden.
+        blocked_from: cell -> first time from which it is forbidden forever.
+        last_vertex: cell -> latest ``t`` of a vertex entry on it (the goal-holding rule).
+        horizon: latest time any entry mentions; after it nothing changes.
+    """
+
+    n: int
+    vertex: set[int] = field(default_factory=set)
+    edge: set[int] = field(default_factory=set)
+    blocked_from: dict[int, int] = field(default_factory=dict)
+    last_vertex: dict[int, int] = field(default_factory=dict)
+    horizon: int = 0
+
+    def forbid_vertex(self, v: int, t: int) -> None:
+        """Forbid standing on ``v`` at time ``t``."""
+        self.vertex.add(t * self.n + v)
+        if t > self.last_vertex.get(v, -1):
+            self.last_vertex[v] = t
+        self.horizon = max(self.horizon, t)
+
+    def forbid_move(self, u: int, w: int, t: int) -> None:
+        """Forbid moving ``u -> w`` so as to arrive at ``w`` at time ``t``."""
+        self.edge.add((t * self.n + u) * self.n + w)
+        self.horizon = max(self.horizon, t)
+
+    def reserve_path(self, path: Sequence[int], park: bool = True) -> None:
+        """Reserve another agent's path: its cells, its reversed moves and (``park``) its goal."""
+        for t, v in enumerate(path):
+            self.forbid_vertex(v, t)
+            if t and path[t - 1] != v:
+                self.forbid_move(v, path[t - 1], t)
+        if park:
+            end = len(path) - 1
+            v = path[-1]
+            self.blocked_from[v] = min(end, self.blocked_from.get(v, end))
+            self.horizon = max(self.horizon, end)
+
+    def goal_hold(self, v: int) -> int:
+        """Latest time ``v`` is forbidden (an agent may finish on ``v`` only after it)."""
+        if v in self.blocked_from:
+            return 1 << 60
+        return self.last_vertex.get(v, -1)
+
+
+@dataclass(frozen=True)
+class Task:
+    """One agent's start, goal sequence and heuristic tables.
+
+    Attributes:
+        start: start cell id.
+        goals: goal ids in visiting order (consecutive repeats removed); the last is final.
+        htabs: for each goal, the step distance of every cell id to it.
+        suffix: ``suffix[k]`` is the distance from goal ``k`` through the remaining goals.
+    """
+
+    start: int
+    goals: tuple[int, ...]
+    htabs: tuple[Sequence[int], ...]
+    suffix: tuple[int, ...]
+
+    @property
+    def first_k(self) -> int:
+        """Goals reached at time 0 (the start may be the first goal)."""
+        return 1 if self.goals[0] == self.start else 0
+
+    def h(self, v: int, k: int) -> int:
+        """Admissible remaining cost from cell ``v`` with ``k`` goals reached."""
+        if k >= len(self.goals):
+            return self.htabs[-1][v]
+        return self.htabs[k][v] + self.suffix[k]
+
+
+def make_task(start: int, goals: Sequence[int], dist: Mapping[int, Sequence[int]]) -> Task:
+    """A :class:`Task` whose heuristic rows come from ``dist[goal]`` (step distances)."""
+    seq: list[int] = []
+    for g in goals:
+        if not seq or seq[-1] != g:
+            seq.append(g)
+    htabs = tuple(dist[g] for g in seq)
+    suffix = [0] * len(seq)
+    for k in range(len(seq) - 2, -1, -1):
+        suffix[k] = suffix[k + 1] + int(dist[seq[k + 1]][seq[k]])
+    return Task(start, tuple(seq), htabs, tuple(suffix))
+
+
+@dataclass
+class ConflictTable:
+    """Where the other agents are: ``t * n + v`` -> count, and parked cell -> first time."""
+
+    n: int
+    at: dict[int, int] = field(default_factory=dict)
+    parked: dict[int, int] = field(default_factory=dict)
+
+    def add(self, path: Sequence[int]) -> None:
+        """Count another agent's path (it parks on its last cell)."""
+        n = self.n
+        for t, v in enumerate(path):
+            key = t * n + v
+            self.at[key] = self.at.get(key, 0) + 1
+        end, v = len(path) - 1, path[-1]
+        self.parked[v] = min(end, self.parked.get(v, end))
+
+
+def space_time_astar(
+    nbrs: Sequence[Sequence[int]],
+    task: Task,
+    table: SpaceTimeTable,
+    cat: ConflictTable | None = None,
+    deadline: float = float("inf"),
+    stats: dict[str, float] | None = None,
+) -> list[int] | None:
+    """The cheapest path for ``task`` that respects ``table``.
+
+    Args:
+        nbrs: 4-neighbour ids of each id.
+        task: start, goals and heuristic tables.
+        table: constraints and reservations.
+        cat: other agents' paths for tie-breaking (fewest conflicts among optimal paths).
+        deadline: a ``time.perf_counter`` value.
+        stats: if given, ``"low_level_expanded"`` is increased by the expansions.
+
+    Returns:
+        The path as cell ids per time step, ending at its final arrival, or ``None`` if no
+        path exists.
+
+    Raises:
+        SearchTimeout: when the deadline passes.
+    """
+    n = table.n
+    goals = task.goals
+    kk = len(goals)
+    stride = kk + 1
+    final = goals[-1]
+    hold = table.goal_hold(final)
+    vertex, edge, blocked = table.vertex, table.edge, table.blocked_from
+    static = table.horizon + 1
+    htab = [task.htabs[min(k, kk - 1)] for k in range(stride)]
+    suffix = [*task.suffix, 0]
+    cat_at = cat.at if cat is not None else {}
+    cat_park = cat.parked if cat is not None else {}
+    k0 = task.first_k
+    start = task.start
+    h0 = htab[k0][start] + suffix[k0]
+    if h0 < 0:
+        return None
+    sid0 = k0 * n + start
+    parent = {sid0: -1}
+    best = {sid0: (h0, 0)}
+    heap = [(h0, 0, 0, sid0)]
+    closed: set[int] = set()
+    expanded = 0
+    try:
+        while heap:
+            f, conf, neg_t, sid = heapq.heappop(heap)
+            t = -neg_t
+            rest, v = divmod(sid, n)
+            k = rest - t * stride
+            key = (static * stride + k) * n + v if t > static else sid
+            if key in closed:
+                continue
+            if k == kk and v == final and t > hold:
+                path = []
+                while sid >= 0:
+                    path.append(sid % n)
+                    sid = parent[sid]
+                return path[::-1]
+            closed.add(key)
+            expanded += 1
+            if expanded % _CHECK_EVERY == 0 and time.perf_counter() > deadline:
+                raise SearchTimeout
+            nt = t + 1
+            base = nt * n
+            for u in (*nbrs[v], v):
+                vk = base + u
+                if vk in vertex or (u != v and ((base + v) * n + u) in edge):
+                    continue
+                if blocked:
+                    bf = blocked.get(u)
+                    if bf is not None and nt >= bf:
+                        continue
+                nk = k + 1 if k < kk and u == goals[k] else k
+                hu = htab[nk][u]
+                if hu < 0:
+                    continue
+                nsid = (nt * stride + nk) * n + u
+                nkey = (static * stride + nk) * n + u if nt > static else nsid
+                if nkey in closed:
+                    continue
+                nc = conf
+                if cat_at:
+                    nc += cat_at.get(vk, 0)
+                    p = cat_park.get(u)
+                    if p is not None and nt > p:
+                        nc += 1
+                nf = nt + hu + suffix[nk]
+                old = best.get(nkey)
+                if old is not None and old <= (nf, nc):
+                    continue
+                best[nkey] = (nf, nc)
+                parent[nsid] = sid
+                heapq.heappush(heap, (nf, nc, -nt, nsid))
+        return None
+    finally:
+        if stats is not None:
+            stats["low_level_expanded"] = stats.get("low_level_expanded", 0) + expanded
+
+
+def build_mdd(
+    nbrs: Sequence[Sequence[int]], task: Task, table: SpaceTimeTable, cost: int
+) -> tuple[frozenset[int], ...]:
+    """Cells of every cost-``cost`` path of ``task`` under ``table``, one set per time step.
+
+    ``cost`` must be the optimal cost under ``table``. A level with a single cell means
+    every optimal path is there at that time (a cardinal conflict candidate).
+    """
+    n = table.n
+    goals = task.goals
+    kk = len(goals)
+    final = goals[-1]
+    vertex, edge, blocked = table.vertex, table.edge, table.blocked_from
+    levels: list[dict[tuple[int, int], list[tuple[int, int]]]] = []
+    frontier = {(task.start, task.first_k)}
+    for t in range(cost):
+        nt = t + 1
+        base = nt * n
+        left = cost - nt
+        succ: dict[tuple[int, int], list[tuple[int, int]]] = {}
+        nxt: set[tuple[int, int]] = set()
+        for v, k in frontier:
+            outs = []
+            for u in (*nbrs[v], v):
+                vk = base + u
+                if vk in vertex or (u != v and ((base + v) * n + u) in edge):
+                    continue
+                bf = blocked.get(u)
+                if bf is not None and nt >= bf:
+                    continue
+                nk = k + 1 if k < kk and u == goals[k] else k
+                hu = task.h(u, nk)
+                if hu < 0 or hu > left or (left == 0 and (nk != kk or u != final)):
+                    continue
+                outs.append((u, nk))
+            succ[(v, k)] = outs
+            nxt.update(outs)
+        levels.append(succ)
+        frontier = nxt
+    alive = {(final, kk)} if (final, kk) in frontier else set()
+    cells = [frozenset(v for v, _ in alive)]
+    for succ in reversed(levels):
+        alive = {state for state, outs in succ.items() if any(o in alive for o in outs)}
+        cells.append(frozenset(v for v, _ in alive))
+    return tuple(reversed(cells))

@@ -1,0 +1,77 @@
+"""One entry point for every grid solver, by name (what the CLI and the benchmark use).
+
+========== ================================================ =================================
+name       method                                           guarantee
+========== ================================================ =================================
+astar      A* (Hart et al. 1968), one agent, 4/8-connected  optimal
+cbs        CBS with ICBS/CG improvements (Sharon 2015)      optimal sum of costs, or timeout
+pp         prioritized planning with SIPP, restarts         valid plan, lower bound reported
+lacam      LaCAM (Okumura 2023)                             complete; valid plan, lower bound
+pibt       PIBT (Okumura et al. 2022)                       valid plan if it finishes
+========== ================================================ =================================
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from planners.errors import InstanceError
+from planners.grid.astar import astar
+from planners.grid.cbs import CBSConfig, solve_cbs
+from planners.grid.fleet import solve_lacam, solve_pibt
+from planners.grid.graph import GridMap
+from planners.grid.instance import Instance
+from planners.grid.prioritized import solve_prioritized
+from planners.result import PlanResult
+
+SOLVERS = ("astar", "cbs", "pp", "lacam", "pibt")
+"""Names accepted by :func:`solve`."""
+
+
+def solve(
+    grid: GridMap,
+    starts: np.ndarray | Sequence[Sequence[int]],
+    goals: np.ndarray | Sequence[Sequence[int]],
+    *,
+    solver: str = "cbs",
+    time_limit: float = 60.0,
+    connectivity: int = 4,
+    rng: np.random.Generator | None = None,
+    cbs_config: CBSConfig | None = None,
+) -> PlanResult:
+    """Solve a MAPF instance with ``(n, 2)`` start and goal cells ``(col, row)``.
+
+    Args:
+        grid: the lattice.
+        starts: start cells.
+        goals: goal cells.
+        solver: one of :data:`SOLVERS`.
+        time_limit: wall-clock budget in seconds.
+        connectivity: 4, or 8 for single-agent ``astar``.
+        rng: randomness of ``pp``, ``lacam`` and ``pibt``.
+        cbs_config: CBS improvements to use (all by default).
+
+    Raises:
+        InstanceError: unknown solver, bad cells, or A* / 8-connectivity with several agents.
+    """
+    if solver not in SOLVERS:
+        raise InstanceError(f"unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
+    if time_limit <= 0:
+        raise InstanceError(f"time_limit must be positive, got {time_limit}")
+    start_arr = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
+    goal_arr = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
+    if solver == "astar" or connectivity != 4:
+        if solver not in ("astar", "cbs") or len(start_arr) != 1 or len(goal_arr) != 1:
+            raise InstanceError("astar and 8-connectivity solve exactly one agent")
+        return astar(grid, start_arr[0], goal_arr[0], connectivity=connectivity,
+                     time_limit=time_limit)
+    instance = Instance(grid, start_arr, [goal_arr[i : i + 1] for i in range(len(goal_arr))])
+    if solver == "cbs":
+        return solve_cbs(instance, time_limit=time_limit, config=cbs_config)
+    if solver == "pp":
+        return solve_prioritized(instance, time_limit=time_limit, rng=rng, solver="pp")
+    if solver == "lacam":
+        return solve_lacam(instance, time_limit=time_limit, rng=rng)
+    return solve_pibt(instance, time_limit=time_limit, rng=rng)

@@ -1,0 +1,101 @@
+"""One expert episode: reset with a seed, plan the cargo tours, replay and verify in the env."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from planners.actions import paths_to_actions
+from planners.grid.tours import plan_cargo_tours
+from warehouse.env import WarehouseEnv
+
+if TYPE_CHECKING:
+    from sdrl.experts import ExpertSpec
+
+
+@dataclass(frozen=True)
+class Attempt:
+    """A finished attempt: metadata, and the recorded arrays when it was kept.
+
+    ``meta`` has ``kept``, ``reason`` (why not kept, else ``"ok"``), ``seed``, ``planner``,
+    ``status``, ``cost``, ``lower_bound``, ``planning_time_s`` and ``steps``. ``arrays`` has
+    ``observations (T + 1, n, d)``, ``actions (T, n)``, ``rewards (T,)``,
+    ``terminations (T,)``, ``truncations (T,)`` and ``vehicle_rewards (T, n)``.
+    """
+
+    index: int
+    meta: dict[str, Any]
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
+
+
+def _env(spec: ExpertSpec, state: dict[str, Any]) -> WarehouseEnv:
+    key = (spec.scenario, spec.layout)
+    if state.get("key") != key:
+        state["env"] = WarehouseEnv(scenario=spec.scenario, layout=spec.layout)
+        state["key"] = key
+    return state["env"]
+
+
+def plan_and_replay(
+    spec: ExpertSpec, index: int, seed: int, state: dict[str, Any], record: bool = True
+) -> Attempt:
+    """Plan the episode reset with ``seed`` and keep it if its replay is a clean success.
+
+    Args:
+        spec: the generation settings (scenario/layout, planner, time limit).
+        index: the attempt's index, stored with it.
+        seed: the env reset seed.
+        state: a per-process cache (holds the env between attempts).
+        record: store observations and the other arrays (False: only verify).
+    """
+    env = _env(spec, state)
+    obs, _ = env.reset(seed=seed)
+    meta: dict[str, Any] = {"kept": False, "seed": seed, "planner": spec.planner, "steps": 0}
+    began = time.perf_counter()
+    result = plan_cargo_tours(env.current_layout(), time_limit=spec.time_limit, solver=spec.planner)
+    meta.update(
+        status=result.status.value,
+        solver=result.solver,
+        cost=result.sum_of_costs,
+        lower_bound=result.lower_bound,
+        planning_time_s=time.perf_counter() - began,
+    )
+    if not result.status.solved:
+        return Attempt(index, {**meta, "reason": f"planner {result.status.value}"})
+    actions = paths_to_actions(result.paths)
+    observations, rewards, vehicle_rewards, terminations, truncations = [obs], [], [], [], []
+    info: dict[str, Any] = {}
+    for joint in actions:
+        obs, reward, terminated, truncated, info = env.step(joint)
+        if record:
+            observations.append(obs)
+            rewards.append(reward)
+            vehicle_rewards.append(info["vehicle_rewards"])
+            terminations.append(terminated)
+            truncations.append(truncated)
+        if terminated or truncated:
+            break
+    episode = info.get("episode")
+    if episode is None:
+        return Attempt(index, {**meta, "reason": "replay: plan ended before the episode"})
+    meta["steps"] = int(episode["steps"])
+    if episode["collisions"] > 0:
+        return Attempt(index, {**meta, "reason": "replay: collision"})
+    if episode["completion_rate"] < 1.0:
+        return Attempt(index, {**meta, "reason": "replay: cargo left"})
+    meta.update(kept=True, reason="ok", episode_return=float(episode["return"]))
+    if not record:
+        return Attempt(index, meta)
+    n = env.n_vehicles
+    arrays = {
+        "observations": np.asarray(observations, dtype=np.float32),
+        "actions": np.asarray(actions[: len(rewards)], dtype=np.int64).reshape(-1, n),
+        "rewards": np.asarray(rewards, dtype=np.float64),
+        "vehicle_rewards": np.asarray(vehicle_rewards, dtype=np.float64).reshape(-1, n),
+        "terminations": np.asarray(terminations, dtype=bool),
+        "truncations": np.asarray(truncations, dtype=bool),
+    }
+    return Attempt(index, meta, arrays)

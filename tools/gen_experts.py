@@ -1,0 +1,78 @@
+"""Generate replay-verified expert datasets with the planners (Minari format).
+
+Example: ``python tools/gen_experts.py --scenario dynamic --episodes 200 --out DATA_DIR``
+writes ``DATA_DIR/warehouse/dynamic-cbs-v0``; open it with
+``MINARI_DATASETS_PATH=DATA_DIR`` and ``minari.load_dataset("warehouse/dynamic-cbs-v0")``.
+An interrupted run resumes when the same command is run again.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+from sdrl.errors import SdrlError
+from sdrl.experts import PLANNERS, ExpertSpec, generate
+from warehouse import SCENARIOS, WarehouseError
+from warehouse.layout import load_layout
+
+
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line (and exit 2)."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = _Parser(prog="gen_experts.py", description=__doc__.splitlines()[0])
+    where = parser.add_mutually_exclusive_group()
+    where.add_argument("--scenario", choices=SCENARIOS, help="built-in scenario (default dynamic)")
+    where.add_argument("--layout", type=Path, help="a layout file (.yaml, .json, .map)")
+    parser.add_argument("--episodes", type=int, default=200, help="verified episodes to keep")
+    parser.add_argument("--out", type=Path, required=True, help="DATA_DIR for the dataset")
+    parser.add_argument("--planner", choices=PLANNERS, default="cbs", help="tour planner")
+    parser.add_argument("--motion", default="lattice", help="motion model (lattice)")
+    parser.add_argument("--seed", type=int, default=0, help="base seed of the episode resets")
+    parser.add_argument("--workers", type=int, default=1, help="planning processes")
+    parser.add_argument("--time-limit", type=float, default=10.0, help="planning s per episode")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar")
+    return parser.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    try:
+        if args.layout is not None:
+            load_layout(args.layout)
+        spec = ExpertSpec(
+            scenario=None if args.layout else (args.scenario or "dynamic"),
+            layout=str(args.layout) if args.layout else None,
+            planner=args.planner,
+            motion=args.motion,
+            episodes=args.episodes,
+            seed=args.seed,
+            time_limit=args.time_limit,
+        )
+        if args.workers < 1:
+            raise SdrlError(f"--workers must be >= 1, got {args.workers}")
+        summary = generate(
+            spec, args.out, workers=args.workers, overwrite=args.overwrite,
+            show_progress=not args.quiet,
+        )
+    except (SdrlError, WarehouseError) as exc:
+        print(f"gen_experts.py: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("gen_experts.py: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    print(json.dumps(asdict(summary), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
