@@ -31,14 +31,18 @@ class _Parser(argparse.ArgumentParser):
 
 def build_parser() -> argparse.ArgumentParser:
     """The ``planners`` argument parser."""
-    parser = _Parser(prog="python -m planners", description=__doc__.splitlines()[0])
+    parser = _Parser(prog="python -m planners",
+                     description="Solve MovingAI MAPF scenarios with the grid planners.")
     sub = parser.add_subparsers(dest="command", required=True)
     solve_cmd = sub.add_parser("solve", help="solve the first K agents of a MovingAI scenario")
     solve_cmd.add_argument("--map", required=True, help="MovingAI .map file")
     solve_cmd.add_argument("--scen", required=True, help="MovingAI .scen file")
     solve_cmd.add_argument("--agents", type=int, required=True, help="number of agents K")
     solve_cmd.add_argument("--solver", default="cbs", choices=sorted(SOLVERS),
-                           help="cbs (optimal), pp, lacam, pibt (large fleets), astar (K = 1)")
+                           help="cbs (optimal), ecbs (bounded), pp, lacam, pibt (large fleets), "
+                           "astar (K = 1)")
+    solve_cmd.add_argument("--weight", type=float, default=1.5,
+                           help="ECBS suboptimality bound w >= 1")
     solve_cmd.add_argument("--time-limit", type=float, default=60.0, help="seconds")
     solve_cmd.add_argument("--connectivity", type=int, choices=(4, 8), default=4,
                            help="8 = single-agent octile A* (needs --agents 1)")
@@ -62,7 +66,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         solver = "astar" if args.connectivity == 8 else args.solver
         result = solve(problem.grid, problem.starts, problem.goals, solver=solver,
                        time_limit=args.time_limit, connectivity=args.connectivity,
-                       rng=np.random.default_rng(args.seed))
+                       rng=np.random.default_rng(args.seed), weight=args.weight)
     except (PlannerError, WarehouseError) as exc:
         parser.exit(2, f"{parser.prog}: error: {exc}\n")
     out = result.to_dict()

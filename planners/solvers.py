@@ -5,6 +5,7 @@ name       method                                           guarantee
 ========== ================================================ =================================
 astar      A* (Hart et al. 1968), one agent, 4/8-connected  optimal
 cbs        CBS with ICBS/CG improvements (Sharon 2015)      optimal sum of costs, or timeout
+ecbs       ECBS, focal search at both levels (Barer 2014)   cost <= w * optimum, bound given
 pp         prioritized planning with SIPP, restarts         valid plan, lower bound reported
 lacam      LaCAM (Okumura 2023)                             complete; valid plan, lower bound
 pibt       PIBT (Okumura et al. 2022)                       valid plan if it finishes
@@ -20,13 +21,14 @@ import numpy as np
 from planners.errors import InstanceError
 from planners.grid.astar import astar
 from planners.grid.cbs import CBSConfig, solve_cbs
+from planners.grid.ecbs import solve_ecbs
 from planners.grid.fleet import solve_lacam, solve_pibt
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance
 from planners.grid.prioritized import solve_prioritized
 from planners.result import PlanResult
 
-SOLVERS = ("astar", "cbs", "pp", "lacam", "pibt")
+SOLVERS = ("astar", "cbs", "ecbs", "pp", "lacam", "pibt")
 """Names accepted by :func:`solve`."""
 
 
@@ -40,6 +42,7 @@ def solve(
     connectivity: int = 4,
     rng: np.random.Generator | None = None,
     cbs_config: CBSConfig | None = None,
+    weight: float = 1.5,
 ) -> PlanResult:
     """Solve a MAPF instance with ``(n, 2)`` start and goal cells ``(col, row)``.
 
@@ -52,6 +55,7 @@ def solve(
         connectivity: 4, or 8 for single-agent ``astar``.
         rng: randomness of ``pp``, ``lacam`` and ``pibt``.
         cbs_config: CBS improvements to use (all by default).
+        weight: the ECBS suboptimality bound ``w``.
 
     Raises:
         InstanceError: unknown solver, bad cells, or A* / 8-connectivity with several agents.
@@ -70,6 +74,8 @@ def solve(
     instance = Instance(grid, start_arr, [goal_arr[i : i + 1] for i in range(len(goal_arr))])
     if solver == "cbs":
         return solve_cbs(instance, time_limit=time_limit, config=cbs_config)
+    if solver == "ecbs":
+        return solve_ecbs(instance, time_limit=time_limit, weight=weight)
     if solver == "pp":
         return solve_prioritized(instance, time_limit=time_limit, rng=rng, solver="pp")
     if solver == "lacam":

@@ -6,6 +6,7 @@ from planners.grid.assign import TourAssignment, assign_tours
 from planners.grid.astar import astar
 from planners.grid.cbs import CBSConfig, cbs, solve_cbs
 from planners.grid.conflicts import Conflict, first_conflict
+from planners.grid.ecbs import ecbs, solve_ecbs
 from planners.grid.fleet import lacam, pibt, solve_lacam, solve_pibt
 from planners.grid.graph import GridMap, free_space_graph
 from planners.grid.instance import Instance
@@ -22,6 +23,7 @@ __all__ = [
     "assign_tours",
     "astar",
     "cbs",
+    "ecbs",
     "first_conflict",
     "free_space_graph",
     "lacam",
@@ -29,6 +31,7 @@ __all__ = [
     "plan_cargo_tours",
     "prioritized",
     "solve_cbs",
+    "solve_ecbs",
     "solve_lacam",
     "solve_pibt",
     "solve_prioritized",

@@ -8,9 +8,11 @@ may stop anywhere (an open path). The objective is lexicographic: the longest to
   subset, its shortest open path; a second DP over submasks splits the cargo among the
   vehicles. Used when ``k <= exact_cargo`` (and up to 13 for a single vehicle).
 * **Heuristic** otherwise: farthest-first cheapest insertion, then relocate and swap moves
-  between tours, and each tour reordered exactly (Held-Karp) when it is short enough or with
-  ``networkx.algorithms.approximation`` (greedy cycle then threshold accepting, on the tour
-  closed through a zero-cost dummy node) when it is long. The reported lower bound is the
+  between tours (ranked leximax: longest tour first, then the next), each tour reordered
+  exactly (Held-Karp) when it is short enough or with ``networkx.algorithms.approximation``
+  (greedy cycle then threshold accepting, on the tour closed through a zero-cost dummy node)
+  when it is long; then iterated local search (a few cargoes moved at random, descend
+  again, keep the best). The reported lower bound is the
   larger of the farthest cargo's nearest-vehicle distance and the minimum spanning forest
   of the cargo rooted at the vehicles divided by the number of vehicles.
 """
@@ -170,6 +172,15 @@ def _score(lengths: list[int]) -> tuple[int, int]:
     return max(lengths), sum(lengths)
 
 
+def _rank(lengths: list[int]) -> tuple[int, ...]:
+    """Local-search order: lengths longest first (leximax), then the total.
+
+    Finer than (makespan, total): a move that shortens the second-longest tour counts, so
+    the search does not stall on plateaus of the makespan.
+    """
+    return (*sorted(lengths, reverse=True), sum(lengths))
+
+
 def _insertion(dvc: np.ndarray, dcc: np.ndarray) -> list[list[int]]:
     """Farthest-first cheapest insertion for the (makespan, total) objective."""
     m, k = dvc.shape
@@ -192,24 +203,41 @@ def _insertion(dvc: np.ndarray, dcc: np.ndarray) -> list[list[int]]:
 
 
 def _improve(dvc: np.ndarray, dcc: np.ndarray, tours: list[list[int]], deadline: float) -> bool:
-    """One pass of relocate and swap moves; True if it improved the score."""
+    """One improving relocate or swap move (first found); True if there was one.
+
+    Relocations are scored with O(1) length deltas, so a pass costs O(k^2 m).
+    """
     m = len(tours)
+    dv, dc = dvc.tolist(), dcc.tolist()
     lengths = [_tour_length(dvc[v], dcc, tours[v]) for v in range(m)]
-    current = _score(lengths)
+    current = _rank(lengths)
+
+    def leg(v: int, x: int, y: int) -> int:
+        return dv[v][y] if x < 0 else dc[x][y]
+
     for v in range(m):
-        for i, c in enumerate(tours[v]):
-            rest = tours[v][:i] + tours[v][i + 1 :]
+        tv = tours[v]
+        for i, c in enumerate(tv):
+            prev = tv[i - 1] if i else -1
+            nxt = tv[i + 1] if i + 1 < len(tv) else -1
+            removed = lengths[v] - leg(v, prev, c)
+            if nxt >= 0:
+                removed += leg(v, prev, nxt) - dc[c][nxt]
+            rest = tv[:i] + tv[i + 1 :]
             for w in range(m):
                 base = rest if w == v else tours[w]
+                base_len = removed if w == v else lengths[w]
+                others = [lengths[u] for u in range(m) if u not in (v, w)]
+                if w != v:
+                    others.append(removed)
                 for pos in range(len(base) + 1):
-                    trial = lengths.copy()
-                    trial[v] = _tour_length(dvc[v], dcc, rest)
-                    moved = [*base[:pos], c, *base[pos:]]
-                    trial[w] = _tour_length(dvc[w], dcc, moved)
-                    if _score(trial) < current:
+                    p = base[pos - 1] if pos else -1
+                    q = base[pos] if pos < len(base) else -1
+                    grown = base_len + leg(w, p, c) + (dc[c][q] - leg(w, p, q) if q >= 0 else 0)
+                    if _rank([*others, grown]) < current:
                         if w != v:
                             tours[v] = rest
-                        tours[w] = moved
+                        tours[w] = [*base[:pos], c, *base[pos:]]
                         return True
         if time.perf_counter() > deadline:
             return False
@@ -221,10 +249,39 @@ def _improve(dvc: np.ndarray, dcc: np.ndarray, tours: list[list[int]], deadline:
                     a[i], b[j] = b[j], a[i]
                     trial = lengths.copy()
                     trial[v], trial[w] = _tour_length(dvc[v], dcc, a), _tour_length(dvc[w], dcc, b)
-                    if _score(trial) < current:
+                    if _rank(trial) < current:
                         tours[v], tours[w] = a, b
                         return True
     return False
+
+
+def _descend(dvc: np.ndarray, dcc: np.ndarray, tours: list[list[int]], deadline: float,
+             rng: np.random.Generator) -> list[list[int]]:
+    """Local search to a local optimum: moves between tours, then each tour reordered."""
+    best: tuple[int, ...] | None = None
+    while time.perf_counter() < deadline:
+        while _improve(dvc, dcc, tours, deadline):
+            pass
+        seed = int(rng.integers(1 << 31))
+        tours = [_reorder(dvc[v], dcc, t, seed) for v, t in enumerate(tours)]
+        score = _rank([_tour_length(dvc[v], dcc, t) for v, t in enumerate(tours)])
+        if best is not None and score >= best:
+            break
+        best = score
+    return tours
+
+
+def _perturb(tours: list[list[int]], rng: np.random.Generator) -> list[list[int]]:
+    """A copy with a few random cargoes moved to random positions of random tours."""
+    out = [list(t) for t in tours]
+    cargo = [c for t in out for c in t]
+    for c in rng.choice(cargo, size=min(len(cargo), max(2, len(cargo) // 5)), replace=False):
+        for t in out:
+            if c in t:
+                t.remove(int(c))
+        dest = out[int(rng.integers(len(out)))]
+        dest.insert(int(rng.integers(len(dest) + 1)), int(c))
+    return out
 
 
 def assign_tours(
@@ -233,6 +290,7 @@ def assign_tours(
     *,
     exact_cargo: int = 10,
     time_limit: float = 5.0,
+    restarts: int = 16,
     rng: np.random.Generator | None = None,
 ) -> TourAssignment:
     """Assign and order cargo visits.
@@ -244,7 +302,10 @@ def assign_tours(
         exact_cargo: solve exactly when there are at most this many cargoes (a single
             vehicle is solved exactly up to 13).
         time_limit: budget of the heuristic's local search, seconds.
-        rng: seeds networkx's threshold accepting for long tours.
+        restarts: perturb-and-descend rounds of the heuristic (iterated local search: a few
+            random cargo moved to random tours, then the local search again; the best
+            assignment is kept).
+        rng: the perturbations, and the seeds of networkx's threshold accepting.
 
     Raises:
         InstanceError: if the shapes disagree or some cargo is unreachable from every vehicle.
@@ -263,17 +324,15 @@ def assign_tours(
         tours = _exact(dvc, dcc) if k else [[] for _ in range(m)]
     else:
         deadline = time.perf_counter() + time_limit
-        tours = _insertion(dvc, dcc)
-        best: tuple[int, int] | None = None
-        while time.perf_counter() < deadline:
-            while _improve(dvc, dcc, tours, deadline):
-                pass
-            seed = int(rng.integers(1 << 31))
-            tours = [_reorder(dvc[v], dcc, t, seed) for v, t in enumerate(tours)]
-            score = _score([_tour_length(dvc[v], dcc, t) for v, t in enumerate(tours)])
-            if best is not None and score >= best:
+        tours = _descend(dvc, dcc, _insertion(dvc, dcc), deadline, rng)
+        best = _score([_tour_length(dvc[v], dcc, t) for v, t in enumerate(tours)])
+        for _ in range(restarts):
+            if time.perf_counter() > deadline:
                 break
-            best = score
+            trial = _descend(dvc, dcc, _perturb(tours, rng), deadline, rng)
+            score = _score([_tour_length(dvc[v], dcc, t) for v, t in enumerate(trial)])
+            if score < best:
+                tours, best = trial, score
     lengths = tuple(_tour_length(dvc[v], dcc, t) for v, t in enumerate(tours))
     mk_lb, total_lb = _lower_bounds(dvc, dcc) if k else (0, 0)
     makespan, total = _score(list(lengths))

@@ -19,9 +19,14 @@ Improvements, each switchable in :class:`CBSConfig` so the benchmark can measure
 * **CG heuristic** (Felner et al. 2018): the minimum vertex cover of the graph of agents
   with cardinal conflicts is an admissible high-level heuristic; it is evaluated lazily
   when a node is popped and inherited by children (pathmax).
+* **Target reasoning** (Li et al. 2021, target symmetry): a vertex conflict on the goal of
+  an agent already parked there splits on that agent's final arrival (after ``t``, or by
+  ``t`` with the cell closed to the other agent from ``t`` on) instead of on one time step,
+  which otherwise repeats at every later step the other agent tries.
 * **Consistent tie-breaking**: the low level prefers, among optimal paths, the one with the
-  fewest conflicts with the other agents' paths (a conflict-avoidance table); the high
-  level breaks ``f`` ties on fewer conflicts, then depth-first, deterministically.
+  fewest vertex and swap conflicts with the other agents' paths (a conflict-avoidance
+  table); the high level breaks ``f`` ties on fewer conflicts, then depth-first,
+  deterministically.
 """
 
 from __future__ import annotations
@@ -46,7 +51,10 @@ from planners.grid.spacetime import (
 from planners.result import PlanResult, PlanStatus
 
 Constraint = tuple[int, int, int, int, int]
-"""``(agent, kind, t, a, b)``: vertex ``a`` at ``t``, or the move ``a -> b`` arriving at ``t``."""
+"""``(agent, kind, t, a, b)``: kind ``VERTEX`` forbids ``a`` at ``t``; ``EDGE`` the move
+``a -> b`` arriving at ``t``; ``BLOCK`` forbids ``a`` from ``t`` on; ``FINISH`` makes the
+agent's final arrival no later than ``t``, ``LATE`` later than ``t``."""
+BLOCK, FINISH, LATE = 2, 3, 4
 
 _NON, _CARDINAL = 0, 2
 """Conflict classes: how many of the two agents' MDDs are one cell wide there (1: semi)."""
@@ -65,17 +73,21 @@ class CBSConfig:
     """Use the CG heuristic (minimum vertex cover of the cardinal conflict graph)."""
     conflict_avoidance: bool = True
     """Low-level tie-breaking on fewest conflicts with the other agents' paths."""
+    target_reasoning: bool = True
+    """Split a conflict on a parked agent's goal by its arrival time (Li et al. 2021)."""
 
 
-class _Node:
-    __slots__ = ("parent", "constraint", "paths", "sets", "cost", "f", "conflicts", "mdds",
+class CTNode:
+    """A constraint-tree node: its branch's newest constraints, paths and conflicts."""
+
+    __slots__ = ("parent", "constraints", "paths", "sets", "cost", "f", "conflicts", "mdds",
                  "classes", "h")
 
-    def __init__(self, parent: _Node | None, constraint: Constraint | None,
+    def __init__(self, parent: CTNode | None, constraints: tuple[Constraint, ...],
                  paths: list[list[int]], sets: list[frozenset[int]],
                  conflicts: list[IdConflict], mdds: list[tuple[frozenset[int], ...] | None]):
         self.parent = parent
-        self.constraint = constraint
+        self.constraints = constraints
         self.paths = paths
         self.sets = sets
         self.cost = sum(len(p) - 1 for p in paths)
@@ -86,20 +98,58 @@ class _Node:
         self.h = 0
 
 
-def _table_of(node: _Node | None, agent: int, n: int) -> SpaceTimeTable:
+def constraint_table(node: CTNode | None, agent: int, n: int) -> SpaceTimeTable:
+    """The constraints on ``agent`` along the branch from the root to ``node``."""
     table = SpaceTimeTable(n)
     while node is not None:
-        c = node.constraint
-        if c is not None and c[0] == agent:
-            if c[1] == VERTEX:
-                table.forbid_vertex(c[3], c[2])
-            else:
-                table.forbid_move(c[3], c[4], c[2])
+        for c in node.constraints:
+            if c[0] == agent:
+                apply_constraint(table, c)
         node = node.parent
     return table
 
 
-def _conflicts_with(agent: int, paths: list[list[int]], sets: list[frozenset[int]]) -> list:
+def apply_constraint(table: SpaceTimeTable, c: Constraint) -> None:
+    """Add one constraint (of any kind) to an agent's table."""
+    _, kind, t, a, b = c
+    if kind == VERTEX:
+        table.forbid_vertex(a, t)
+    elif kind == EDGE:
+        table.forbid_move(a, b, t)
+    elif kind == BLOCK:
+        table.block_from(a, t)
+    elif kind == FINISH:
+        table.finish_by = min(table.finish_by, t)
+    else:
+        table.finish_later_than(t)
+
+
+def split(conflict: IdConflict, side: int, paths: list[list[int]], finals: list[int],
+          target_reasoning: bool) -> tuple[int, tuple[Constraint, ...]]:
+    """The agent to replan and the constraints of child ``side`` (0 or 1) of a conflict.
+
+    A vertex conflict on the goal of an agent already parked there (a target conflict) is
+    split on that agent's final arrival: after ``t`` (left; it may still pass its goal
+    earlier), or by ``t`` and then the other agent never stands on the cell from ``t`` on
+    (right). Otherwise, the standard split.
+    """
+    t, kind, i, j, a, b = conflict
+    if kind == VERTEX:
+        if target_reasoning:
+            for parked, other in ((i, j), (j, i)):
+                if finals[parked] == a and t >= len(paths[parked]) - 1:
+                    if side == 0:
+                        return parked, ((parked, LATE, t, a, a),)
+                    return other, ((other, BLOCK, t, a, a), (parked, FINISH, t, a, a))
+        agent = (i, j)[side]
+        return agent, ((agent, VERTEX, t, a, a),)
+    if side == 0:
+        return i, ((i, EDGE, t, a, b),)
+    return j, ((j, EDGE, t, b, a),)
+
+
+def conflicts_with(agent: int, paths: list[list[int]], sets: list[frozenset[int]]) -> list:
+    """All conflicts between ``agent``'s path and the others' (lower agent index first)."""
     out: list[IdConflict] = []
     pa, sa = paths[agent], sets[agent]
     for other, (po, so) in enumerate(zip(paths, sets, strict=True)):
@@ -158,7 +208,7 @@ class _Search:
         task = self.inst.tasks[agent]
         return space_time_astar(self.nbrs, task, table, cat, self.deadline, self.stats)
 
-    def root(self) -> _Node | None:
+    def root(self) -> CTNode | None:
         paths: list[list[int]] = [[] for _ in range(self.inst.n)]
         for agent in range(self.inst.n):
             path = self.plan(paths, agent, SpaceTimeTable(self.n))
@@ -168,25 +218,25 @@ class _Search:
         sets = [frozenset(p) for p in paths]
         conflicts: list[IdConflict] = []
         for agent in range(self.inst.n):
-            conflicts += [c for c in _conflicts_with(agent, paths, sets) if c[2] == agent]
-        return _Node(None, None, paths, sets, conflicts, [None] * self.inst.n)
+            conflicts += [c for c in conflicts_with(agent, paths, sets) if c[2] == agent]
+        return CTNode(None, (), paths, sets, conflicts, [None] * self.inst.n)
 
-    def mdd(self, node: _Node, agent: int) -> tuple[frozenset[int], ...]:
+    def mdd(self, node: CTNode, agent: int) -> tuple[frozenset[int], ...]:
         mdd = node.mdds[agent]
         if mdd is None:
-            table = _table_of(node, agent, self.n)
+            table = constraint_table(node, agent, self.n)
             mdd = build_mdd(self.nbrs, self.inst.tasks[agent], table, len(node.paths[agent]) - 1)
             node.mdds[agent] = mdd
             self.stats["mdds"] += 1
         return mdd
 
-    def cardinal_for(self, node: _Node, agent: int, t: int, a: int, b: int, kind: int) -> bool:
+    def cardinal_for(self, node: CTNode, agent: int, t: int, a: int, b: int, kind: int) -> bool:
         mdd = self.mdd(node, agent)
         if kind == VERTEX:
             return t >= len(mdd) or len(mdd[t]) == 1
         return t < len(mdd) and mdd[t - 1] == {a} and mdd[t] == {b}
 
-    def classify(self, node: _Node) -> None:
+    def classify(self, node: CTNode) -> None:
         classes = []
         for t, kind, i, j, a, b in node.conflicts:
             ci = self.cardinal_for(node, i, t, a, b, kind)
@@ -198,25 +248,20 @@ class _Search:
                      if k == _CARDINAL}
             node.h = min_vertex_cover(edges)
 
-    def choose(self, node: _Node) -> tuple[IdConflict, int]:
+    def choose(self, node: CTNode) -> tuple[IdConflict, int]:
         if node.classes is None or not self.cfg.prioritize:
             return min(node.conflicts), _NON
         k = min(range(len(node.conflicts)),
                 key=lambda x: (-node.classes[x], node.conflicts[x]))  # type: ignore[index]
         return node.conflicts[k], node.classes[k]
 
-    def child(self, node: _Node, conflict: IdConflict, side: int) -> _Node | None:
-        t, kind, i, j, a, b = conflict
-        agent = (i, j)[side]
-        if kind == VERTEX:
-            constraint: Constraint = (agent, VERTEX, t, a, a)
-        else:
-            constraint = (agent, EDGE, t, a, b) if side == 0 else (agent, EDGE, t, b, a)
-        table = _table_of(node, agent, self.n)
-        if kind == VERTEX:
-            table.forbid_vertex(a, t)
-        else:
-            table.forbid_move(constraint[3], constraint[4], t)
+    def child(self, node: CTNode, conflict: IdConflict, side: int) -> tuple[CTNode, int] | None:
+        agent, constraints = split(conflict, side, node.paths, self.inst.finals,
+                                   self.cfg.target_reasoning)
+        table = constraint_table(node, agent, self.n)
+        for c in constraints:
+            if c[0] == agent:
+                apply_constraint(table, c)
         path = self.plan(node.paths, agent, table)
         if path is None:
             return None
@@ -226,8 +271,9 @@ class _Search:
         kept = [c for c in node.conflicts if c[2] != agent and c[3] != agent]
         mdds = list(node.mdds)
         mdds[agent] = None
-        return _Node(node, constraint, paths, sets, kept + _conflicts_with(agent, paths, sets),
+        kid = CTNode(node, constraints, paths, sets, kept + conflicts_with(agent, paths, sets),
                      mdds)
+        return kid, agent
 
     def solve(self, began: float) -> PlanResult:
         inst, cfg = self.inst, self.cfg
@@ -240,7 +286,7 @@ class _Search:
                 return make_result(inst, "cbs", PlanStatus.INFEASIBLE, began,
                                    message="an agent has no path", stats=self.stats)
             seq = 0
-            heap: list[tuple[int, int, int, _Node]] = [(root.f, len(root.conflicts), 0, root)]
+            heap: list[tuple[int, int, int, CTNode]] = [(root.f, len(root.conflicts), 0, root)]
             while heap:
                 if time.perf_counter() > self.deadline:
                     raise SearchTimeout
@@ -262,14 +308,13 @@ class _Search:
                                 break
                     conflict, klass = self.choose(node)
                     expanded += 1
-                    kids = [self.child(node, conflict, side) for side in (0, 1)]
-                    if cfg.bypass and klass != _CARDINAL and self.bypass(node, kids, conflict):
+                    kids = [k for k in (self.child(node, conflict, s) for s in (0, 1)) if k]
+                    if cfg.bypass and klass != _CARDINAL and self.bypass(node, kids):
                         continue
-                    for kid in kids:
-                        if kid is not None:
-                            kid.f = max(kid.cost, node.f)
-                            seq += 1
-                            heapq.heappush(heap, (kid.f, len(kid.conflicts), -seq, kid))
+                    for kid, _ in kids:
+                        kid.f = max(kid.cost, node.f)
+                        seq += 1
+                        heapq.heappush(heap, (kid.f, len(kid.conflicts), -seq, kid))
                     break
             return make_result(inst, "cbs", PlanStatus.INFEASIBLE, began, nodes=expanded,
                                message="the constraint tree is exhausted", stats=self.stats)
@@ -277,12 +322,9 @@ class _Search:
             return make_result(inst, "cbs", PlanStatus.TIMEOUT, began, nodes=expanded,
                                lower_bound=lower, message="time limit reached", stats=self.stats)
 
-    def bypass(self, node: _Node, kids: list[_Node | None], conflict: IdConflict) -> bool:
-        for side, kid in enumerate(kids):
-            if kid is not None and kid.cost == node.cost and len(kid.conflicts) < len(
-                node.conflicts
-            ):
-                agent = conflict[2 + side]
+    def bypass(self, node: CTNode, kids: list[tuple[CTNode, int]]) -> bool:
+        for kid, agent in kids:
+            if kid.cost == node.cost and len(kid.conflicts) < len(node.conflicts):
                 node.paths[agent], node.sets[agent] = kid.paths[agent], kid.sets[agent]
                 node.conflicts = kid.conflicts
                 node.classes = None

@@ -42,6 +42,8 @@ class SpaceTimeTable:
         blocked_from: cell -> first time from which it is forbidden forever.
         last_vertex: cell -> latest ``t`` of a vertex entry on it (the goal-holding rule).
         horizon: latest time any entry mentions; after it nothing changes.
+        finish_by: the agent must make its final arrival no later than this.
+        finish_after: the agent must make its final arrival later than this.
     """
 
     n: int
@@ -50,6 +52,8 @@ class SpaceTimeTable:
     blocked_from: dict[int, int] = field(default_factory=dict)
     last_vertex: dict[int, int] = field(default_factory=dict)
     horizon: int = 0
+    finish_by: int = 1 << 60
+    finish_after: int = -1
 
     def forbid_vertex(self, v: int, t: int) -> None:
         """Forbid standing on ``v`` at time ``t``."""
@@ -63,6 +67,16 @@ class SpaceTimeTable:
         self.edge.add((t * self.n + u) * self.n + w)
         self.horizon = max(self.horizon, t)
 
+    def finish_later_than(self, t: int) -> None:
+        """Require the final arrival after ``t`` (the goal may still be crossed before)."""
+        self.finish_after = max(self.finish_after, t)
+        self.horizon = max(self.horizon, t)
+
+    def block_from(self, v: int, t: int) -> None:
+        """Forbid ``v`` at every time from ``t`` on."""
+        self.blocked_from[v] = min(t, self.blocked_from.get(v, t))
+        self.horizon = max(self.horizon, t)
+
     def reserve_path(self, path: Sequence[int], park: bool = True) -> None:
         """Reserve another agent's path: its cells, its reversed moves and (``park``) its goal."""
         for t, v in enumerate(path):
@@ -70,16 +84,13 @@ class SpaceTimeTable:
             if t and path[t - 1] != v:
                 self.forbid_move(v, path[t - 1], t)
         if park:
-            end = len(path) - 1
-            v = path[-1]
-            self.blocked_from[v] = min(end, self.blocked_from.get(v, end))
-            self.horizon = max(self.horizon, end)
+            self.block_from(path[-1], len(path) - 1)
 
     def goal_hold(self, v: int) -> int:
-        """Latest time ``v`` is forbidden (an agent may finish on ``v`` only after it)."""
+        """Latest time an agent may not finish on ``v`` (last vertex entry or ``finish_after``)."""
         if v in self.blocked_from:
             return 1 << 60
-        return self.last_vertex.get(v, -1)
+        return max(self.last_vertex.get(v, -1), self.finish_after)
 
 
 @dataclass(frozen=True)
@@ -125,20 +136,34 @@ def make_task(start: int, goals: Sequence[int], dist: Mapping[int, Sequence[int]
 
 @dataclass
 class ConflictTable:
-    """Where the other agents are: ``t * n + v`` -> count, and parked cell -> first time."""
+    """Where the other agents are, for tie-breaking on conflicts.
+
+    ``at``: ``t * n + v`` -> agents there; ``moves``: ``(t * n + u) * n + w`` -> agents moving
+    ``u -> w`` arriving at ``t`` (a move ``w -> u`` then swaps with them); ``parked``: cell ->
+    first time an agent stays there for good.
+    """
 
     n: int
     at: dict[int, int] = field(default_factory=dict)
+    moves: dict[int, int] = field(default_factory=dict)
     parked: dict[int, int] = field(default_factory=dict)
+    horizon: int = 0
 
     def add(self, path: Sequence[int]) -> None:
         """Count another agent's path (it parks on its last cell)."""
         n = self.n
+        at, moves = self.at, self.moves
+        prev = path[0]
         for t, v in enumerate(path):
             key = t * n + v
-            self.at[key] = self.at.get(key, 0) + 1
+            at[key] = at.get(key, 0) + 1
+            if v != prev:
+                move = (t * n + prev) * n + v
+                moves[move] = moves.get(move, 0) + 1
+            prev = v
         end, v = len(path) - 1, path[-1]
         self.parked[v] = min(end, self.parked.get(v, end))
+        self.horizon = max(self.horizon, end)
 
 
 def space_time_astar(
@@ -177,11 +202,13 @@ def space_time_astar(
     htab = [task.htabs[min(k, kk - 1)] for k in range(stride)]
     suffix = [*task.suffix, 0]
     cat_at = cat.at if cat is not None else {}
+    cat_moves = cat.moves if cat is not None else {}
     cat_park = cat.parked if cat is not None else {}
+    finish_by = table.finish_by
     k0 = task.first_k
     start = task.start
     h0 = htab[k0][start] + suffix[k0]
-    if h0 < 0:
+    if h0 < 0 or h0 > finish_by:
         return None
     sid0 = k0 * n + start
     parent = {sid0: -1}
@@ -226,13 +253,17 @@ def space_time_astar(
                 nkey = (static * stride + nk) * n + u if nt > static else nsid
                 if nkey in closed:
                     continue
+                nf = nt + hu + suffix[nk]
+                if nf > finish_by:
+                    continue
                 nc = conf
                 if cat_at:
                     nc += cat_at.get(vk, 0)
+                    if u != v:
+                        nc += cat_moves.get((vk * n) + v, 0)
                     p = cat_park.get(u)
                     if p is not None and nt > p:
                         nc += 1
-                nf = nt + hu + suffix[nk]
                 old = best.get(nkey)
                 if old is not None and old <= (nf, nc):
                     continue

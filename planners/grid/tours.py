@@ -29,6 +29,7 @@ from planners.grid.graph import GridMap
 from planners.grid.instance import Instance
 from planners.grid.prioritized import solve_prioritized
 from planners.result import PlanResult, PlanStatus
+from warehouse.layout import Layout
 
 TourSolver = Literal["auto", "cbs", "prioritized", "lacam"]
 TOUR_SOLVERS = ("auto", "cbs", "prioritized", "lacam")
@@ -48,7 +49,7 @@ class TourResult(PlanResult):
 
 
 def plan_cargo_tours(
-    layout: object,
+    layout: Layout,
     *,
     time_limit: float = 30.0,
     solver: TourSolver | str = "auto",
@@ -78,8 +79,6 @@ def plan_cargo_tours(
     Raises:
         InstanceError: bad solver name, no vehicles or cargo, or a cargo no vehicle reaches.
     """
-    from warehouse.layout import Layout
-
     began = time.perf_counter()
     if not isinstance(layout, Layout):
         raise InstanceError(f"plan_cargo_tours needs a warehouse Layout, got {type(layout)}")

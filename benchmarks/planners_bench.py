@@ -1,0 +1,276 @@
+"""Grid planner benchmark: CBS (with each improvement switched off) against pymapf's CBS, and
+the large-fleet solvers on warehouse-10-20-10-2-1.
+
+``python tools/bench.py planners`` or ``python benchmarks/planners_bench.py``; the defaults
+are the full protocol (every map of the MovingAI data, the first 5 random scenarios,
+K = 5..30, 60 s per instance; fleets of K = 50..200 in 10 s), which takes hours. A quick run:
+
+    python benchmarks/planners_bench.py --maps empty-8-8 random-32-32-10 --scens 1 2 \\
+        --agents 5 10 15 --time-limit 5 --fleet-agents 50 200 --fleet-scens 1
+
+Protocol (as in the MovingAI MAPF papers): agents are the first K lines of a scenario; K
+grows, and once a solver fails at some K on a scenario it is counted as failing every larger
+K there without being run. Runtimes include building each solver's instance; a failure
+counts as the time limit in medians and totals; every solver is warmed up once per map
+first. pymapf runs in the same process, on the same instances, in the same run, so the time
+ratio (over the instances both solve) compares like with like; when both solve an
+instance their costs must agree (both are optimal), and any mismatch is printed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from planners.grid.cbs import CBSConfig
+from planners.grid.graph import GridMap
+from planners.scen import load_grid, load_scen
+from planners.solvers import solve
+
+REPO = Path(__file__).resolve().parents[1]
+ALL_MAPS = ("empty-8-8", "empty-16-16", "random-32-32-10", "room-32-32-4", "maze-32-32-2",
+            "warehouse-10-20-10-2-1", "warehouse-10-20-10-2-2")
+FLEET_MAP = "warehouse-10-20-10-2-1"
+VARIANTS = {
+    "full": CBSConfig(),
+    "no-prioritize": CBSConfig(prioritize=False),
+    "no-bypass": CBSConfig(bypass=False),
+    "no-heuristic": CBSConfig(heuristic=False),
+    "no-cat": CBSConfig(conflict_avoidance=False),
+    "no-target": CBSConfig(target_reasoning=False),
+    "plain": CBSConfig(prioritize=False, bypass=False, heuristic=False, conflict_avoidance=False,
+                       target_reasoning=False),
+}
+PYMAPF = "pymapf"
+TARGET_RATIO = 0.5
+"""Our CBS time over pymapf's CBS time to reach."""
+FLEET_TARGET = (200, 10.0, 1.5)
+"""Agents, seconds and cost over the lower bound the large-fleet solver must meet."""
+
+
+@dataclass
+class Runs:
+    """Outcomes of one solver on one map and K: successes, times, costs by instance."""
+
+    solved: list[bool] = field(default_factory=list)
+    times: list[float] = field(default_factory=list)
+    costs: dict[str, float] = field(default_factory=dict)
+    ratios: list[float] = field(default_factory=list)
+
+
+def default_data() -> Path:
+    """The MovingAI folder: ``$MAPF_BENCHMARK_DIR`` or ``shared/data`` beside the repo."""
+    env = os.environ.get("MAPF_BENCHMARK_DIR")
+    return Path(env) if env else REPO.parent / "shared" / "data" / "mapf-benchmark"
+
+
+def _pymapf_runner(map_path: Path) -> Callable[[np.ndarray, np.ndarray, float], tuple]:
+    import pymapf
+    from pymapf.algorithms.cbs import ConflictBasedSearch
+
+    rows = map_path.read_text().splitlines()[4:]
+    grid = pymapf.GridMap([[ch not in ".GS" for ch in row] for row in rows])
+
+    def run(starts: np.ndarray, goals: np.ndarray, limit: float) -> tuple[bool, float | None]:
+        agents = [pymapf.Agent(str(i), (int(s[1]), int(s[0])), (int(g[1]), int(g[0])))
+                  for i, (s, g) in enumerate(zip(starts, goals, strict=True))]
+        solver = ConflictBasedSearch(max_expansions=10**12, time_limit=limit)
+        solution = solver.solve(pymapf.MAPFProblem(grid, agents))
+        return solution is not None, None if solution is None else float(solution.sum_of_costs)
+
+    return run
+
+
+def _attempt(name: str, grid: GridMap, pm: Callable | None, starts: np.ndarray,
+             goals: np.ndarray, limit: float) -> tuple[bool, float | None, float]:
+    """Run one solver on one instance: (solved, cost, wall seconds)."""
+    began = time.perf_counter()
+    if name == PYMAPF:
+        assert pm is not None
+        ok, cost = pm(starts, goals, limit)
+    else:
+        result = solve(grid, starts, goals, solver="cbs", time_limit=limit,
+                       cbs_config=VARIANTS[name])
+        ok, cost = result.status.solved, result.sum_of_costs
+    return ok, cost, time.perf_counter() - began
+
+
+def run_cbs(args: argparse.Namespace) -> tuple[dict, list[str]]:
+    """CBS variants and pymapf on every (map, scen, K); returns results and cost mismatches."""
+    solvers = [*args.variants, *([] if args.no_pymapf else [PYMAPF])]
+    table: dict[tuple[str, int, str], Runs] = {}
+    mismatches: list[str] = []
+    total = len(args.maps) * len(args.scens) * len(args.agents) * len(solvers)
+    bar = tqdm(total=total, desc="CBS", unit="run", file=sys.stderr)
+    for map_name in args.maps:
+        map_path = args.data / f"{map_name}.map"
+        grid = load_grid(map_path)
+        pm = None if args.no_pymapf else _pymapf_runner(map_path)
+        warm = load_scen(args.data / f"{map_name}-random-{args.scens[0]}.scen")[:2]
+        for name in solvers:  # untimed warm-up: first calls pay for imports and caches
+            _attempt(name, grid, pm, np.array([a.start for a in warm]),
+                     np.array([a.goal for a in warm]), args.time_limit)
+        for scen in args.scens:
+            agents = load_scen(args.data / f"{map_name}-random-{scen}.scen")
+            failed_at: dict[str, int] = {}
+            for k in args.agents:
+                starts = np.array([a.start for a in agents[:k]])
+                goals = np.array([a.goal for a in agents[:k]])
+                for name in solvers:
+                    runs = table.setdefault((map_name, k, name), Runs())
+                    bar.update(1)
+                    if name in failed_at or k > len(agents):
+                        runs.solved.append(False)
+                        runs.times.append(args.time_limit)
+                        continue
+                    ok, cost, took = _attempt(name, grid, pm, starts, goals, args.time_limit)
+                    runs.solved.append(ok)
+                    runs.times.append(took if ok else args.time_limit)
+                    if ok and cost is not None:
+                        runs.costs[f"{scen}"] = cost
+                    else:
+                        failed_at[name] = k
+                costs = {n: table[(map_name, k, n)].costs.get(f"{scen}") for n in solvers}
+                known = {c for c in costs.values() if c is not None}
+                if len(known) > 1:
+                    mismatches.append(f"{map_name} scen {scen} K={k}: {costs}")
+    bar.close()
+    return table, mismatches
+
+
+def print_cbs(args: argparse.Namespace, table: dict, mismatches: list[str]) -> bool:
+    """Print the CBS table; True if the time-ratio target holds."""
+    solvers = [*args.variants, *([] if args.no_pymapf else [PYMAPF])]
+    head = f"{'map':<24}{'K':>4}" + "".join(f"{n[:13]:>15}" for n in solvers)
+    print(f"\nCBS: success rate / median seconds ({len(args.scens)} scenarios, "
+          f"{args.time_limit:g} s limit; failures count as the limit)")
+    print(head)
+    ours_total = theirs_total = 0.0
+    pairs: list[tuple[float, float]] = []
+    for map_name in args.maps:
+        for k in args.agents:
+            cells = []
+            for name in solvers:
+                runs = table[(map_name, k, name)]
+                rate = sum(runs.solved) / len(runs.solved)
+                cells.append(f"{rate:4.0%} {statistics.median(runs.times):8.3f}")
+            print(f"{map_name:<24}{k:>4}" + "".join(f"{c:>15}" for c in cells))
+            if not args.no_pymapf and "full" in args.variants:
+                ours, theirs = table[(map_name, k, "full")], table[(map_name, k, PYMAPF)]
+                ours_total += sum(ours.times)
+                theirs_total += sum(theirs.times)
+                pairs += [(a, b) for a, b, x, y in zip(ours.times, theirs.times, ours.solved,
+                                                       theirs.solved, strict=True) if x and y]
+    for name in solvers:
+        runs_all = [table[(m, k, name)] for m in args.maps for k in args.agents]
+        solved = sum(sum(r.solved) for r in runs_all)
+        count = sum(len(r.solved) for r in runs_all)
+        spent = sum(sum(r.times) for r in runs_all)
+        print(f"  {name:<14} solved {solved}/{count}, total {spent:.1f} s")
+    ok = True
+    if not args.no_pymapf and "full" in args.variants and pairs:
+        ours_both, theirs_both = (sum(x) for x in zip(*pairs, strict=True))
+        ratio = ours_both / theirs_both
+        geo = float(np.exp(np.mean([np.log(a / b) for a, b in pairs])))
+        ok = ratio <= TARGET_RATIO
+        print(f"time ours/pymapf on the {len(pairs)} instances both solved: total {ratio:.3f} "
+              f"(target <= {TARGET_RATIO}: {'met' if ok else 'MISSED'}), geometric mean "
+              f"{geo:.3f}; over all instances, failures at the limit: "
+              f"{ours_total / theirs_total:.3f}")
+    print(f"cost mismatches between optimal solvers: {len(mismatches)}")
+    for line in mismatches:
+        print(f"  {line}")
+    return ok and not mismatches
+
+
+def run_fleet(args: argparse.Namespace) -> bool:
+    """Large-fleet solvers on warehouse-10-20-10-2-1; True if the 200-agent target holds."""
+    grid = load_grid(args.data / f"{FLEET_MAP}.map")
+    rows = []
+    total = len(args.fleet_solvers) * len(args.fleet_agents) * len(args.fleet_scens)
+    bar = tqdm(total=total, desc="fleet", unit="run", file=sys.stderr)
+    for name in args.fleet_solvers:
+        for k in args.fleet_agents:
+            runs = Runs()
+            for scen in args.fleet_scens:
+                agents = load_scen(args.data / f"{FLEET_MAP}-random-{scen}.scen")[:k]
+                starts = np.array([a.start for a in agents])
+                goals = np.array([a.goal for a in agents])
+                began = time.perf_counter()
+                result = solve(grid, starts, goals, solver=name, time_limit=args.fleet_time_limit,
+                               rng=np.random.default_rng(scen))
+                took = time.perf_counter() - began
+                runs.solved.append(result.status.solved)
+                runs.times.append(took)
+                if result.suboptimality is not None:
+                    runs.ratios.append(result.suboptimality)
+                bar.update(1)
+            rows.append((name, k, runs))
+    bar.close()
+    print(f"\nLarge fleet on {FLEET_MAP} ({len(args.fleet_scens)} scenarios, "
+          f"{args.fleet_time_limit:g} s limit)")
+    print(f"{'solver':<8}{'K':>5}{'success':>9}{'median s':>10}{'max s':>8}"
+          f"{'cost/LB med':>13}{'cost/LB max':>13}")
+    ok = True
+    for name, k, runs in rows:
+        rate = sum(runs.solved) / len(runs.solved)
+        med = statistics.median(runs.ratios) if runs.ratios else float("nan")
+        top = max(runs.ratios) if runs.ratios else float("nan")
+        print(f"{name:<8}{k:>5}{rate:>9.0%}{statistics.median(runs.times):>10.2f}"
+              f"{max(runs.times):>8.2f}{med:>13.3f}{top:>13.3f}")
+        if name == args.fleet_solvers[0] and k == FLEET_TARGET[0]:
+            ok = rate == 1.0 and max(runs.times) < FLEET_TARGET[1] and top <= FLEET_TARGET[2]
+            print(f"  target {k} vehicles < {FLEET_TARGET[1]:g} s within {FLEET_TARGET[2]}x LB: "
+                  f"{'met' if ok else 'MISSED'}")
+    return ok
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The benchmark's flags (defaults: the full protocol)."""
+    parser = argparse.ArgumentParser(prog="bench.py planners", description=__doc__.splitlines()[0])
+    parser.add_argument("--data", type=Path, default=default_data(), help="MovingAI folder")
+    parser.add_argument("--maps", nargs="+", default=list(ALL_MAPS))
+    parser.add_argument("--scens", type=int, nargs="+", default=[1, 2, 3, 4, 5],
+                        help="random scenario numbers")
+    parser.add_argument("--agents", type=int, nargs="+", default=[5, 10, 15, 20, 25, 30])
+    parser.add_argument("--time-limit", type=float, default=60.0, help="CBS seconds")
+    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS),
+                        help="CBS configurations (each improvement switched off)")
+    parser.add_argument("--no-pymapf", action="store_true", help="skip the pymapf baseline")
+    parser.add_argument("--fleet-solvers", nargs="+", default=["pp", "ecbs", "lacam"],
+                        choices=["pp", "ecbs", "lacam", "pibt"],
+                        help="the first one is checked against the 200-vehicle target")
+    parser.add_argument("--fleet-agents", type=int, nargs="+", default=[50, 100, 150, 200])
+    parser.add_argument("--fleet-scens", type=int, nargs="+", default=[1, 2, 3, 4, 5])
+    parser.add_argument("--fleet-time-limit", type=float, default=10.0)
+    parser.add_argument("--sections", nargs="+", default=["cbs", "fleet"],
+                        choices=["cbs", "fleet"])
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; 0 when every target was met, 1 otherwise, 2 on bad arguments."""
+    args = build_parser().parse_args(argv)
+    if not args.data.is_dir():
+        print(f"bench.py planners: error: no benchmark data at {args.data}", file=sys.stderr)
+        return 2
+    ok = True
+    if "cbs" in args.sections:
+        table, mismatches = run_cbs(args)
+        ok &= print_cbs(args, table, mismatches)
+    if "fleet" in args.sections:
+        ok &= run_fleet(args)
+    return 0 if ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,37 @@
+"""The planners benchmark runs end to end on a tiny configuration."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _bench():
+    spec = importlib.util.spec_from_file_location("planners_bench",
+                                                  REPO / "benchmarks" / "planners_bench.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["planners_bench"] = module  # dataclasses look their module up
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_quick_benchmark_prints_both_tables(mapf_data, capsys):
+    code = _bench().main([
+        "--data", str(mapf_data), "--maps", "empty-8-8", "--scens", "1", "--agents", "4", "8",
+        "--time-limit", "5", "--variants", "full", "plain", "--fleet-agents", "30",
+        "--fleet-scens", "1", "--fleet-solvers", "pp", "lacam",
+    ])
+    out = capsys.readouterr().out
+    assert code in (0, 1)
+    assert "time ours/pymapf on the" in out
+    assert "cost mismatches between optimal solvers: 0" in out
+    assert "Large fleet on warehouse-10-20-10-2-1" in out
+    assert out.count("100%") >= 6
+
+
+def test_missing_data_is_exit_2(tmp_path):
+    assert _bench().main(["--data", str(tmp_path / "nowhere")]) == 2

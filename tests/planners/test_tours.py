@@ -1,0 +1,130 @@
+"""Cargo tours: exact assignment equals brute force; plans run in the env collision-free."""
+
+from __future__ import annotations
+
+import itertools
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import warehouse  # noqa: F401  (registers the env ids)
+from planners import InstanceError, PlanStatus, assign_tours, paths_to_actions, plan_cargo_tours
+from warehouse.scenarios import get_scenario
+
+
+def _brute_force(dvc: np.ndarray, dcc: np.ndarray) -> tuple[int, int]:
+    m, k = dvc.shape
+    best = None
+    for owner in itertools.product(range(m), repeat=k):
+        lengths = []
+        for v in range(m):
+            mine = [c for c in range(k) if owner[c] == v]
+            shortest = min(
+                (dvc[v, p[0]] + sum(dcc[a, b] for a, b in zip(p, p[1:], strict=False))
+                 for p in itertools.permutations(mine)), default=0,
+            ) if mine else 0
+            lengths.append(int(shortest))
+        score = (max(lengths), sum(lengths))
+        best = score if best is None or score < best else best
+    assert best is not None
+    return best
+
+
+@st.composite
+def metric_instances(draw):
+    m, k = draw(st.integers(1, 3)), draw(st.integers(1, 5))
+    points = draw(st.lists(st.tuples(st.integers(0, 9), st.integers(0, 9)),
+                           min_size=m + k, max_size=m + k))
+    p = np.array(points)
+    d = np.abs(p[:, None, :] - p[None, :, :]).sum(-1)
+    return d[:m, m:], d[m:, m:]
+
+
+@settings(max_examples=60, deadline=None)
+@given(metric_instances())
+def test_exact_assignment_equals_brute_force(case):
+    dvc, dcc = case
+    result = assign_tours(dvc, dcc)
+    assert result.exact
+    assert (result.makespan, result.total) == _brute_force(dvc, dcc)
+    assert sorted(c for t in result.tours for c in t) == list(range(dcc.shape[0]))
+    assert result.makespan_lower_bound == result.makespan
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000))
+def test_heuristic_assignment_bounds_hold(seed):
+    rng = np.random.default_rng(seed)
+    p = rng.integers(0, 30, size=(3 + 16, 2))
+    d = np.abs(p[:, None, :] - p[None, :, :]).sum(-1)
+    result = assign_tours(d[:3, 3:], d[3:, 3:], time_limit=0.5, rng=rng)
+    assert not result.exact
+    assert sorted(c for t in result.tours for c in t) == list(range(16))
+    assert result.makespan_lower_bound <= result.makespan
+    assert result.total_lower_bound <= result.total
+    assert result.makespan == max(result.lengths)
+
+
+def test_unreachable_cargo_is_an_error():
+    with pytest.raises(InstanceError, match="cannot be reached"):
+        assign_tours(np.array([[3, -1]]), np.array([[0, -1], [-1, 0]]))
+
+
+def _run(env_id: str, seed: int, solver: str = "auto") -> tuple[dict, object]:
+    env = gym.make(env_id)
+    _, info = env.reset(seed=seed)
+    layout = env.unwrapped.current_layout()
+    assert (layout.vehicle_cells() == info["positions"]).all()
+    result = plan_cargo_tours(layout, time_limit=20, solver=solver)
+    assert result.status.solved, result.message
+    episode = None
+    for joint in paths_to_actions(result.paths):
+        *_, terminated, truncated, info = env.step(joint)
+        if terminated or truncated:
+            episode = info["episode"]
+            break
+    env.close()
+    assert episode is not None, "the plan ended before the episode did"
+    return episode, result
+
+
+@pytest.mark.parametrize(
+    ("env_id", "seeds"),
+    [("warehouse/SimpleFixed-v0", [0]), ("warehouse/ComplexFixed-v0", [0]),
+     ("warehouse/Dynamic-v0", [0, 1, 2, 3, 4])],
+)
+def test_cargo_tours_complete_every_scenario_without_collisions(env_id, seeds):
+    for seed in seeds:
+        episode, result = _run(env_id, seed)
+        assert episode["collisions"] == 0
+        assert episode["completion_rate"] == 1.0
+        assert episode["steps"] <= result.makespan
+        assert result.lower_bound <= result.sum_of_costs
+
+
+@pytest.mark.parametrize("solver", ["cbs", "prioritized", "lacam"])
+def test_every_tour_solver_completes_complex_fixed(solver):
+    episode, result = _run("warehouse/ComplexFixed-v0", 0, solver)
+    assert episode["collisions"] == 0 and episode["completion_rate"] == 1.0
+
+
+def test_single_vehicle_tours_are_optimal(plan_checker):
+    layout = get_scenario("simple-fixed").layout
+    result = plan_cargo_tours(layout, time_limit=10)
+    assert result.status is PlanStatus.OPTIMAL
+    assert result.assignment is not None and result.assignment.exact
+    assert result.sum_of_costs == result.assignment.total == result.lower_bound
+    cargo = layout.cargo_cells()
+    seqs = [cargo[list(t)].tolist() for t in result.tours]
+    from planners import GridMap
+
+    plan_checker(GridMap.from_layout(layout).free, layout.vehicle_cells().tolist(), seqs,
+                 result.paths)
+
+
+def test_bad_solver_name_raises():
+    with pytest.raises(InstanceError, match="solver"):
+        plan_cargo_tours(get_scenario("simple-fixed").layout, solver="magic")
