@@ -17,6 +17,7 @@ demo: $(STAMP)
 	$(PY) examples/scripted_demo.py
 
 test: $(STAMP)
+	$(VENV)/bin/rerun analytics disable > /dev/null
 	$(PY) -m pytest -q
 
 lint: $(STAMP)

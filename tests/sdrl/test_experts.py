@@ -17,7 +17,6 @@ import pytest
 from sdrl.data import load_expert_transitions
 from sdrl.experts import ExpertSpec, generate, planner_steps_for
 from sdrl.minari_io import minari_root
-from warehouse.env import WarehouseEnv
 
 REPO = Path(__file__).resolve().parents[2]
 GEN = [sys.executable, str(REPO / "tools" / "gen_experts.py")]

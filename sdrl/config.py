@@ -1,0 +1,340 @@
+"""Configs of the trainers: frozen dataclasses, one docstring per field, the CLI's source.
+
+``python -m sdrl.train`` is generated from :class:`TrainConfig` by tyro, so every flag and
+its help text come from the fields below; nested configs become ``--ppo.*``, ``--gail.*``,
+``--sac.*``, ``--bc.*`` and ``--eval.*``. A config round-trips through JSON
+(:func:`to_dict` / :func:`from_dict`), which is how ``config.json`` and the checkpoints
+store it. Invalid values raise :class:`~sdrl.errors.TrainConfigError` naming the flag.
+
+Step counts are **env steps**: one transition of one environment, in which all of its
+vehicles move at once (agent steps are env steps times the number of vehicles).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+from sdrl.errors import TrainConfigError
+
+Algo = Literal["sdrl", "ppo", "gail", "bc", "sac"]
+ScenarioName = Literal["dynamic", "simple-fixed", "complex-fixed"]
+RewardForm = Literal["positive", "negative", "logit"]
+
+DEFAULT_TOTAL_STEPS = {
+    "dynamic": 1_000_000,
+    "simple-fixed": 200_000,
+    "complex-fixed": 3_000_000,
+    None: 1_000_000,
+}
+"""Env-step budget per scenario when ``--total-steps`` is not given (None: a custom layout)."""
+
+DEFAULT_ETA = {"sdrl": 0.5, "ppo": 0.0, "gail": 1.0}
+"""Weight of the internal reward per on-policy algorithm (equation 4 of the paper)."""
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Proximal policy optimisation (Schulman et al. 2017), the policy module of SDRL."""
+
+    num_steps: int = 128
+    """Rollout length per env between updates."""
+    learning_rate: float = 3e-4
+    """Adam step size of the actor-critic (annealed linearly to 0 if ``anneal_lr``)."""
+    anneal_lr: bool = True
+    """Anneal the learning rate linearly to 0 over the run."""
+    gamma: float = 0.99
+    """Discount factor (kappa in equation 3 of the paper)."""
+    gae_lambda: float = 0.95
+    """Lambda of generalised advantage estimation."""
+    num_minibatches: int = 4
+    """Minibatches per epoch over the rollout's per-vehicle samples."""
+    update_epochs: int = 4
+    """Passes over the rollout per update."""
+    norm_adv: bool = True
+    """Normalise advantages within each minibatch."""
+    clip_coef: float = 0.2
+    """Ratio clipping of the surrogate objective."""
+    clip_vloss: bool = True
+    """Clip the value loss around the rollout's value estimates."""
+    ent_coef: float = 0.01
+    """Entropy bonus coefficient."""
+    vf_coef: float = 0.5
+    """Value loss coefficient."""
+    max_grad_norm: float = 0.5
+    """Global gradient norm clip."""
+    reward_scale: float = 0.1
+    """Multiplier of the external reward w_ex (Table 1's terms reach +60 in one step)."""
+    hidden_sizes: tuple[int, ...] = (128, 128)
+    """Hidden layer widths of the actor and of the critic (separate tanh MLPs)."""
+
+
+@dataclass(frozen=True)
+class GAILConfig:
+    """The supervision module: a GAIL discriminator (Ho & Ermon 2016) giving w_in."""
+
+    reward_form: RewardForm = "logit"
+    """w_in from D = P(expert | s, a): ``positive`` -log(1 - D), ``negative`` log D,
+    ``logit`` log D - log(1 - D)."""
+    state_only: bool = False
+    """Discriminate on the observation alone instead of (observation, one-hot action)."""
+    absorbing: bool = False
+    """Absorbing-state bootstrap of terminal states (Kostrikov et al. 2019); off by default:
+    with short expert episodes it pays for ending early (docs/training.md)."""
+    grad_penalty: float = 10.0
+    """Coefficient of the gradient penalty on expert/policy interpolates."""
+    learning_rate: float = 1e-3
+    """Adam step size of the discriminator."""
+    epochs: int = 4
+    """Passes of the discriminator over each rollout."""
+    minibatch_size: int = 512
+    """Policy samples per discriminator step (with as many expert samples)."""
+    hidden_sizes: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the discriminator (ReLU)."""
+    normalize_reward: bool = True
+    """Normalise w_in by its running mean and standard deviation."""
+    reward_clip: float = 5.0
+    """Clip of the normalised w_in."""
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Soft actor-critic for discrete actions (Christodoulou 2019)."""
+
+    buffer_size: int = 100_000
+    """Replay capacity in per-vehicle transitions."""
+    learning_starts: int = 5_000
+    """Env steps of uniform random actions before learning."""
+    batch_size: int = 256
+    """Replay samples per gradient step."""
+    policy_lr: float = 3e-4
+    """Adam step size of the actor."""
+    q_lr: float = 3e-4
+    """Adam step size of the twin Q networks and of the temperature."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak rate of the target Q networks."""
+    update_every: int = 4
+    """Vector-env steps between gradient steps."""
+    target_entropy_scale: float = 0.89
+    """Target entropy as a fraction of the uniform policy's entropy log(5)."""
+    reward_scale: float = 0.1
+    """Multiplier of the external reward."""
+    hidden_sizes: tuple[int, ...] = (128, 128)
+    """Hidden layer widths of the actor and of each Q network."""
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """Behaviour cloning (Pomerleau 1991): cross-entropy on the expert actions."""
+
+    epochs: int = 20
+    """Passes over the expert transitions (``--algo bc``: spread over the env-step budget)."""
+    batch_size: int = 256
+    """Expert samples per gradient step."""
+    learning_rate: float = 1e-3
+    """Adam step size."""
+    warm_start_updates: int = 1000
+    """Gradient steps of the BC warm start of the actor (sdrl; gail and ppo on request)."""
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    """The deterministic evaluation that ends a run (and ``python -m sdrl.evaluate``)."""
+
+    episodes: int = 20
+    """Episodes, one per env seed ``seed, seed + 1, ...``."""
+    seed: int = 100_000
+    """First env seed of the evaluation (far from the training seeds)."""
+    greedy: bool = False
+    """Take the most likely action instead of sampling with a torch generator seeded by
+    ``seed`` (either is reproducible; greedy policies loop where observations alias)."""
+    optimality_gap: bool = True
+    """Plan the evaluation instances to measure the optimality gap (policy / planner steps)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Train SDRL (GAIL supervision + PPO, the paper's Algorithm 1) or a baseline.
+
+    With no arguments: SDRL on the ``dynamic`` scenario, generating the expert dataset with
+    the planners first if none is cached, then a deterministic evaluation.
+    """
+
+    algo: Algo = "sdrl"
+    """sdrl (PPO on eta * w_in + (1 - eta) * w_ex), ppo (eta = 0), gail (eta = 1), bc, sac."""
+    scenario: ScenarioName | None = None
+    """Built-in scenario (default: dynamic, unless ``--layout`` is given)."""
+    layout: Path | None = None
+    """A layout file (YAML/JSON/MovingAI map) instead of a scenario: ``warehouse/Custom-v0``
+    with the default env options (fixed positions, collisions penalised, 200 steps)."""
+    total_steps: int | None = None
+    """Env-step budget (default: dynamic 1M, simple-fixed 200k, complex-fixed 3M, custom 1M)."""
+    num_envs: int = 10
+    """Parallel envs of the vector env (the paper used 10 replicas)."""
+    eta: float | None = None
+    """Weight of the internal reward in equation 4 (default: sdrl 0.5; ppo 0; gail 1)."""
+    seed: int = 1
+    """Seed of the networks, the samplers and the envs (env i is seeded seed + i)."""
+    experts: Path | None = None
+    """Expert dataset (Minari directory or id); default: generated/reused by the planners."""
+    expert_episodes: int = 200
+    """Episodes to plan when the expert dataset has to be generated."""
+    bc_warm_start: bool | None = None
+    """Pretrain the actor by behaviour cloning before PPO (default: on for sdrl, off for the
+    gail and ppo baselines; not for bc, sac)."""
+    out: Path | None = None
+    """Run directory (default: runs/<algo>-<scenario>-seed<seed>-<time>)."""
+    resume: bool = False
+    """Continue the run in ``--out`` from its latest checkpoint (its config.json wins)."""
+    device: str = "cpu"
+    """Torch device."""
+    torch_threads: int = 1
+    """Torch intra-op threads (the env steps on the other core)."""
+    checkpoint_every: int = 20_000
+    """Env steps between checkpoints (latest and best); one is always written at the end."""
+    log_window: int = 50
+    """Finished episodes in the recent-completion average (progress bar, best checkpoint)."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO settings (sdrl, ppo, gail)."""
+    gail: GAILConfig = field(default_factory=GAILConfig)
+    """Discriminator settings (sdrl, gail)."""
+    sac: SACConfig = field(default_factory=SACConfig)
+    """Discrete SAC settings (sac)."""
+    bc: BCConfig = field(default_factory=BCConfig)
+    """Behaviour cloning settings (bc, and the warm start)."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    """Final evaluation settings."""
+
+    def __post_init__(self) -> None:
+        _positive(self, "num_envs", "checkpoint_every", "log_window", "torch_threads")
+        _positive(self, "expert_episodes")
+        if self.total_steps is not None and self.total_steps < 1:
+            raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
+        if self.scenario is not None and self.layout is not None:
+            raise TrainConfigError("--layout replaces the scenario: give --scenario or --layout")
+        if self.eta is not None:
+            if self.algo != "sdrl":
+                raise TrainConfigError(
+                    f"--eta applies to --algo sdrl only ({self.algo} fixes it); drop --eta"
+                )
+            if not 0.0 <= self.eta <= 1.0:
+                raise TrainConfigError(f"--eta must be in [0, 1], got {self.eta}")
+        if self.bc_warm_start is not None and self.algo in ("bc", "sac"):
+            raise TrainConfigError(f"--bc-warm-start is for sdrl, gail and ppo, not {self.algo}")
+        _positive(self.ppo, "num_steps", "num_minibatches", "update_epochs", prefix="ppo.")
+        _unit(self.ppo, "gamma", "gae_lambda", prefix="ppo.")
+        _positive(self.gail, "epochs", "minibatch_size", prefix="gail.")
+        _positive(self.sac, "buffer_size", "batch_size", "update_every", prefix="sac.")
+        _unit(self.sac, "gamma", "tau", prefix="sac.")
+        _positive(self.bc, "epochs", "batch_size", "warm_start_updates", prefix="bc.")
+        _positive(self.eval, "episodes", prefix="eval.")
+        for name in ("ppo", "gail", "sac"):
+            sizes = getattr(self, name).hidden_sizes
+            if not sizes or min(sizes) < 1:
+                raise TrainConfigError(f"--{name}.hidden-sizes needs positive widths, got {sizes}")
+
+    @property
+    def steps(self) -> int:
+        """The env-step budget (``total_steps`` or the scenario's default)."""
+        if self.total_steps is not None:
+            return self.total_steps
+        return DEFAULT_TOTAL_STEPS[self.env_scenario]
+
+    @property
+    def env_scenario(self) -> str | None:
+        """The scenario the env is built from (None for a custom layout)."""
+        if self.layout is not None:
+            return None
+        return self.scenario or "dynamic"
+
+    @property
+    def mix(self) -> float:
+        """eta of equation 4 for the on-policy algorithms."""
+        return self.eta if self.eta is not None else DEFAULT_ETA.get(self.algo, 0.0)
+
+    @property
+    def warm_start(self) -> bool:
+        """Whether the actor is pretrained by behaviour cloning."""
+        if self.bc_warm_start is not None:
+            return self.bc_warm_start
+        return self.algo == "sdrl"
+
+    @property
+    def needs_experts(self) -> bool:
+        """Whether this run reads the expert dataset."""
+        return self.algo in ("bc", "gail") or self.warm_start or self.mix > 0.0
+
+    @property
+    def task_name(self) -> str:
+        """The scenario name, or the layout file's stem for a custom layout."""
+        if self.layout is not None:
+            return Path(self.layout).stem
+        return str(self.env_scenario)
+
+
+def _flag(prefix: str, name: str) -> str:
+    return "--" + prefix + name.replace("_", "-")
+
+
+def _positive(config: object, *names: str, prefix: str = "") -> None:
+    for name in names:
+        value = getattr(config, name)
+        if value < 1:
+            raise TrainConfigError(f"{_flag(prefix, name)} must be >= 1, got {value}")
+
+
+def _unit(config: object, *names: str, prefix: str = "") -> None:
+    for name in names:
+        value = getattr(config, name)
+        if not 0.0 < value <= 1.0:
+            raise TrainConfigError(f"{_flag(prefix, name)} must be in (0, 1], got {value}")
+
+
+def to_dict(config: object) -> dict[str, Any]:
+    """A JSON-able dict of a config (paths become strings, tuples lists)."""
+
+    def convert(value: Any) -> Any:
+        if dataclasses.is_dataclass(value) and not isinstance(value, type):
+            return {f.name: convert(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        if isinstance(value, Path):
+            return str(value)
+        if isinstance(value, tuple):
+            return list(value)
+        return value
+
+    return convert(config)
+
+
+def from_dict(cls: type, values: dict[str, Any]) -> Any:
+    """Rebuild a config dataclass from :func:`to_dict` output, rejecting unknown keys."""
+    hints = typing.get_type_hints(cls)
+    known = {f.name for f in dataclasses.fields(cls)}
+    unknown = sorted(set(values) - known)
+    if unknown:
+        raise TrainConfigError(f"unknown {cls.__name__} key {unknown[0]!r} in a saved config")
+    kwargs = {name: _coerce(hints[name], value) for name, value in values.items()}
+    return cls(**kwargs)
+
+
+def _coerce(hint: Any, value: Any) -> Any:
+    if value is None:
+        return None
+    options = typing.get_args(hint) if _is_union(hint) else (hint,)
+    for option in options:
+        if isinstance(option, type) and dataclasses.is_dataclass(option):
+            return from_dict(option, value)
+        if option is Path:
+            return Path(value)
+        if typing.get_origin(option) is tuple:
+            return tuple(value)
+    return value
+
+
+def _is_union(hint: Any) -> bool:
+    return typing.get_origin(hint) in (typing.Union, types.UnionType)

@@ -1,0 +1,208 @@
+"""Deterministic evaluation of a policy: the paper's four metrics and the optimality gap.
+
+Episode ``i`` of an evaluation is the first episode of env ``i`` of a vector env reset with
+``seed``, i.e. the single env reset with ``seed + i``: the same instances for every policy
+and every run. By default the policy samples its actions with a torch generator seeded by
+``seed``, so an evaluation is exactly reproducible; ``greedy`` takes the most likely action
+instead. Sampling is the default because a greedy policy on a partially observed grid
+loops wherever two states look alike (measured: PPO on ``dynamic`` after 200k steps
+completes 1.000 of the cargo sampling, 0.745 greedily).
+
+The **optimality gap** is the mean, over the episodes the policy completed, of the policy's
+steps divided by the steps the planners' expert takes on the same instance (1.0 is planner
+quality; instances the planner fails on are left out). ``summary.json`` holds
+``completion_rate``, ``return``, ``steps`` and ``collisions_per_episode`` (means over the
+episodes), ``optimality_gap`` and the counts behind it.
+
+``python -m sdrl.evaluate CHECKPOINT`` runs the same evaluation on a saved checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Annotated, Any
+
+import numpy as np
+import torch
+import tyro
+from tqdm import tqdm
+
+from sdrl.config import EvalConfig, ScenarioName, TrainConfig, from_dict
+from sdrl.envs import EPISODE_KEYS, check_obs_dim, make_env
+from sdrl.errors import SdrlError, TrainConfigError
+from sdrl.nets import Actor, sample_actions
+from sdrl.run import load_checkpoint
+from warehouse.errors import WarehouseError
+from warehouse.vector import WarehouseVectorEnv
+
+PlannerSteps = Callable[[int], "int | None"]
+
+
+def run_episodes(
+    actor: Actor, envs: WarehouseVectorEnv, config: EvalConfig, device: torch.device
+) -> list[dict[str, float]]:
+    """The first episode of every env, with metrics, in env order."""
+    num_envs, n = envs.num_envs, envs.n_vehicles
+    generator = torch.Generator().manual_seed(config.seed)
+    obs, _ = envs.reset(seed=config.seed)
+    results: list[dict[str, float] | None] = [None] * num_envs
+    actor.eval()
+    while any(r is None for r in results):
+        with torch.no_grad():
+            logits = actor(torch.as_tensor(obs.reshape(num_envs * n, -1), device=device))
+            actions = logits.argmax(-1) if config.greedy else sample_actions(logits, generator)
+        obs, _, _, _, info = envs.step(actions.cpu().numpy().reshape(num_envs, n))
+        if "_episode" in info:
+            for i in np.flatnonzero(info["_episode"]):
+                if results[i] is None:
+                    results[i] = {key: float(info["episode"][key][i]) for key in EPISODE_KEYS}
+    return [r for r in results if r is not None]
+
+
+def optimality_gap(
+    episodes: list[dict[str, float]],
+    seeds: list[int],
+    planner_steps: PlannerSteps,
+    fixed_instance: bool,
+    show_progress: bool = True,
+) -> tuple[float | None, int]:
+    """Mean policy steps over planner steps on the completed instances, and their count.
+
+    Args:
+        episodes: evaluation episodes, episode ``i`` played from env seed ``seeds[i]``.
+        seeds: the env reset seed of each episode.
+        planner_steps: env seed to the planner's episode length (None if it failed).
+        fixed_instance: every seed gives the same instance (plan it once).
+        show_progress: show a progress bar over the planned instances.
+    """
+    ratios = []
+    completed = [i for i, ep in enumerate(episodes) if ep["completion_rate"] >= 1.0]
+    planned: dict[int, int | None] = {}
+    for i in tqdm(completed, desc="planner steps", unit="inst", disable=not show_progress):
+        key = seeds[0] if fixed_instance else seeds[i]
+        if key not in planned:
+            planned[key] = planner_steps(key)
+        steps = planned[key]
+        if steps:
+            ratios.append(episodes[i]["steps"] / steps)
+    return (float(np.mean(ratios)) if ratios else None), len(ratios)
+
+
+def evaluate_policy(
+    actor: Actor,
+    scenario: str | None,
+    layout: Path | str | None,
+    config: EvalConfig,
+    planner_steps: PlannerSteps | None = None,
+    device: str = "cpu",
+    show_progress: bool = True,
+) -> dict[str, Any]:
+    """The evaluation summary of ``actor`` on a scenario or layout (see the module doc)."""
+    envs = make_env(scenario, layout, config.episodes)
+    check_obs_dim(envs, actor.obs_dim, "the checkpoint's policy")
+    episodes = run_episodes(actor, envs, config, torch.device(device))
+    seeds = [config.seed + i for i in range(config.episodes)]
+    gap, gap_count = None, 0
+    if planner_steps is not None:
+        gap, gap_count = optimality_gap(
+            episodes, seeds, planner_steps, not envs.config.randomize, show_progress
+        )
+    def mean(key: str) -> float:
+        return float(np.mean([ep[key] for ep in episodes]))
+
+    return {
+        "scenario": scenario,
+        "layout": None if layout is None else str(layout),
+        "episodes": len(episodes),
+        "seed": config.seed,
+        "greedy": config.greedy,
+        "completion_rate": mean("completion_rate"),
+        "return": mean("return"),
+        "steps": mean("steps"),
+        "collisions_per_episode": mean("collisions"),
+        "fully_completed": float(np.mean([ep["completion_rate"] >= 1.0 for ep in episodes])),
+        "optimality_gap": gap,
+        "optimality_gap_instances": gap_count,
+    }
+
+
+def default_planner_steps(scenario: str | None, layout: Path | str | None) -> PlannerSteps:
+    """The planners' episode lengths (:func:`sdrl.experts.planner_steps_for`)."""
+    from sdrl.experts import planner_steps_for
+
+    return planner_steps_for(scenario, layout)
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A short human-readable table of a summary."""
+    gap = summary["optimality_gap"]
+    rows = [
+        ("completion rate", f"{summary['completion_rate']:.3f}"),
+        ("return", f"{summary['return']:.1f}"),
+        ("steps", f"{summary['steps']:.1f}"),
+        ("collisions / episode", f"{summary['collisions_per_episode']:.2f}"),
+        ("optimality gap", "n/a" if gap is None else
+         f"{gap:.3f} (over {summary['optimality_gap_instances']} instances)"),
+    ]
+    title = f"evaluation: {summary['episodes']} episodes from seed {summary['seed']}"
+    return "\n".join([title, *(f"  {name:<22}{value}" for name, value in rows)])
+
+
+@dataclass(frozen=True)
+class EvaluateArgs:
+    """Evaluate a checkpoint deterministically over fixed env seeds; print and save a summary."""
+
+    checkpoint: Annotated[Path, tyro.conf.Positional]
+    """A checkpoint written by ``python -m sdrl.train`` (e.g. RUN/checkpoints/best.pt)."""
+    episodes: int | None = None
+    """Episodes (default: the run's ``--eval.episodes``)."""
+    seed: int | None = None
+    """First env seed (default: the run's ``--eval.seed``)."""
+    greedy: bool | None = None
+    """Greedy actions (default: the run's ``--eval.greedy``)."""
+    scenario: ScenarioName | None = None
+    """Evaluate on this scenario instead of the run's."""
+    layout: Path | None = None
+    """Evaluate on this layout file instead of the run's."""
+    gap: bool | None = None
+    """Compute the optimality gap with the planners (default: the run's setting)."""
+    out: Path | None = None
+    """Also write the summary to this JSON file."""
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = tyro.cli(EvaluateArgs, args=sys.argv[1:] if argv is None else argv,
+                    prog="python -m sdrl.evaluate")
+    try:
+        state = load_checkpoint(args.checkpoint)
+        config = from_dict(TrainConfig, state["config"])
+        scenario, layout = config.env_scenario, config.layout
+        if args.scenario is not None or args.layout is not None:
+            scenario, layout = args.scenario, args.layout
+        overrides = {k: v for k, v in
+                     {"episodes": args.episodes, "seed": args.seed, "greedy": args.greedy}.items()
+                     if v is not None}
+        eval_config = replace(config.eval, **overrides)
+        if eval_config.episodes < 1:
+            raise TrainConfigError(f"--episodes must be >= 1, got {eval_config.episodes}")
+        actor = Actor.from_payload(state["policy"])
+        gap = config.eval.optimality_gap if args.gap is None else args.gap
+        planner = default_planner_steps(scenario, layout) if gap else None
+        summary = evaluate_policy(actor, scenario, layout, eval_config, planner)
+    except (SdrlError, WarehouseError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    summary = {"checkpoint": str(args.checkpoint), "global_step": state["global_step"],
+               "algo": config.algo, **summary}
+    print(format_summary(summary))
+    if args.out is not None:
+        args.out.write_text(json.dumps(summary, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

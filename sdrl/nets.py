@@ -1,0 +1,147 @@
+"""Networks over per-vehicle observations: actor, critic, discriminator and Q networks.
+
+All vehicles share one set of parameters (IPPO-style): a batch is any number of per-vehicle
+observations ``(N, obs_dim)``. Layers use orthogonal initialisation (the PPO
+implementation details of Engstrom et al. 2020), drawn from an explicit
+``torch.Generator`` so that a seed fixes every weight.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import torch
+from torch import nn
+
+from warehouse.actions import NUM_ACTIONS
+
+
+def mlp(
+    in_dim: int,
+    hidden_sizes: tuple[int, ...],
+    out_dim: int,
+    generator: torch.Generator,
+    out_gain: float = 1.0,
+    activation: type[nn.Module] = nn.Tanh,
+) -> nn.Sequential:
+    """A multilayer perceptron with orthogonal weights and zero biases.
+
+    Args:
+        in_dim: input width.
+        hidden_sizes: widths of the hidden layers.
+        out_dim: output width.
+        generator: source of the initial weights.
+        out_gain: gain of the output layer (0.01 for policy logits, 1 for values).
+        activation: hidden nonlinearity.
+    """
+    layers: list[nn.Module] = []
+    width = in_dim
+    for size in hidden_sizes:
+        layers += [_linear(width, size, math.sqrt(2.0), generator), activation()]
+        width = size
+    layers.append(_linear(width, out_dim, out_gain, generator))
+    return nn.Sequential(*layers)
+
+
+def _linear(in_dim: int, out_dim: int, gain: float, generator: torch.Generator) -> nn.Linear:
+    layer = nn.Linear(in_dim, out_dim)
+    nn.init.orthogonal_(layer.weight, gain=gain, generator=generator)
+    nn.init.zeros_(layer.bias)
+    return layer
+
+
+def sample_actions(logits: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """One action per row of ``logits``, drawn with ``generator`` (not the global RNG).
+
+    Inverse-CDF sampling: one uniform per row against the cumulative probabilities, several
+    times cheaper than ``torch.multinomial`` for the small batches of a rollout.
+    """
+    cdf = torch.softmax(logits, dim=-1).cumsum(-1)
+    u = torch.rand(len(logits), 1, generator=generator, device=logits.device)
+    return (cdf < u).sum(-1).clamp_(max=logits.shape[-1] - 1)
+
+
+class Actor(nn.Module):
+    """The policy: per-vehicle observation to logits over the five lattice actions."""
+
+    def __init__(self, obs_dim: int, hidden_sizes: tuple[int, ...], generator: torch.Generator):
+        super().__init__()
+        self.obs_dim, self.hidden_sizes = obs_dim, tuple(hidden_sizes)
+        self.net = mlp(obs_dim, hidden_sizes, NUM_ACTIONS, generator, out_gain=0.01)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs)
+
+    def payload(self) -> dict[str, object]:
+        """What a checkpoint stores to rebuild the policy (:meth:`from_payload`)."""
+        return {
+            "obs_dim": self.obs_dim,
+            "hidden_sizes": list(self.hidden_sizes),
+            "state": self.state_dict(),
+        }
+
+    @classmethod
+    def from_payload(cls, payload: dict[str, Any]) -> Actor:
+        """The policy stored by :meth:`payload`."""
+        hidden = tuple(int(size) for size in payload["hidden_sizes"])
+        actor = cls(int(payload["obs_dim"]), hidden, torch.Generator())
+        actor.load_state_dict(payload["state"])
+        return actor
+
+
+class ActorCritic(nn.Module):
+    """Separate actor and critic MLPs over the same per-vehicle observation (CleanRL's PPO)."""
+
+    def __init__(self, obs_dim: int, hidden_sizes: tuple[int, ...], generator: torch.Generator):
+        super().__init__()
+        self.actor = Actor(obs_dim, hidden_sizes, generator)
+        self.critic = mlp(obs_dim, hidden_sizes, 1, generator, out_gain=1.0)
+
+    def value(self, obs: torch.Tensor) -> torch.Tensor:
+        """``(N,)`` state values."""
+        return self.critic(obs).squeeze(-1)
+
+    def evaluate(
+        self, obs: torch.Tensor, actions: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Log-probabilities of ``actions``, policy entropies and values, each ``(N,)``."""
+        log_probs = torch.log_softmax(self.actor(obs), dim=-1)
+        chosen = log_probs.gather(1, actions.long().unsqueeze(1)).squeeze(1)
+        entropy = -(log_probs.exp() * log_probs).sum(-1)
+        return chosen, entropy, self.value(obs)
+
+
+class QNetwork(nn.Module):
+    """Per-vehicle observation to one soft Q-value per action (discrete SAC)."""
+
+    def __init__(self, obs_dim: int, hidden_sizes: tuple[int, ...], generator: torch.Generator):
+        super().__init__()
+        self.net = mlp(obs_dim, hidden_sizes, NUM_ACTIONS, generator, activation=nn.ReLU)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.net(obs)
+
+
+class Discriminator(nn.Module):
+    """D(s, a): the logit of the probability that a sample came from the expert.
+
+    The input is the observation, an absorbing-state flag (Kostrikov et al. 2019) and,
+    unless ``state_only``, the one-hot action; see :mod:`sdrl.gail`.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        hidden_sizes: tuple[int, ...],
+        generator: torch.Generator,
+        state_only: bool = False,
+    ):
+        super().__init__()
+        self.state_only = state_only
+        self.in_dim = obs_dim + 1 + (0 if state_only else NUM_ACTIONS)
+        self.net = mlp(self.in_dim, hidden_sizes, 1, generator, activation=nn.ReLU)
+
+    def forward(self, inputs: torch.Tensor) -> torch.Tensor:
+        """``(N,)`` logits of already assembled inputs (:func:`sdrl.gail.disc_inputs`)."""
+        return self.net(inputs).squeeze(-1)

@@ -1,0 +1,155 @@
+"""SDRL, the paper's Algorithm 1: PPO on the mixed reward of a GAIL supervision module.
+
+Each iteration (one ``episode i`` of Algorithm 1):
+
+1. roll out the shared policy for ``num_steps`` in every env, recording each vehicle's
+   observation, action, log-probability, value and external reward w_ex;
+2. update the discriminator D on the rollout against the expert samples (Ho & Ermon 2016;
+   absorbing states and gradient penalty as in Kostrikov et al. 2019, :mod:`sdrl.gail`);
+3. compute the internal reward w_in from D and mix (equation 4 of the paper)
+   ``w = eta * w_in + (1 - eta) * reward_scale * w_ex``, with w_in normalised by its
+   running statistics and w_ex scaled (Table 1's terms reach +60 in a step);
+4. estimate advantages with GAE on w and update the actor-critic with PPO
+   (Schulman et al. 2017, :mod:`sdrl.ppo`).
+
+The baselines are special cases: PPO is ``eta = 0`` (no discriminator) and GAIL is
+``eta = 1`` (the internal reward only). Metrics stay in the paper's raw units.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+
+from sdrl.bc import clone
+from sdrl.buffers import RolloutBuffer
+from sdrl.config import TrainConfig
+from sdrl.data import ExpertTransitions
+from sdrl.envs import (
+    env_state,
+    finished_episodes,
+    load_env_state,
+    make_train_env,
+    numpy_rng_state,
+    obs_dim_of,
+    per_agent,
+    set_numpy_rng_state,
+)
+from sdrl.errors import DataError
+from sdrl.gail import GAIL, GAIL_LOG_KEYS
+from sdrl.nets import Actor
+from sdrl.ppo import PPO, PPO_LOG_KEYS, compute_gae, next_values
+from sdrl.run import Run
+
+CHART_KEYS = ("charts/SPS", "charts/episodic_return", "charts/completion_rate")
+
+
+def log_keys(config: TrainConfig) -> tuple[str, ...]:
+    """The loss-log columns of an on-policy run."""
+    keys = CHART_KEYS + PPO_LOG_KEYS
+    return keys + GAIL_LOG_KEYS if config.mix > 0 else keys
+
+
+def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> Actor:
+    """Train SDRL / PPO / GAIL as configured; returns the trained policy."""
+    cfg, eta = config.ppo, config.mix
+    torch.set_num_threads(config.torch_threads)
+    device = torch.device(config.device)
+    generator = torch.Generator().manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    envs = make_train_env(config)
+    num_envs, n = config.num_envs, envs.n_vehicles
+    agents, obs_dim = num_envs * n, obs_dim_of(envs)
+    obs, _ = envs.reset(seed=config.seed)
+
+    ppo = PPO(obs_dim, cfg, generator, device)
+    gail = None
+    if (eta > 0 or config.warm_start) and experts is None:
+        raise DataError(f"--algo {config.algo} needs an expert dataset (--experts PATH)")
+    if eta > 0:
+        gail = GAIL(obs_dim, config.gail, experts, generator, device)  # type: ignore[arg-type]
+    buffer = RolloutBuffer(cfg.num_steps, agents, obs_dim)
+    steps_per_iteration = cfg.num_steps * num_envs
+    num_iterations = math.ceil(config.steps / steps_per_iteration)
+    global_step, start = 0, 0
+
+    if run.state is not None:
+        learner = run.state["learner"]
+        ppo.load_state_dict(learner["ppo"])
+        if gail is not None:
+            gail.load_state_dict(learner["gail"])
+        generator.set_state(learner["torch_rng"])
+        set_numpy_rng_state(rng, learner["numpy_rng"])
+        obs = load_env_state(envs, run.state["env"])
+        global_step, start = run.state["global_step"], learner["iteration"]
+    elif config.warm_start:
+        clone(ppo.agent.actor, experts, config.bc, rng, device)  # type: ignore[arg-type]
+    run.start_clock()
+
+    for iteration in range(start, num_iterations):
+        returns, completions = [], []
+        # 1. Rollout: every vehicle of every env is one agent of the shared policy.
+        for t in range(cfg.num_steps):
+            flat = obs.reshape(agents, obs_dim)
+            buffer.obs[t] = flat
+            actions, logprobs, values = ppo.act(flat)
+            buffer.actions[t], buffer.logprobs[t], buffer.values[t] = actions, logprobs, values
+            obs, _, terminated, truncated, info = envs.step(actions.reshape(num_envs, n))
+            buffer.ext_rewards[t] = info["vehicle_rewards"].reshape(agents)
+            buffer.terminations[t] = per_agent(terminated, n)
+            buffer.dones[t] = per_agent(terminated | truncated, n)
+            buffer.final_values[t] = 0.0
+            if truncated.any():
+                cut = per_agent(truncated, n)
+                final = info["final_obs"].reshape(agents, obs_dim)[cut]
+                buffer.final_values[t, cut] = ppo.value(final)
+            global_step += num_envs
+            episodes = finished_episodes(info)
+            run.log_episodes(episodes, global_step)
+            returns += [ep["return"] for ep in episodes]
+            completions += [ep["completion_rate"] for ep in episodes]
+        last_values = ppo.value(obs.reshape(agents, obs_dim))
+
+        # 2-3. Supervision module: update D, then the mixed reward of equation 4.
+        stats: dict[str, float] = {}
+        rewards = cfg.reward_scale * buffer.ext_rewards
+        terminal_value = 0.0
+        if gail is not None:
+            flat_obs = buffer.obs.reshape(-1, obs_dim)
+            flat_actions = buffer.actions.reshape(-1)
+            inputs = gail.policy_inputs(flat_obs, flat_actions, int(buffer.terminations.sum()))
+            stats.update(gail.update(inputs, rng))
+            w_in, w_absorbing, reward_stats = gail.internal_rewards(flat_obs, flat_actions)
+            stats.update(reward_stats)
+            rewards = eta * w_in.reshape(buffer.ext_rewards.shape) + (1.0 - eta) * rewards
+            if config.gail.absorbing:
+                terminal_value = eta * w_absorbing / (1.0 - cfg.gamma)
+
+        # 4. Policy module: GAE on the mixed reward, then the PPO update.
+        bootstrap = next_values(
+            buffer.values, last_values, buffer.terminations, buffer.dones,
+            buffer.final_values, terminal_value,
+        )
+        advantages, targets = compute_gae(
+            rewards, buffer.values, bootstrap, buffer.dones, cfg.gamma, cfg.gae_lambda
+        )
+        stats.update(ppo.update(buffer, advantages, targets, iteration / num_iterations, rng))
+        stats["charts/SPS"] = run.sps(global_step)
+        stats["charts/episodic_return"] = float(np.mean(returns)) if returns else math.nan
+        stats["charts/completion_rate"] = float(np.mean(completions)) if completions else math.nan
+        run.log_losses(global_step, stats)
+        run.progress(global_step)
+
+        if run.checkpoint_due(global_step, last=iteration == num_iterations - 1):
+            learner_state = {
+                "ppo": ppo.state_dict(),
+                "gail": gail.state_dict() if gail is not None else None,
+                "torch_rng": generator.get_state(),
+                "numpy_rng": numpy_rng_state(rng),
+                "iteration": iteration + 1,
+            }
+            run.save(global_step, {"policy": ppo.agent.actor.payload(), "learner": learner_state,
+                                   "env": env_state(envs)})
+    return ppo.agent.actor

@@ -1,0 +1,210 @@
+"""Soft actor-critic for discrete actions (Christodoulou 2019), a baseline of the paper.
+
+With a categorical policy the expectations over actions are exact sums, so there is no
+reparameterisation: for a transition ``(s, a, r, s', d)``
+
+* critic target ``y = r + gamma (1 - d) sum_a' pi(a'|s') [min_i Q'_i(s', a') - alpha log
+  pi(a'|s')]`` with twin target networks ``Q'_i`` (Fujimoto et al. 2018), updated by
+  Polyak averaging;
+* actor loss ``E_s sum_a pi(a|s) [alpha log pi(a|s) - min_i Q_i(s, a)]``;
+* temperature loss ``E_s sum_a pi(a|s) [-alpha (log pi(a|s) + H_target)]`` (automatic
+  entropy tuning), with ``H_target = target_entropy_scale * log(5)``.
+
+Every vehicle's transitions go into one replay buffer of the shared policy. A truncated
+episode's last transition keeps its true final observation and is not terminal.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from sdrl.buffers import ReplayBuffer, ReplaySamples
+from sdrl.config import SACConfig, TrainConfig
+from sdrl.data import ExpertTransitions
+from sdrl.envs import (
+    env_state,
+    finished_episodes,
+    load_env_state,
+    make_train_env,
+    numpy_rng_state,
+    obs_dim_of,
+    per_agent,
+    set_numpy_rng_state,
+)
+from sdrl.nets import Actor, QNetwork, sample_actions
+from sdrl.run import Run
+from warehouse.actions import NUM_ACTIONS
+
+SAC_LOG_KEYS = (
+    "charts/SPS",
+    "charts/episodic_return",
+    "losses/qf1_loss",
+    "losses/qf2_loss",
+    "losses/actor_loss",
+    "losses/alpha",
+    "losses/alpha_loss",
+)
+LOG_EVERY = 100
+"""Vector-env steps between loss-log rows."""
+
+
+class SAC:
+    """Actor, twin critics with targets, temperature, and their optimisers."""
+
+    def __init__(
+        self, obs_dim: int, config: SACConfig, generator: torch.Generator, device: torch.device
+    ):
+        self.config, self.generator, self.device = config, generator, device
+        sizes = config.hidden_sizes
+        self.actor = Actor(obs_dim, sizes, generator).to(device)
+        self.qf1, self.qf2 = (QNetwork(obs_dim, sizes, generator).to(device) for _ in range(2))
+        self.qf1_target, self.qf2_target = (QNetwork(obs_dim, sizes, generator).to(device)
+                                            for _ in range(2))
+        self.qf1_target.load_state_dict(self.qf1.state_dict())
+        self.qf2_target.load_state_dict(self.qf2.state_dict())
+        q_params = list(self.qf1.parameters()) + list(self.qf2.parameters())
+        self.q_optimizer = torch.optim.Adam(q_params, lr=config.q_lr, eps=1e-4)
+        self.actor_optimizer = torch.optim.Adam(self.actor.parameters(), lr=config.policy_lr,
+                                                eps=1e-4)
+        self.target_entropy = config.target_entropy_scale * math.log(NUM_ACTIONS)
+        self.log_alpha = torch.zeros(1, requires_grad=True, device=device)
+        self.alpha_optimizer = torch.optim.Adam([self.log_alpha], lr=config.q_lr, eps=1e-4)
+
+    def _policy(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        log_probs = torch.log_softmax(self.actor(obs), dim=-1)
+        return log_probs.exp(), log_probs
+
+    @torch.no_grad()
+    def act(self, obs: np.ndarray) -> np.ndarray:
+        logits = self.actor(torch.as_tensor(obs, device=self.device))
+        return sample_actions(logits, self.generator).cpu().numpy()
+
+    def update(self, batch: ReplaySamples) -> dict[str, float]:
+        """One gradient step of the critics, the actor and the temperature."""
+        cfg = self.config
+        alpha = float(self.log_alpha.exp())
+        with torch.no_grad():
+            next_probs, next_log_probs = self._policy(batch.next_obs)
+            next_q = torch.min(self.qf1_target(batch.next_obs), self.qf2_target(batch.next_obs))
+            soft_value = (next_probs * (next_q - alpha * next_log_probs)).sum(-1)
+            target = batch.rewards + cfg.gamma * (~batch.terminations).float() * soft_value
+        index = batch.actions.long().unsqueeze(1)
+        q1 = self.qf1(batch.obs).gather(1, index).squeeze(1)
+        q2 = self.qf2(batch.obs).gather(1, index).squeeze(1)
+        qf1_loss, qf2_loss = F.mse_loss(q1, target), F.mse_loss(q2, target)
+        self.q_optimizer.zero_grad()
+        (qf1_loss + qf2_loss).backward()
+        self.q_optimizer.step()
+
+        probs, log_probs = self._policy(batch.obs)
+        with torch.no_grad():
+            q = torch.min(self.qf1(batch.obs), self.qf2(batch.obs))
+        actor_loss = (probs * (alpha * log_probs - q)).sum(-1).mean()
+        self.actor_optimizer.zero_grad()
+        actor_loss.backward()
+        self.actor_optimizer.step()
+
+        entropy_gap = (probs.detach() * (log_probs.detach() + self.target_entropy)).sum(-1)
+        alpha_loss = -(self.log_alpha.exp() * entropy_gap).mean()
+        self.alpha_optimizer.zero_grad()
+        alpha_loss.backward()
+        self.alpha_optimizer.step()
+
+        with torch.no_grad():
+            for net, target_net in ((self.qf1, self.qf1_target), (self.qf2, self.qf2_target)):
+                for p, tp in zip(net.parameters(), target_net.parameters(), strict=True):
+                    tp.mul_(1 - cfg.tau).add_(p, alpha=cfg.tau)
+        return {
+            "losses/qf1_loss": float(qf1_loss),
+            "losses/qf2_loss": float(qf2_loss),
+            "losses/actor_loss": float(actor_loss),
+            "losses/alpha": alpha,
+            "losses/alpha_loss": float(alpha_loss),
+        }
+
+    def state_dict(self) -> dict[str, object]:
+        nets = ("actor", "qf1", "qf2", "qf1_target", "qf2_target",
+                "q_optimizer", "actor_optimizer", "alpha_optimizer")
+        return {**{k: getattr(self, k).state_dict() for k in nets}, "log_alpha": self.log_alpha}
+
+    def load_state_dict(self, state: dict[str, object]) -> None:
+        for key, value in state.items():
+            if key == "log_alpha":
+                with torch.no_grad():
+                    self.log_alpha.copy_(value)  # type: ignore[arg-type]
+            else:
+                getattr(self, key).load_state_dict(value)
+
+
+def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> Actor:
+    """Discrete SAC on the training envs; returns the trained policy."""
+    cfg = config.sac
+    torch.set_num_threads(config.torch_threads)
+    device = torch.device(config.device)
+    generator = torch.Generator().manual_seed(config.seed)
+    rng = np.random.default_rng(config.seed)
+    envs = make_train_env(config)
+    num_envs, n = config.num_envs, envs.n_vehicles
+    agents, obs_dim = num_envs * n, obs_dim_of(envs)
+    obs, _ = envs.reset(seed=config.seed)
+    sac = SAC(obs_dim, cfg, generator, device)
+    replay = ReplayBuffer(cfg.buffer_size, obs_dim)
+    num_updates_steps = math.ceil(config.steps / num_envs)
+    global_step, start = 0, 0
+    if run.state is not None:
+        learner = run.state["learner"]
+        sac.load_state_dict(learner["sac"])
+        replay.load_state_dict(learner["replay"])
+        generator.set_state(learner["torch_rng"])
+        set_numpy_rng_state(rng, learner["numpy_rng"])
+        obs = load_env_state(envs, run.state["env"])
+        global_step, start = run.state["global_step"], learner["step"]
+    run.start_clock()
+    stats: dict[str, float] = {}
+    returns: list[float] = []
+
+    for step in range(start, num_updates_steps):
+        flat = obs.reshape(agents, obs_dim)
+        if global_step < cfg.learning_starts:
+            actions = rng.integers(0, NUM_ACTIONS, size=agents)
+        else:
+            actions = sac.act(flat)
+        obs, _, terminated, truncated, info = envs.step(actions.reshape(num_envs, n))
+        following = obs.reshape(agents, obs_dim)
+        if "_final_obs" in info:
+            following = np.where(
+                per_agent(info["_final_obs"], n)[:, None],
+                info["final_obs"].reshape(agents, obs_dim), following,
+            )
+        rewards = cfg.reward_scale * info["vehicle_rewards"].reshape(agents)
+        replay.add(flat, actions, rewards, following, per_agent(terminated, n))
+        global_step += num_envs
+        episodes = finished_episodes(info)
+        run.log_episodes(episodes, global_step)
+        returns += [ep["return"] for ep in episodes]
+        if global_step >= cfg.learning_starts and step % cfg.update_every == 0:
+            stats = sac.update(replay.sample(cfg.batch_size, rng, device))
+        last = step == num_updates_steps - 1
+        if (step + 1) % LOG_EVERY != 0 and not last:
+            continue
+        row = {**stats, "charts/SPS": run.sps(global_step),
+               "charts/episodic_return": float(np.mean(returns)) if returns else math.nan}
+        run.log_losses(global_step, row)
+        run.progress(global_step)
+        stats, returns = {}, []
+        # Checkpoints fall on log rows, so nothing accumulated is lost on resume.
+        if run.checkpoint_due(global_step, last):
+            learner_state = {
+                "sac": sac.state_dict(),
+                "replay": replay.state_dict(),
+                "torch_rng": generator.get_state(),
+                "numpy_rng": numpy_rng_state(rng),
+                "step": step + 1,
+            }
+            run.save(global_step, {"policy": sac.actor.payload(), "learner": learner_state,
+                                   "env": env_state(envs)})
+    return sac.actor

@@ -1,0 +1,147 @@
+"""Shared core: configs, buffers, normaliser, sampling, env snapshots."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from sdrl.buffers import ReplayBuffer, RunningMeanStd
+from sdrl.config import GAILConfig, TrainConfig, from_dict, to_dict
+from sdrl.envs import env_state, load_env_state
+from sdrl.errors import CheckpointError, TrainConfigError
+from sdrl.nets import Actor, sample_actions
+from warehouse.vector import WarehouseVectorEnv
+
+
+def test_config_round_trips_through_json():
+    config = TrainConfig(algo="gail", scenario="simple-fixed", total_steps=5000,
+                         gail=GAILConfig(reward_form="positive", hidden_sizes=(32,)))
+    restored = from_dict(TrainConfig, json.loads(json.dumps(to_dict(config))))
+    assert restored == config
+    assert restored.gail.hidden_sizes == (32,)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "flag"),
+    [
+        ({"num_envs": 0}, "--num-envs"),
+        ({"total_steps": 0}, "--total-steps"),
+        ({"algo": "ppo", "eta": 0.5}, "--eta"),
+        ({"eta": 1.5}, "--eta"),
+        ({"scenario": "dynamic", "layout": "x.yaml"}, "--layout"),
+        ({"algo": "sac", "bc_warm_start": True}, "--bc-warm-start"),
+    ],
+)
+def test_invalid_configs_name_the_flag(kwargs, flag):
+    with pytest.raises(TrainConfigError, match=flag):
+        TrainConfig(**kwargs)
+
+
+def test_nested_config_errors_name_the_nested_flag():
+    from sdrl.config import PPOConfig
+
+    with pytest.raises(TrainConfigError, match="--ppo.gamma"):
+        TrainConfig(ppo=PPOConfig(gamma=1.5))
+
+
+def test_defaults_per_algorithm():
+    assert TrainConfig().mix == 0.5 and TrainConfig().steps == 1_000_000
+    assert TrainConfig(algo="ppo").mix == 0.0 and not TrainConfig(algo="ppo").needs_experts
+    assert TrainConfig(algo="gail").mix == 1.0 and TrainConfig(algo="bc").needs_experts
+    assert TrainConfig(scenario="simple-fixed").steps == 200_000
+
+
+def test_running_mean_std_matches_numpy_over_batches():
+    rng = np.random.default_rng(0)
+    data = rng.normal(3.0, 2.0, size=1000)
+    rms = RunningMeanStd(epsilon=0.0)
+    for chunk in np.array_split(data, 7):
+        rms.update(chunk)
+    assert rms.mean == pytest.approx(data.mean())
+    assert rms.var == pytest.approx(data.var())
+    normalised = rms.normalize(data, clip=10.0)
+    assert abs(normalised.mean()) < 1e-6 and normalised.std() == pytest.approx(1.0, rel=1e-4)
+
+
+def test_replay_buffer_wraps_and_round_trips():
+    buffer = ReplayBuffer(capacity=5, obs_dim=2)
+    for start in (0, 3):
+        rows = np.arange(start, start + 3, dtype=np.float32)
+        obs = np.stack([rows, rows], axis=1)
+        buffer.add(obs, rows.astype(np.int64), rows, obs + 1, rows > 4)
+    assert buffer.size == 5 and buffer.pos == 1
+    assert buffer.obs[0, 0] == 5.0  # the sixth transition overwrote the first
+    copy = ReplayBuffer(capacity=5, obs_dim=2)
+    copy.load_state_dict(buffer.state_dict())
+    a = buffer.sample(16, np.random.default_rng(1), torch.device("cpu"))
+    b = copy.sample(16, np.random.default_rng(1), torch.device("cpu"))
+    for x, y in zip(a, b, strict=True):
+        torch.testing.assert_close(x, y)
+
+
+def test_sample_actions_follows_the_distribution_and_the_generator():
+    logits = torch.log(torch.tensor([[0.1, 0.2, 0.3, 0.4, 0.0]]).clamp_min(1e-12)).repeat(20000, 1)
+    actions = sample_actions(logits, torch.Generator().manual_seed(0))
+    freq = torch.bincount(actions, minlength=5).float() / len(actions)
+    torch.testing.assert_close(freq, torch.tensor([0.1, 0.2, 0.3, 0.4, 0.0]), atol=0.015, rtol=0)
+    again = sample_actions(logits, torch.Generator().manual_seed(0))
+    assert torch.equal(actions, again)
+
+
+def test_actor_payload_rebuilds_the_same_policy():
+    actor = Actor(7, (16, 8), torch.Generator().manual_seed(3))
+    copy = Actor.from_payload(actor.payload())
+    x = torch.randn(4, 7)
+    torch.testing.assert_close(actor(x), copy(x))
+
+
+def test_env_snapshot_resumes_mid_episode_identically():
+    rng = np.random.default_rng(0)
+    envs = WarehouseVectorEnv(num_envs=3, scenario="dynamic")
+    envs.reset(seed=5)
+    for _ in range(50):
+        envs.step(rng.integers(0, 5, size=(3, 1)))
+    snapshot = env_state(envs)
+    actions = rng.integers(0, 5, size=(300, 3, 1))
+    expected = [envs.step(a)[:4] for a in actions]
+    other = WarehouseVectorEnv(num_envs=3, scenario="dynamic")
+    other.reset(seed=99)
+    load_env_state(other, snapshot)
+    for a, (obs, reward, term, trunc) in zip(actions, expected, strict=True):
+        got = other.step(a)
+        np.testing.assert_array_equal(got[0], obs)
+        np.testing.assert_array_equal(got[1], reward)
+        np.testing.assert_array_equal(got[2] | got[3], term | trunc)
+
+
+def test_env_snapshot_refuses_another_batch_size():
+    envs = WarehouseVectorEnv(num_envs=2, scenario="dynamic")
+    envs.reset(seed=0)
+    with pytest.raises(CheckpointError, match="2 envs"):
+        load_env_state(WarehouseVectorEnv(num_envs=3, scenario="dynamic"), env_state(envs))
+
+
+def test_a_policy_for_other_observations_is_refused_with_a_clear_error():
+    from sdrl.config import EvalConfig
+    from sdrl.evaluate import evaluate_policy
+
+    actor = Actor(100, (8,), torch.Generator().manual_seed(0))
+    with pytest.raises(CheckpointError, match="observations of size 100.*162"):
+        evaluate_policy(actor, "simple-fixed", None, EvalConfig(episodes=1), show_progress=False)
+
+
+def test_optimality_gap_over_completed_instances():
+    from sdrl.evaluate import optimality_gap
+
+    episodes = [{"completion_rate": 1.0, "steps": 30.0}, {"completion_rate": 0.5, "steps": 100.0},
+                {"completion_rate": 1.0, "steps": 50.0}, {"completion_rate": 1.0, "steps": 9.0}]
+    planned = {10: 20, 11: 40, 12: 25, 13: None}
+    gap, count = optimality_gap(episodes, [10, 11, 12, 13], planned.get, fixed_instance=False,
+                                show_progress=False)
+    assert count == 2 and gap == pytest.approx((30 / 20 + 50 / 25) / 2)
+    gap, count = optimality_gap(episodes, [10, 11, 12, 13], planned.get, fixed_instance=True,
+                                show_progress=False)
+    assert count == 3 and gap == pytest.approx((30 + 50 + 9) / 20 / 3)

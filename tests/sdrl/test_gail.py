@@ -1,0 +1,98 @@
+"""The GAIL supervision module: reward forms, absorbing inputs, and a discriminator that learns."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from sdrl.config import GAILConfig
+from sdrl.gail import GAIL, disc_inputs, gradient_penalty, reward_from_logits
+from sdrl.nets import Discriminator
+
+
+def test_reward_forms_are_the_documented_functions_of_d():
+    logits = torch.tensor([-3.0, 0.0, 2.0])
+    d = torch.sigmoid(logits)
+    torch.testing.assert_close(reward_from_logits(logits, "positive"), -torch.log(1 - d))
+    torch.testing.assert_close(reward_from_logits(logits, "negative"), torch.log(d))
+    torch.testing.assert_close(reward_from_logits(logits, "logit"), torch.log(d) - torch.log(1 - d))
+    assert (reward_from_logits(logits, "positive") > 0).all()
+    assert (reward_from_logits(logits, "negative") < 0).all()
+
+
+def test_disc_inputs_mark_absorbing_rows_and_hide_their_content():
+    obs = torch.ones(3, 4)
+    actions = torch.tensor([0, 2, 4])
+    absorbing = torch.tensor([False, False, True])
+    x = disc_inputs(obs, actions, absorbing, state_only=False)
+    assert x.shape == (3, 4 + 1 + 5)
+    torch.testing.assert_close(x[0], torch.tensor([1, 1, 1, 1, 0, 1, 0, 0, 0, 0.0]))
+    torch.testing.assert_close(x[1, 5:], torch.tensor([0, 0, 1, 0, 0.0]))
+    torch.testing.assert_close(x[2], torch.tensor([0, 0, 0, 0, 1, 0, 0, 0, 0, 0.0]))
+    assert disc_inputs(obs, actions, absorbing, state_only=True).shape == (3, 5)
+
+
+def test_gradient_penalty_is_zero_for_a_unit_slope_linear_discriminator():
+    disc = Discriminator(3, (), torch.Generator().manual_seed(0), state_only=True)
+    with torch.no_grad():
+        disc.net[0].weight.copy_(torch.tensor([[0.6, 0.8, 0.0, 0.0]]))
+    x = torch.randn(8, 4)
+    penalty = gradient_penalty(disc, x, -x, torch.Generator()).detach()
+    assert float(penalty) == pytest.approx(0.0, abs=1e-10)
+
+
+def make_gail(experts, **overrides) -> GAIL:
+    config = GAILConfig(**overrides)
+    return GAIL(experts.observations.shape[1], config, experts,
+                torch.Generator().manual_seed(0), torch.device("cpu"))
+
+
+def test_expert_set_has_one_absorbing_row_per_expert_episode(simple_experts):
+    gail = make_gail(simple_experts, absorbing=True)
+    assert len(gail.expert_inputs) == len(simple_experts) + int(simple_experts.dones.sum())
+    assert int(gail.expert_inputs[:, -6].sum()) == 5  # the absorbing flag column
+    assert len(make_gail(simple_experts, absorbing=False).expert_inputs) == len(simple_experts)
+
+
+def auc(positive: np.ndarray, negative: np.ndarray) -> float:
+    """Probability that a positive scores above a negative (Mann-Whitney U)."""
+    ranks = np.concatenate([positive, negative]).argsort().argsort() + 1
+    return float((ranks[: len(positive)].sum() - len(positive) * (len(positive) + 1) / 2)
+                 / (len(positive) * len(negative)))
+
+
+def test_discriminator_separates_expert_from_random_samples(dynamic_experts, random_samples):
+    obs, actions, dones, _ = random_samples
+    gail = make_gail(dynamic_experts)
+    rng = np.random.default_rng(0)
+    train, held = slice(0, len(actions) // 2), slice(len(actions) // 2, None)
+    policy = gail.policy_inputs(obs[train], actions[train], int(dones[train].sum()))
+
+    def held_out_auc() -> float:
+        with torch.no_grad():
+            expert = gail.disc(gail.expert_inputs).numpy()
+            random = gail.disc(gail.policy_inputs(obs[held], actions[held], 0)).numpy()
+        return auc(expert, random)
+
+    before = held_out_auc()
+    for _ in range(16):
+        stats = gail.update(policy, rng)
+    # Random actions are often expert-like, so perfect separation is impossible; the
+    # gradient penalty also bounds D's slope.
+    assert stats["gail/d_expert"] > 0.55 > 0.45 > stats["gail/d_policy"]
+    assert held_out_auc() > max(0.7, before + 0.1)
+    w_random, _, _ = gail.internal_rewards(obs[held], actions[held])
+    w_expert, _, _ = gail.internal_rewards(dynamic_experts.observations,
+                                           dynamic_experts.actions)
+    assert w_expert.mean() > w_random.mean() + 0.5
+
+
+def test_internal_rewards_are_normalised_and_include_the_absorbing_state(simple_experts):
+    gail = make_gail(simple_experts, reward_clip=5.0)
+    w_in, w_absorbing, stats = gail.internal_rewards(simple_experts.observations,
+                                                     simple_experts.actions)
+    assert w_in.shape == (len(simple_experts),)
+    assert abs(float(w_in.mean())) < 0.1 and abs(float(w_in.std()) - 1.0) < 0.1
+    assert -5.0 <= w_absorbing <= 5.0
+    assert 0.0 < stats["gail/d_absorbing"] < 1.0

@@ -1,0 +1,58 @@
+"""Learning signals in seconds: PPO and SDRL beat the random policy on ``simple-fixed``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sdrl import onpolicy
+from sdrl.config import EvalConfig, PPOConfig, TrainConfig
+from sdrl.evaluate import evaluate_policy
+from sdrl.nets import Actor
+from sdrl.run import Run
+from sdrl.train import loss_keys
+
+
+def random_completion(episodes: int = 40) -> float:
+    from warehouse.vector import WarehouseVectorEnv
+
+    envs = WarehouseVectorEnv(num_envs=episodes, scenario="simple-fixed")
+    envs.reset(seed=0)
+    rng = np.random.default_rng(0)
+    done = np.zeros(episodes, dtype=bool)
+    completion = np.zeros(episodes)
+    while not done.all():
+        *_, info = envs.step(rng.integers(0, 5, size=(episodes, 1)))
+        if "_episode" in info:
+            new = info["_episode"] & ~done
+            completion[new] = info["episode"]["completion_rate"][new]
+            done |= new
+    return float(completion.mean())
+
+
+def train_tiny(tmp_path, experts=None, **kwargs) -> Actor:
+    settings = {"scenario": "simple-fixed", "num_envs": 8, "total_steps": 40_960,
+                "checkpoint_every": 100_000, "out": tmp_path,
+                "ppo": PPOConfig(num_steps=128, hidden_sizes=(64, 64))}
+    config = TrainConfig(**{**settings, **kwargs})
+    run = Run(tmp_path, config, loss_keys(config), show_progress=False)
+    try:
+        return onpolicy.train(config, run, experts)
+    finally:
+        run.close()
+
+
+def test_ppo_improves_completion_over_the_random_policy(tmp_path):
+    actor = train_tiny(tmp_path, algo="ppo")
+    summary = evaluate_policy(actor, "simple-fixed", None, EvalConfig(episodes=40),
+                              show_progress=False)
+    baseline = random_completion()
+    assert baseline < 0.1
+    assert summary["completion_rate"] > baseline + 0.2
+
+
+def test_sdrl_imitates_the_expert_path(tmp_path, simple_experts):
+    actor = train_tiny(tmp_path, algo="sdrl", experts=simple_experts, total_steps=10_240)
+    summary = evaluate_policy(actor, "simple-fixed", None, EvalConfig(episodes=20),
+                              show_progress=False)
+    assert summary["completion_rate"] > 0.9
+    assert summary["steps"] < 40  # the scripted expert takes 29 steps

@@ -1,0 +1,161 @@
+"""``python -m sdrl.train`` and ``python -m sdrl.evaluate`` end to end, in subprocesses."""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import torch
+
+from sdrl.evaluate import main as evaluate_main
+from sdrl.experts import ExpertSpec, generate
+from sdrl.run import METRIC_COLUMNS
+from sdrl.train import main as train_main
+
+TINY = ["--scenario", "simple-fixed", "--num-envs", "4", "--ppo.num-steps", "64",
+        "--checkpoint-every", "1000", "--eval.episodes", "3", "--torch-threads", "1"]
+ALGO_FLAGS = {
+    "sdrl": ["--total-steps", "2048"],
+    "ppo": ["--total-steps", "2048"],
+    "gail": ["--total-steps", "2048"],
+    "bc": ["--total-steps", "2048", "--bc.epochs", "2"],
+    "sac": ["--total-steps", "2048", "--sac.learning-starts", "800", "--sac.batch-size", "64"],
+}
+SUMMARY_KEYS = {"completion_rate", "return", "steps", "collisions_per_episode", "optimality_gap"}
+
+
+def train_cmd(*args: str) -> list[str]:
+    return [sys.executable, "-m", "sdrl.train", *args]
+
+
+def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run(train_cmd(*args), capture_output=True, text=True, timeout=300,
+                          env={**os.environ, **(env or {})})
+
+
+@pytest.fixture(scope="module")
+def experts(tmp_path_factory) -> Path:
+    """A small planner-made simple-fixed dataset."""
+    out = tmp_path_factory.mktemp("experts")
+    spec = ExpertSpec(scenario="simple-fixed", episodes=3)
+    generate(spec, out, show_progress=False)
+    return out / spec.dataset_id
+
+
+def rows(path: Path, drop: tuple[str, ...] = ("wall_time",)) -> list[dict[str, str]]:
+    with path.open() as handle:
+        return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(handle)]
+
+
+@pytest.mark.parametrize("algo", list(ALGO_FLAGS))
+def test_each_algorithm_writes_the_documented_files(algo, experts, tmp_path):
+    out = tmp_path / algo
+    result = run("--algo", algo, *TINY, *ALGO_FLAGS[algo], "--experts", str(experts),
+                 "--out", str(out))
+    assert result.returncode == 0, result.stderr[-2000:]
+    assert "completion rate" in result.stdout
+    config = json.loads((out / "config.json").read_text())
+    assert config["algo"] == algo
+    with (out / "metrics.csv").open() as handle:
+        assert next(csv.reader(handle)) == list(METRIC_COLUMNS)
+    assert len(rows(out / "metrics.csv")) >= 1
+    losses = rows(out / "losses.csv")
+    assert losses and "charts/SPS" in losses[0]
+    for name in ("latest.pt", "best.pt"):
+        state = torch.load(out / "checkpoints" / name, weights_only=True)
+        assert state["global_step"] >= 2048 or name == "best.pt"
+    summary = json.loads((out / "summary.json").read_text())
+    assert set(summary) >= SUMMARY_KEYS and summary["episodes"] == 3
+    assert 0.0 <= summary["completion_rate"] <= 1.0
+    code = evaluate_main([str(out / "checkpoints" / "latest.pt"), "--out",
+                          str(tmp_path / "eval.json")])
+    assert code == 0
+    again = json.loads((tmp_path / "eval.json").read_text())
+    assert again["completion_rate"] == summary["completion_rate"]
+    assert again["steps"] == summary["steps"]
+
+
+def test_experts_are_generated_when_not_given(tmp_path):
+    out = tmp_path / "run"
+    result = run("--algo", "bc", *TINY, "--total-steps", "512", "--bc.epochs", "1",
+                 "--expert-episodes", "2", "--eval.no-optimality-gap", "--out", str(out),
+                 env={"SDRL_CACHE": str(tmp_path / "cache")})
+    assert result.returncode == 0, result.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["experts"].startswith(str(tmp_path / "cache"))
+
+
+def test_killed_run_resumes_to_the_same_metrics(tmp_path):
+    flags = ["--algo", "ppo", *TINY, "--total-steps", "20480", "--checkpoint-every", "2048",
+             "--eval.no-optimality-gap"]
+    reference = run(*flags, "--out", str(tmp_path / "reference"))
+    assert reference.returncode == 0, reference.stderr[-2000:]
+
+    out = tmp_path / "killed"
+    process = subprocess.Popen(train_cmd(*flags, "--out", str(out)),
+                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    latest = out / "checkpoints" / "latest.pt"
+    deadline = time.monotonic() + 120
+    while not latest.exists() and time.monotonic() < deadline and process.poll() is None:
+        time.sleep(0.05)
+    time.sleep(0.3)  # let it run past the checkpoint, writing rows that must be dropped
+    os.kill(process.pid, signal.SIGKILL)
+    process.wait()
+    assert latest.exists()
+    killed_at = torch.load(latest, weights_only=True)["global_step"]
+    assert killed_at < 20480, "the run finished before it could be killed"
+
+    resumed = run("--out", str(out), "--resume")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert rows(out / "metrics.csv") == rows(tmp_path / "reference" / "metrics.csv")
+    drop = ("wall_time", "charts/SPS")
+    assert rows(out / "losses.csv", drop) == rows(tmp_path / "reference" / "losses.csv", drop)
+    summaries = [json.loads((d / "summary.json").read_text())
+                 for d in (out, tmp_path / "reference")]
+    assert summaries[0]["completion_rate"] == summaries[1]["completion_rate"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--eta", "2"], "--eta must be in [0, 1]"),
+        (["--algo", "ppo", "--eta", "0.5"], "--eta applies to --algo sdrl only"),
+        (["--algo", "bc", "--experts", "/no/such/dataset"], "does not exist"),
+        (["--resume"], "--resume needs --out"),
+        (["--layout", "/no/such/layout.yaml", "--algo", "ppo"], "layout"),
+        (["--out", "/no/such/run", "--resume"], "not a run directory"),
+    ],
+)
+def test_bad_inputs_get_a_clear_error(args, message, capsys):
+    # Config errors raised while tyro builds the config exit through tyro's error panel.
+    try:
+        code = train_main(args)
+    except SystemExit as exit_info:
+        code = exit_info.code
+    assert code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_unknown_flag_values_are_refused_by_the_parser(capsys):
+    with pytest.raises(SystemExit) as exit_info:
+        train_main(["--algo", "dqn"])
+    assert exit_info.value.code == 2
+    assert "invalid choice" in capsys.readouterr().err
+
+
+def test_resume_refuses_contradicting_flags_and_fresh_runs_refuse_existing_dirs(tmp_path):
+    out = tmp_path / "run"
+    first = run("--algo", "ppo", *TINY, "--total-steps", "256", "--eval.no-optimality-gap",
+                "--out", str(out))
+    assert first.returncode == 0, first.stderr[-2000:]
+    again = run("--algo", "ppo", *TINY, "--total-steps", "256", "--out", str(out))
+    assert again.returncode == 2 and "--resume" in again.stderr
+    contradicting = run("--out", str(out), "--resume", "--seed", "7")
+    assert contradicting.returncode == 2 and "--seed" in contradicting.stderr
