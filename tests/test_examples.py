@@ -21,3 +21,11 @@ def test_scripted_demo_prints_the_four_metrics_for_each_scenario(capsys):
     assert "completion" in out and "collisions" in out
     for scenario in ("dynamic", "simple-fixed", "complex-fixed"):
         assert scenario in out
+
+
+def test_reproduce_paper_quick_run_writes_figures_and_a_summary(tmp_path):
+    load("reproduce_paper").main(["--quick", "--out", str(tmp_path)])
+    summaries = sorted(tmp_path.rglob("summary.md"))
+    figures = sorted(tmp_path.rglob("figures/*.png"))
+    assert len(summaries) == 3, summaries
+    assert figures and all(f.stat().st_size > 1000 for f in figures)

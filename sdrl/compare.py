@@ -1,0 +1,254 @@
+"""``python -m sdrl.compare``: several algorithms x seeds on one scenario, side by side.
+
+Every run is ``python -m sdrl.train --algo A --scenario S --seed k --out DIR/runs/A-seedk``
+in its own subprocess (``--workers`` at a time; its output goes to ``DIR/logs/A-seedk.log``).
+A run that already has ``summary.json`` is finished and reused; one with a checkpoint but no
+summary is resumed (``--resume``); any other leftover is started afresh.
+Then::
+
+    DIR/summary.md        per algorithm, mean +- std over seeds of the final evaluation
+                          (return, steps, completion, collisions per episode, optimality
+                          gap) and of the env steps to reach 0.9 completion
+    DIR/figures/*.png     the paper's four metrics against env steps (sdrl.figures)
+    DIR/compare.rrd       every run's curves under curves/<scenario>/<algo>/seed<k>/...
+
+Example::
+
+    python -m sdrl.compare --scenario dynamic --algos sdrl ppo gail bc sac --seeds 3 \\
+        --total-steps 100000 --out runs/compare-dynamic --workers 2
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shlex
+import shutil
+import subprocess
+import sys
+from concurrent.futures import ThreadPoolExecutor, as_completed
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, get_args
+
+import numpy as np
+from tqdm import tqdm
+
+from sdrl import viz
+from sdrl.config import Algo, ScenarioName
+from sdrl.errors import SdrlError, TrainConfigError
+from sdrl.figures import write_figures
+from sdrl.replay import read_metrics
+
+ALGOS: tuple[str, ...] = get_args(Algo)
+SCENARIOS: tuple[str, ...] = get_args(ScenarioName)
+
+
+@dataclass(frozen=True)
+class CompareConfig:
+    """A grid of training runs on one scenario."""
+
+    scenario: str = "dynamic"
+    """Built-in scenario every run trains on."""
+    algos: tuple[str, ...] = ("sdrl", "ppo", "gail", "bc", "sac")
+    """Algorithms to compare (any of sdrl, ppo, gail, bc, sac)."""
+    seeds: int = 3
+    """Seeds per algorithm: 1, 2, ..., seeds."""
+    total_steps: int | None = None
+    """Env-step budget of every run (default: the trainer's for the scenario)."""
+    out: Path = Path("runs/compare")
+    """Output directory (runs, summary.md, figures, compare.rrd)."""
+    workers: int = 1
+    """Runs trained at the same time."""
+    train_args: tuple[str, ...] = ()
+    """Further ``python -m sdrl.train`` flags given to every run (e.g. --eval.episodes 5)."""
+    window: int = 20
+    """Episodes in the rolling completion mean of "steps to 0.9"."""
+    show_progress: bool = True
+    """Show a progress bar over the runs."""
+
+    def __post_init__(self) -> None:
+        if self.scenario not in SCENARIOS:
+            raise TrainConfigError(f"--scenario must be one of {', '.join(SCENARIOS)}, "
+                                   f"got {self.scenario!r}")
+        unknown = [a for a in self.algos if a not in ALGOS]
+        if unknown or not self.algos:
+            raise TrainConfigError(f"--algos takes one or more of {', '.join(ALGOS)}, got "
+                                   f"{' '.join(self.algos) or 'none'}")
+        for name in ("seeds", "workers", "window"):
+            if getattr(self, name) < 1:
+                raise TrainConfigError(f"--{name} must be >= 1, got {getattr(self, name)}")
+        if self.total_steps is not None and self.total_steps < 1:
+            raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
+
+    def run_dir(self, algo: str, seed: int) -> Path:
+        """``OUT/runs/<algo>-seed<k>``."""
+        return self.out / "runs" / f"{algo}-seed{seed}"
+
+    def grid(self) -> list[tuple[str, int]]:
+        """Every (algorithm, seed) pair, algorithm-major."""
+        return [(algo, seed) for algo in self.algos for seed in range(1, self.seeds + 1)]
+
+
+def is_finished(run_dir: Path) -> bool:
+    """A run is finished once its evaluation ``summary.json`` is written."""
+    return (run_dir / "summary.json").is_file()
+
+
+def train_command(config: CompareConfig, algo: str, seed: int) -> list[str]:
+    """The trainer's command line for one run (resuming it when a checkpoint exists)."""
+    run_dir = config.run_dir(algo, seed)
+    command = [sys.executable, "-m", "sdrl.train", "--out", str(run_dir)]
+    if (run_dir / "checkpoints" / "latest.pt").is_file():
+        return [*command, "--resume"]
+    command += ["--algo", algo, "--scenario", config.scenario, "--seed", str(seed)]
+    if config.total_steps is not None:
+        command += ["--total-steps", str(config.total_steps)]
+    return [*command, *config.train_args]
+
+
+def _train(config: CompareConfig, algo: str, seed: int) -> tuple[str, int, int]:
+    run_dir = config.run_dir(algo, seed)
+    command = train_command(config, algo, seed)
+    if "--resume" not in command and run_dir.exists():
+        shutil.rmtree(run_dir)
+    log = config.out / "logs" / f"{algo}-seed{seed}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    with log.open("w") as handle:
+        code = subprocess.run(command, stdout=handle, stderr=subprocess.STDOUT).returncode
+    return algo, seed, code
+
+
+def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
+    """Train the unfinished runs of the grid; returns the (algo, seed) pairs trained.
+
+    Raises:
+        SdrlError: a run failed (the message names its log).
+    """
+    todo = [(a, s) for a, s in config.grid() if not is_finished(config.run_dir(a, s))]
+    failed: list[str] = []
+    with ThreadPoolExecutor(max_workers=config.workers) as pool, tqdm(
+        total=len(todo), desc=f"compare {config.scenario}", unit="run",
+        disable=not config.show_progress or not todo,
+    ) as bar:
+        futures = [pool.submit(_train, config, algo, seed) for algo, seed in todo]
+        for future in as_completed(futures):
+            algo, seed, code = future.result()
+            if code != 0:
+                failed.append(f"{algo}-seed{seed} (exit {code}, see "
+                              f"{config.out / 'logs' / f'{algo}-seed{seed}.log'})")
+            bar.update()
+    if failed:
+        raise SdrlError(f"{len(failed)} run(s) failed: {'; '.join(failed)}")
+    return todo
+
+
+def steps_to_completion(rows: list[dict[str, float]], threshold: float = 0.9,
+                        window: int = 20) -> int | None:
+    """First env step at which the mean completion of the last ``window`` episodes reaches
+    ``threshold`` (None if it never does, or the run has fewer episodes)."""
+    if len(rows) < window:
+        return None
+    completion = np.array([r["completion_rate"] for r in rows])
+    rolling = np.convolve(completion, np.ones(window) / window, mode="valid")
+    hits = np.flatnonzero(rolling >= threshold - 1e-9)
+    return None if not len(hits) else int(rows[hits[0] + window - 1]["global_step"])
+
+
+def _mean_std(values: list[float]) -> str:
+    if not values:
+        return "n/a"
+    return f"{np.mean(values):.2f} ± {np.std(values):.2f}"
+
+
+def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
+    """Per algorithm: the mean ± std cells of summary.md."""
+    table = []
+    for algo in config.algos:
+        runs = [config.run_dir(algo, s) for s in range(1, config.seeds + 1)]
+        summaries = [json.loads((r / "summary.json").read_text()) for r in runs]
+        reach = [steps_to_completion(read_metrics(r), window=config.window) for r in runs]
+        reached = [float(s) for s in reach if s is not None]
+        gaps = [float(s["optimality_gap"]) for s in summaries if s["optimality_gap"] is not None]
+        table.append({
+            "algo": algo,
+            **{key: _mean_std([float(s[key]) for s in summaries]) for key in
+               ("return", "steps", "completion_rate", "collisions_per_episode")},
+            "optimality_gap": _mean_std(gaps),
+            "steps_to_0.9": (f"{_mean_std(reached)} ({len(reached)}/{len(runs)} seeds)"
+                             if reached else "not reached"),
+        })
+    return table
+
+
+def write_summary(config: CompareConfig) -> Path:
+    """Write ``OUT/summary.md`` (see the module doc)."""
+    header = ["algorithm", "return", "steps", "completion rate", "collisions / episode",
+              "optimality gap", "env steps to 0.9 completion"]
+    lines = [f"# {config.scenario}: {len(config.algos)} algorithms x {config.seeds} seeds",
+             "", f"Final evaluation (mean ± std over seeds); budget "
+             f"{config.total_steps or 'trainer default'} env steps; 0.9 completion is the "
+             f"rolling mean of the last {config.window} training episodes.", "",
+             "| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    for row in summary_rows(config):
+        lines.append("| " + " | ".join(str(v) for v in row.values()) + " |")
+    path = config.out / "summary.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def compare(config: CompareConfig) -> dict[str, Path]:
+    """Train the grid (reusing finished runs), then write the summary, figures and .rrd."""
+    config.out.mkdir(parents=True, exist_ok=True)
+    run_grid(config)
+    curves = {algo: [read_metrics(config.run_dir(algo, s)) for s in range(1, config.seeds + 1)]
+              for algo in config.algos}
+    written = {"summary": write_summary(config)}
+    figures = write_figures(curves, config.out / "figures", config.scenario)
+    written.update({f"figure_{k}": v for k, v in figures.items()})
+    recording = viz.open_recording(config.out / "compare.rrd", [
+        (config.scenario, algo, seed) for algo, seed in config.grid()], timeline="global_step")
+    for algo, runs in curves.items():
+        for seed, rows in enumerate(runs, start=1):
+            viz.log_curves(recording, config.scenario, algo, seed, rows)
+    viz.close_recording(recording)
+    written["rrd"] = config.out / "compare.rrd"
+    return written
+
+
+def parse_args(argv: list[str] | None = None) -> CompareConfig:
+    """The config of the command line (a :class:`TrainConfigError` on bad values)."""
+    parser = argparse.ArgumentParser(prog="python -m sdrl.compare",
+                                     description=__doc__.split("\n")[0])
+    default = CompareConfig()
+    parser.add_argument("--scenario", default=default.scenario, choices=SCENARIOS)
+    parser.add_argument("--algos", nargs="+", default=list(default.algos), choices=ALGOS)
+    parser.add_argument("--seeds", type=int, default=default.seeds, help="seeds per algorithm")
+    parser.add_argument("--total-steps", type=int, default=None, help="env steps per run")
+    parser.add_argument("--out", type=Path, default=default.out, help="output directory")
+    parser.add_argument("--workers", type=int, default=default.workers,
+                        help="runs trained in parallel")
+    parser.add_argument("--train-args", default="",
+                        help="extra sdrl.train flags for every run, e.g. '--eval.episodes 5'")
+    parser.add_argument("--window", type=int, default=default.window,
+                        help="episodes in the rolling mean of 'steps to 0.9'")
+    args = parser.parse_args(argv)
+    return CompareConfig(scenario=args.scenario, algos=tuple(args.algos), seeds=args.seeds,
+                         total_steps=args.total_steps, out=args.out, workers=args.workers,
+                         train_args=tuple(shlex.split(args.train_args)), window=args.window)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the comparison; 2 on bad flags or a failed run."""
+    try:
+        written = compare(parse_args(argv))
+    except SdrlError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    print(Path(written["summary"]).read_text())
+    print(f"figures in {written['figure_all'].parent}; curves: rerun {written['rrd']}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

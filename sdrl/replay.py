@@ -1,0 +1,300 @@
+"""``python -m sdrl.replay``: a trained policy beside the planners' expert, in Rerun.
+
+Each episode is played twice on the same instance (the env reset with the same seed): by
+the checkpoint's policy (actions sampled with a torch generator seeded by the episode's
+seed, as in :mod:`sdrl.evaluate`) and by the planners' expert (cargo tours planned with CBS,
+replayed as env actions). Both are recorded by :class:`TraceRecorder`, an observer fed the
+env's ``info`` after every step, and logged afterwards by :mod:`sdrl.viz` under
+``world/expert/episode<k>`` and ``world/policy/episode<k>`` on one ``step`` timeline, the
+episodes one after another. When the checkpoint sits in a run directory
+(``RUN/checkpoints/*.pt``), the run's training curves are logged too::
+
+    python -m sdrl.replay runs/x/checkpoints/best.pt --episodes 3 --rrd replay.rrd
+    python -m sdrl.replay runs/x/checkpoints/best.pt --rrd replay.rrd --web   # loopback only
+
+:func:`record_training_run` is the same for a finished run directory (curves and replay).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import signal
+import subprocess
+import sys
+import urllib.parse
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from planners.actions import paths_to_actions
+from planners.grid.tours import plan_cargo_tours
+from sdrl import viz
+from sdrl.config import TrainConfig, from_dict
+from sdrl.errors import CheckpointError, SdrlError, TrainConfigError
+from sdrl.nets import Actor, sample_actions
+from sdrl.run import load_checkpoint
+from warehouse.env import WarehouseEnv
+from warehouse.errors import WarehouseError
+from warehouse.layout import Layout
+
+COLLISION_TERMS = ("obstacle", "wall", "agent")
+
+
+@dataclass(frozen=True)
+class EpisodeTrace:
+    """One played episode.
+
+    Attributes:
+        layout: the episode's instance (vehicle starts and cargo of this reset).
+        positions: ``(T + 1, n, 2)`` ``(col, row)`` cells of the vehicles.
+        cargo: ``(T + 1, k, 2)`` cargo cells, ``-1`` rows once collected.
+        events: ``(step, text)`` pickups and collisions.
+        metrics: the env's ``info["episode"]`` at the end (empty if the plan ran out first).
+        planned: the planner's paths (expert episodes only).
+    """
+
+    layout: Layout
+    positions: np.ndarray
+    cargo: np.ndarray
+    events: tuple[tuple[int, str], ...]
+    metrics: dict[str, float]
+    planned: tuple[np.ndarray, ...] | None = None
+
+    @property
+    def steps(self) -> int:
+        """Number of env steps played."""
+        return len(self.positions) - 1
+
+
+class TraceRecorder:
+    """Observer of one episode: fed the reset and every step's ``info``, builds a trace."""
+
+    def __init__(self, layout: Layout, info: dict[str, Any]):
+        self.layout = layout
+        self._cargo = layout.cargo_cells().copy()
+        self._positions = [np.array(info["positions"])]
+        self._cargo_frames = [self._cargo.copy()]
+        self._events: list[tuple[int, str]] = []
+        self.metrics: dict[str, float] = {}
+
+    def observe(self, info: dict[str, Any]) -> None:
+        """Record the state after a step: positions, pickups, collisions, end metrics."""
+        step = len(self._positions)
+        positions = np.array(info["positions"])
+        terms = info["reward_terms"]
+        for vehicle in np.flatnonzero(terms["pick"] > 0):
+            hit = (self._cargo == positions[vehicle]).all(axis=1)
+            self._cargo[hit] = -1
+            self._events.append((step, f"vehicle {vehicle} picked cargo at "
+                                       f"{tuple(int(c) for c in positions[vehicle])}"))
+        for kind in COLLISION_TERMS:
+            for vehicle in np.flatnonzero(terms[kind] < 0):
+                self._events.append((step, f"vehicle {vehicle} collided ({kind})"))
+        self._positions.append(positions)
+        self._cargo_frames.append(self._cargo.copy())
+        if "episode" in info:
+            self.metrics = {key: float(value) for key, value in info["episode"].items()}
+
+    def trace(self, planned: tuple[np.ndarray, ...] | None = None) -> EpisodeTrace:
+        """The recorded episode."""
+        return EpisodeTrace(self.layout, np.stack(self._positions), np.stack(self._cargo_frames),
+                            tuple(self._events), self.metrics, planned)
+
+
+def play_policy(actor: Actor, env: WarehouseEnv, seed: int) -> EpisodeTrace:
+    """The policy's episode on the instance of ``env.reset(seed=seed)`` (sampled actions)."""
+    generator = torch.Generator().manual_seed(seed)
+    obs, info = env.reset(seed=seed)
+    recorder = TraceRecorder(env.current_layout(), info)
+    actor.eval()
+    done = False
+    while not done:
+        with torch.no_grad():
+            actions = sample_actions(actor(torch.as_tensor(obs)), generator)
+        obs, _, terminated, truncated, info = env.step(actions.numpy())
+        recorder.observe(info)
+        done = terminated or truncated
+    return recorder.trace()
+
+
+def play_expert(env: WarehouseEnv, seed: int, time_limit: float = 10.0) -> EpisodeTrace | None:
+    """The planners' episode on the same instance, or None if the planner found no plan."""
+    env.reset(seed=seed)
+    layout = env.current_layout()
+    result = plan_cargo_tours(layout, time_limit=time_limit, solver="cbs")
+    if not result.status.solved:
+        return None
+    _, info = env.reset(seed=seed)
+    recorder = TraceRecorder(layout, info)
+    for joint in paths_to_actions(result.paths):
+        _, _, terminated, truncated, info = env.step(joint)
+        recorder.observe(info)
+        if terminated or truncated:
+            break
+    return recorder.trace(tuple(np.asarray(p) for p in result.paths))
+
+
+def log_pairs(recording: Any, pairs: list[tuple[EpisodeTrace | None, EpisodeTrace]]) -> None:
+    """Log (expert, policy) episodes one after another on the ``step`` timeline."""
+    viz.log_layout(recording, pairs[0][1].layout)
+    start = 0
+    for k, (expert, policy) in enumerate(pairs):
+        end = start + max(policy.steps, expert.steps if expert else 0) + 1
+        clear_at = end if k + 1 < len(pairs) else None
+        for tree, trace in (("expert", expert), ("policy", policy)):
+            if trace is not None:
+                viz.log_episode(recording, trace.layout, trace.positions, trace.cargo, tree=tree,
+                                episode=k, events=trace.events, planned=trace.planned,
+                                start=start, clear_at=clear_at)
+        start = end
+
+
+def read_metrics(run_dir: Path) -> list[dict[str, float]]:
+    """The rows of ``RUN/metrics.csv`` as floats ([] when the file is missing)."""
+    path = run_dir / "metrics.csv"
+    if not path.is_file():
+        return []
+    with path.open(newline="") as handle:
+        return [{key: float(value) for key, value in row.items()} for row in csv.DictReader(handle)]
+
+
+def record_replay(
+    checkpoint: Path, rrd_path: Path, episodes: int = 3, seed: int | None = None
+) -> list[tuple[EpisodeTrace | None, EpisodeTrace]]:
+    """Write ``rrd_path``: the checkpoint's run curves (if any) and the replayed episodes.
+
+    Args:
+        checkpoint: a checkpoint written by ``python -m sdrl.train``.
+        rrd_path: the recording to write.
+        episodes: episodes to play, on env seeds ``seed, seed + 1, ...``.
+        seed: first env seed (default: the run's evaluation seed).
+
+    Returns:
+        The (expert, policy) traces of each episode (expert None where the planner failed).
+
+    Raises:
+        CheckpointError: the checkpoint is missing or unreadable.
+        TrainConfigError: ``episodes`` is below 1.
+    """
+    if episodes < 1:
+        raise TrainConfigError(f"--episodes must be >= 1, got {episodes}")
+    state = load_checkpoint(checkpoint)
+    config = from_dict(TrainConfig, state["config"])
+    actor = Actor.from_payload(state["policy"])
+    env = WarehouseEnv(scenario=config.env_scenario, layout=config.layout)
+    first = config.eval.seed if seed is None else seed
+    pairs = [(play_expert(env, s), play_policy(actor, env, s))
+             for s in range(first, first + episodes)]
+    metrics = read_metrics(checkpoint.parent.parent)
+    run = (config.task_name, config.algo, config.seed)
+    recording = viz.open_recording(rrd_path, [run] if metrics else [])
+    log_pairs(recording, pairs)
+    viz.log_curves(recording, *run, metrics)
+    viz.close_recording(recording)
+    return pairs
+
+
+def record_training_run(run_dir: str | Path, rrd_path: str | Path, episodes: int = 1) -> Path:
+    """Log a finished run (its curves and a replay of its best policy beside the expert).
+
+    Args:
+        run_dir: a run directory of ``python -m sdrl.train`` (with ``checkpoints/best.pt``).
+        rrd_path: the recording to write.
+        episodes: evaluation instances to replay.
+
+    Returns:
+        ``rrd_path`` as a path.
+    """
+    run_dir, rrd_path = Path(run_dir), Path(rrd_path)
+    checkpoint = run_dir / "checkpoints" / "best.pt"
+    if not checkpoint.is_file():
+        raise CheckpointError(f"{run_dir} has no checkpoints/best.pt; is it a finished run?")
+    record_replay(checkpoint, rrd_path, episodes)
+    return rrd_path
+
+
+def viewer_url(web_port: int, rrd_url: str) -> str:
+    """The web viewer's address with a recording to open in its ``url=`` parameter."""
+    return f"http://127.0.0.1:{web_port}/?url={urllib.parse.quote(rrd_url, safe='')}"
+
+
+def serve_web(rrd_path: Path, web_port: int = 9090, grpc_port: int = 9876) -> subprocess.Popen:
+    """Serve ``rrd_path`` in the Rerun web viewer on 127.0.0.1 (a ``rerun`` child process).
+
+    The child leads its own process group (``rerun`` in a venv is a launcher with the viewer
+    server as its child), so :func:`stop_server` ends both.
+    """
+    rerun = Path(sys.executable).with_name("rerun")
+    return subprocess.Popen(
+        [str(rerun) if rerun.exists() else "rerun", "--serve-web", "--bind", "127.0.0.1",
+         "--port", str(grpc_port), "--web-viewer-port", str(web_port), str(rrd_path)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def stop_server(server: subprocess.Popen) -> None:
+    """End a :func:`serve_web` server and its children."""
+    if server.poll() is None:
+        os.killpg(server.pid, signal.SIGTERM)
+    server.wait(timeout=10)
+
+
+def grpc_url(grpc_port: int) -> str:
+    """The proxy address the web viewer reads the served recording from."""
+    return f"rerun+http://127.0.0.1:{grpc_port}/proxy"
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m sdrl.replay", description=__doc__.split(
+        "\n")[0])
+    parser.add_argument("checkpoint", type=Path, help="RUN/checkpoints/best.pt or latest.pt")
+    parser.add_argument("--episodes", type=int, default=3, help="episodes to play (default 3)")
+    parser.add_argument("--rrd", type=Path, default=Path("replay.rrd"), help="recording to write")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="first env seed (default: the run's evaluation seed)")
+    parser.add_argument("--web", action="store_true",
+                        help="serve the recording in the web viewer on 127.0.0.1 until Ctrl-C")
+    parser.add_argument("--web-port", type=int, default=9090, help="web viewer port")
+    parser.add_argument("--grpc-port", type=int, default=9876, help="recording server port")
+    return parser
+
+
+def _interrupt(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Replay a checkpoint into an .rrd (and optionally serve it); 2 on bad input."""
+    args = _parser().parse_args(argv)
+    try:
+        pairs = record_replay(args.checkpoint, args.rrd, args.episodes, args.seed)
+    except (SdrlError, WarehouseError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    for k, (expert, policy) in enumerate(pairs):
+        planned = "no plan" if expert is None else f"{expert.steps} steps"
+        print(f"episode {k}: policy {policy.steps} steps, completion "
+              f"{policy.metrics.get('completion_rate', 0.0):.2f}; expert {planned}")
+    print(f"wrote {args.rrd}; open it with: rerun {args.rrd}")
+    if not args.web:
+        return 0
+    # Ctrl-C (even when started where SIGINT is ignored) and SIGTERM both stop the server.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
+    server = serve_web(args.rrd, args.web_port, args.grpc_port)
+    print(f"serving at {viewer_url(args.web_port, grpc_url(args.grpc_port))} (Ctrl-C to stop)",
+          flush=True)
+    try:
+        server.wait()
+    except KeyboardInterrupt:
+        stop_server(server)
+    return 0
+
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,70 @@
+"""python -m sdrl.replay and record_training_run on a checkpoint trained for a few steps."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from sdrl import viz
+from sdrl.replay import main, record_training_run
+
+TRAIN = ["--algo", "ppo", "--scenario", "simple-fixed", "--total-steps", "2000",
+         "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap"]
+
+
+def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A finished PPO run, trained once per test session (shared by the replay tests)."""
+    run = tmp_path_factory.getbasetemp() / "ppo-simple-fixed-2000"
+    if not (run / "summary.json").is_file():
+        subprocess.run([sys.executable, "-m", "sdrl.train", *TRAIN, "--out", str(run)],
+                       check=True, capture_output=True)
+    return run
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return trained_run(tmp_path_factory)
+
+
+def test_replay_logs_expert_beside_policy(run_dir: Path, tmp_path: Path,
+                                          capsys: pytest.CaptureFixture[str]) -> None:
+    rrd = tmp_path / "out.rrd"
+    assert main([str(run_dir / "checkpoints" / "best.pt"), "--episodes", "2", "--rrd", str(rrd),
+                 "--seed", "7"]) == 0
+    assert f"rerun {rrd}" in capsys.readouterr().out
+    contents = viz.rrd_contents(rrd)
+    for k in (0, 1):
+        for tree in ("expert", "policy"):
+            assert f"/world/{tree}/episode{k}/vehicles" in contents
+        # simple-fixed: the planner's tour takes 29 steps, so 30 logged states.
+        assert contents[f"/world/expert/episode{k}/vehicles"]["Points2D"] == 30
+        assert f"/world/expert/episode{k}/plan" in contents
+    assert contents["/world/expert/episode0"] == {"Clear": 1}
+    metrics_rows = len((run_dir / "metrics.csv").read_text().splitlines()) - 1
+    assert contents["/curves/simple-fixed/ppo/seed1/return"]["Scalars"] == metrics_rows
+
+
+def test_record_training_run(run_dir: Path, tmp_path: Path) -> None:
+    rrd = record_training_run(run_dir, tmp_path / "run.rrd")
+    result = subprocess.run([str(Path(sys.executable).with_name("rerun")), "rrd", "verify",
+                             str(rrd)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    contents = viz.rrd_contents(rrd)
+    assert "/world/policy/episode0/trails" in contents
+    assert {f"/curves/simple-fixed/ppo/seed1/{m}" for m in viz.CURVE_METRICS} <= set(contents)
+
+
+def test_bad_checkpoint_is_a_one_line_error(tmp_path: Path,
+                                            capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([str(tmp_path / "none.pt"), "--rrd", str(tmp_path / "x.rrd")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("error: no checkpoint at")
+    assert not (tmp_path / "x.rrd").exists()
+
+
+def test_bad_episode_count_is_rejected(run_dir: Path, tmp_path: Path) -> None:
+    assert main([str(run_dir / "checkpoints" / "best.pt"), "--episodes", "0",
+                 "--rrd", str(tmp_path / "x.rrd")]) == 2
