@@ -1,4 +1,6 @@
-"""Benchmarks: ``python tools/bench.py {env,planners,experts,train} [options]`` (``--help`` per benchmark).
+"""Benchmarks: ``python tools/bench.py {env,planners,experts,train} [options]``.
+
+Each benchmark takes ``--help``.
 
 Every figure is printed beside a baseline measured in the same run, as a ratio, because
 these machines are noisy.
