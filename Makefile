@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 demo: $(STAMP)
-	$(PY) examples/scripted_demo.py
+	$(PY) -m sdrl.train
 
 test: $(STAMP)
 	$(VENV)/bin/rerun analytics disable > /dev/null

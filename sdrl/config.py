@@ -194,6 +194,9 @@ class TrainConfig:
     """Continue the run in ``--out`` from its latest checkpoint (its config.json wins)."""
     device: str = "cpu"
     """Torch device."""
+    rrd: Path | None = None
+    """Record the finished run to this Rerun file: its curves and its best policy replayed
+    beside the planner's expert (view with ``rerun FILE``); nothing is written without it."""
     torch_threads: int = 1
     """Torch intra-op threads (the env steps on the other core)."""
     checkpoint_every: int = 20_000

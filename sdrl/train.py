@@ -125,6 +125,10 @@ def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
     summary = {"algo": config.algo, "run": str(out), "global_step": global_step,
                "train_wall_time": round(wall_time, 3), "experts": experts_path, **summary}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    if config.rrd is not None:
+        from sdrl.replay import record_training_run
+
+        summary["rrd"] = str(record_training_run(out, config.rrd))
     return summary
 
 
@@ -141,6 +145,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     print(f"\nrun directory: {summary['run']}")
     print(format_summary(summary))
+    if "rrd" in summary:
+        print(f"recording: rerun {summary['rrd']}")
     return 0
 
 
