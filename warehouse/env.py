@@ -45,9 +45,18 @@ def observation_space(core: WarehouseCore) -> gym.spaces.Box:
     return gym.spaces.Box(-1.0, 1.0, shape=shape, dtype=np.float32)
 
 
-def check_render_mode(render_mode: str | None) -> None:
+def make_core(
+    scenario: str | None,
+    layout: Layout | str | Path | None,
+    render_mode: str | None,
+    options: dict[str, Any],
+    num_envs: int,
+) -> WarehouseCore:
+    """The engine of an env face: checks the render mode, resolves scenario and options."""
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ConfigError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
+    chosen, config = resolve(scenario, layout, options)
+    return WarehouseCore(chosen, config, num_envs)
 
 
 class WarehouseEnv(gym.Env):
@@ -94,11 +103,9 @@ class WarehouseEnv(gym.Env):
         render_mode: str | None = None,
         **options: Any,
     ):
-        check_render_mode(render_mode)
         self.render_mode = render_mode
-        chosen, config = resolve(scenario, layout, options)
-        self.layout, self.config = chosen, config
-        self.core = WarehouseCore(chosen, config, num_envs=1)
+        self.core = make_core(scenario, layout, render_mode, options, num_envs=1)
+        self.layout, self.config = self.core.layout, self.core.config
         self.n_vehicles = self.core.n_vehicles
         self.observation_space = observation_space(self.core)
         self.action_space = gym.spaces.MultiDiscrete([NUM_ACTIONS] * self.n_vehicles)

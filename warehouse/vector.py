@@ -11,12 +11,10 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from warehouse.actions import NUM_ACTIONS
-from warehouse.core import WarehouseCore
-from warehouse.env import RENDER_MODES, check_render_mode, observation_space, step_info
+from warehouse.env import RENDER_MODES, make_core, observation_space, step_info
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
 from warehouse.render import render_ansi, render_rgb
-from warehouse.scenarios import resolve
 
 DEFAULT_NUM_ENVS = 10
 """The paper trained on ten replicas of the environment."""
@@ -49,11 +47,9 @@ class WarehouseVectorEnv(VectorEnv):
         render_mode: str | None = None,
         **options: Any,
     ):
-        check_render_mode(render_mode)
         self.render_mode = render_mode
-        chosen, config = resolve(scenario, layout, options)
-        self.layout, self.config = chosen, config
-        self.core = WarehouseCore(chosen, config, num_envs)
+        self.core = make_core(scenario, layout, render_mode, options, num_envs)
+        self.layout, self.config = self.core.layout, self.core.config
         self.num_envs = num_envs
         self.n_vehicles = self.core.n_vehicles
         self.single_observation_space = observation_space(self.core)
