@@ -15,11 +15,13 @@ import torch
 class RolloutBuffer:
     """One on-policy rollout, preallocated as ``(T, A, ...)`` arrays (CleanRL's storage).
 
-    Fields per step ``t`` and agent: ``obs`` the observation acted on, ``actions``,
-    ``logprobs`` and ``values`` under the behaviour policy, ``ext_rewards`` the raw
-    external reward w_ex, ``terminations`` (the episode ended in a terminal state),
-    ``dones`` (ended for any reason, including truncation) and ``final_values`` the critic's
-    value of the final observation of a truncated episode (0 elsewhere).
+    Fields per step ``t`` and agent: ``obs`` the observation acted on, ``actions`` and
+    ``logprobs`` under the behaviour policy, ``ext_rewards`` the raw external reward w_ex,
+    ``terminations`` (the episode ended in a terminal state), ``truncations`` (cut by the
+    time limit), ``dones`` (either) and ``final_obs`` the last observation of a truncated
+    episode. ``values`` and ``final_values`` (the critic's values of ``obs`` and of
+    ``final_obs``, 0 where not truncated) are filled in one batch after the rollout: the
+    critic does not change during it.
     """
 
     def __init__(self, num_steps: int, num_agents: int, obs_dim: int):
@@ -30,7 +32,9 @@ class RolloutBuffer:
         self.values = np.zeros(shape, dtype=np.float32)
         self.ext_rewards = np.zeros(shape, dtype=np.float32)
         self.terminations = np.zeros(shape, dtype=bool)
+        self.truncations = np.zeros(shape, dtype=bool)
         self.dones = np.zeros(shape, dtype=bool)
+        self.final_obs = np.zeros((*shape, obs_dim), dtype=np.float32)
         self.final_values = np.zeros(shape, dtype=np.float32)
         self.num_steps, self.num_agents = num_steps, num_agents
 

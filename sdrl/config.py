@@ -198,7 +198,7 @@ class TrainConfig:
     """Record the finished run to this Rerun file: its curves and its best policy replayed
     beside the planner's expert (view with ``rerun FILE``); nothing is written without it."""
     torch_threads: int = 1
-    """Torch intra-op threads (the env steps on the other core)."""
+    """Torch intra-op threads (1 is fastest for these small networks, measured)."""
     checkpoint_every: int = 20_000
     """Env steps between checkpoints (latest and best); one is always written at the end."""
     log_window: int = 50

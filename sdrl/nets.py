@@ -52,7 +52,7 @@ def _linear(in_dim: int, out_dim: int, gain: float, generator: torch.Generator) 
 
 
 def sample_actions(logits: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-    """One action per row of ``logits``, drawn with ``generator`` (not the global RNG).
+    """One action per row of ``logits`` (or log-probabilities), drawn with ``generator``.
 
     Inverse-CDF sampling: one uniform per row against the cumulative probabilities, several
     times cheaper than ``torch.multinomial`` for the small batches of a rollout.
@@ -60,6 +60,17 @@ def sample_actions(logits: torch.Tensor, generator: torch.Generator) -> torch.Te
     cdf = torch.softmax(logits, dim=-1).cumsum(-1)
     u = torch.rand(len(logits), 1, generator=generator, device=logits.device)
     return (cdf < u).sum(-1).clamp_(max=logits.shape[-1] - 1)
+
+
+def sample_with_log_prob(
+    logits: torch.Tensor, generator: torch.Generator
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """Sampled actions and their log-probabilities, from one ``log_softmax``."""
+    log_probs = torch.log_softmax(logits, dim=-1)
+    cdf = log_probs.exp().cumsum(-1)
+    u = torch.rand(len(logits), 1, generator=generator, device=logits.device)
+    actions = (cdf < u).sum(-1).clamp_(max=logits.shape[-1] - 1)
+    return actions, log_probs.gather(1, actions[:, None]).squeeze(1)
 
 
 class Actor(nn.Module):

@@ -94,23 +94,21 @@ def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> A
         for t in range(cfg.num_steps):
             flat = obs.reshape(agents, obs_dim)
             buffer.obs[t] = flat
-            actions, logprobs, values = ppo.act(flat)
-            buffer.actions[t], buffer.logprobs[t], buffer.values[t] = actions, logprobs, values
+            actions, logprobs = ppo.act(flat)
+            buffer.actions[t], buffer.logprobs[t] = actions, logprobs
             obs, _, terminated, truncated, info = envs.step(actions.reshape(num_envs, n))
             buffer.ext_rewards[t] = info["vehicle_rewards"].reshape(agents)
             buffer.terminations[t] = per_agent(terminated, n)
-            buffer.dones[t] = per_agent(terminated | truncated, n)
-            buffer.final_values[t] = 0.0
+            buffer.truncations[t] = per_agent(truncated, n)
+            buffer.dones[t] = buffer.terminations[t] | buffer.truncations[t]
             if truncated.any():
-                cut = per_agent(truncated, n)
-                final = info["final_obs"].reshape(agents, obs_dim)[cut]
-                buffer.final_values[t, cut] = ppo.value(final)
+                buffer.final_obs[t] = info["final_obs"].reshape(agents, obs_dim)
             global_step += num_envs
             episodes = finished_episodes(info)
             run.log_episodes(episodes, global_step)
             returns += [ep["return"] for ep in episodes]
             completions += [ep["completion_rate"] for ep in episodes]
-        last_values = ppo.value(obs.reshape(agents, obs_dim))
+        last_values = ppo.evaluate_rollout(buffer, obs.reshape(agents, obs_dim))
 
         # 2-3. Supervision module: update D, then the mixed reward of equation 4.
         stats: dict[str, float] = {}

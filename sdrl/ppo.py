@@ -24,7 +24,7 @@ from torch import nn
 
 from sdrl.buffers import RolloutBuffer, rollout_minibatches
 from sdrl.config import PPOConfig
-from sdrl.nets import ActorCritic, sample_actions
+from sdrl.nets import ActorCritic, sample_with_log_prob
 
 PPO_LOG_KEYS = (
     "charts/learning_rate",
@@ -168,18 +168,27 @@ class PPO:
         )
 
     @torch.inference_mode()
-    def act(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Sampled actions, their log-probabilities and the values of ``(A, obs_dim)`` obs."""
-        x = torch.as_tensor(obs, device=self.device)
-        logits = self.agent.actor(x)
-        actions = sample_actions(logits, self.generator)
-        logprobs = torch.log_softmax(logits, -1).gather(1, actions[:, None]).squeeze(1)
-        return actions.cpu().numpy(), logprobs.cpu().numpy(), self.agent.value(x).cpu().numpy()
+    def act(self, obs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Sampled actions and their log-probabilities for ``(A, obs_dim)`` observations."""
+        logits = self.agent.actor(torch.as_tensor(obs, device=self.device))
+        actions, logprobs = sample_with_log_prob(logits, self.generator)
+        return actions.cpu().numpy(), logprobs.cpu().numpy()
 
     @torch.inference_mode()
     def value(self, obs: np.ndarray) -> np.ndarray:
-        """Critic values of ``(N, obs_dim)`` observations."""
-        return self.agent.value(torch.as_tensor(obs, device=self.device)).cpu().numpy()
+        """Critic values of ``(..., obs_dim)`` observations, shaped ``(...)``."""
+        flat = torch.as_tensor(obs.reshape(-1, obs.shape[-1]), device=self.device)
+        return self.agent.value(flat).cpu().numpy().reshape(obs.shape[:-1])
+
+    def evaluate_rollout(self, buffer: RolloutBuffer, last_obs: np.ndarray) -> np.ndarray:
+        """Fill ``buffer.values`` and ``buffer.final_values`` in one batch each; return the
+        values of the observations after the last step, ``(A,)``."""
+        buffer.values[:] = self.value(buffer.obs)
+        buffer.final_values[:] = 0.0
+        cut = buffer.truncations
+        if cut.any():
+            buffer.final_values[cut] = self.value(buffer.final_obs[cut])
+        return self.value(last_obs)
 
     def update(
         self,

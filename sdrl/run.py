@@ -5,7 +5,8 @@ Layout of ``--out DIR``::
     config.json          the TrainConfig (round-trips through sdrl.config.from_dict)
     metrics.csv          one row per finished training episode (METRIC_COLUMNS)
     losses.csv           one row per update: global_step, wall_time and the algorithm's keys
-    checkpoints/latest.pt, checkpoints/best.pt
+    checkpoints/latest.pt everything a resume needs (networks, optimisers, generators, env)
+    checkpoints/best.pt   the policy with the best recent completion (for evaluation)
     summary.json         the final deterministic evaluation
 
 Crash safety: a checkpoint is written to a temporary file and renamed into place
@@ -22,7 +23,6 @@ import csv
 import json
 import math
 import os
-import shutil
 import time
 from collections import deque
 from collections.abc import Sequence
@@ -218,8 +218,9 @@ class Run:
         return False
 
     def save(self, global_step: int, payload: dict[str, Any]) -> None:
-        """Write ``latest.pt`` (and ``best.pt`` when the recent completion, then return, is
-        the best so far) after syncing the CSV files."""
+        """Write ``latest.pt`` (everything a resume needs) after syncing the CSV files, and
+        ``best.pt`` (the policy and config) when the recent completion, then return, is the
+        best so far."""
         for handle in (self.metrics_file, self.losses_file):
             handle.flush()
             os.fsync(handle.fileno())
@@ -238,12 +239,11 @@ class Run:
             "best_score": list(self.best_score),
             **payload,
         }
-        latest = self.checkpoint_dir / "latest.pt"
-        _atomic_save(state, latest)
-        if improved or not (self.checkpoint_dir / "best.pt").exists():
-            temp = self.checkpoint_dir / "best.pt.tmp"
-            shutil.copyfile(latest, temp)
-            os.replace(temp, self.checkpoint_dir / "best.pt")
+        _atomic_save(state, self.checkpoint_dir / "latest.pt")
+        best = self.checkpoint_dir / "best.pt"
+        if improved or not best.exists():
+            # The best policy is for evaluation: no learner state, replay buffer or env.
+            _atomic_save({k: v for k, v in state.items() if k not in ("learner", "env")}, best)
 
     def close(self) -> None:
         self.bar.close()

@@ -1,0 +1,331 @@
+"""Training benchmark: the learning targets of issue #5 and end-to-end throughput.
+
+Learning runs: ``python -m sdrl.train`` for every algorithm x scenario x seed (each in its
+own process, ``--jobs`` at a time, one torch thread each), then, from each run's
+``metrics.csv``, the env steps and wall-clock seconds until the mean completion rate of the
+last ``--window`` finished training episodes first reaches the target (and, on
+``complex-fixed``, their mean collisions drop below 0.5), plus the final evaluation.
+Finished runs are reused, so an interrupted benchmark resumes.
+
+Throughput runs (``--throughput``): PPO on ``dynamic`` alone on the machine, ours and
+Stable-Baselines3's with the same hyperparameters, network and reward scale (SB3 through a
+thin ``VecEnv`` adapter of the same vector env), timed to the completion target.
+
+    python tools/bench.py train --algos sdrl ppo --scenarios simple-fixed dynamic --seeds 1 2 3
+    python tools/bench.py train --throughput --sb3 --algos --scenarios
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from collections import deque
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+TARGETS = {
+    "simple-fixed": {"budget": 200_000, "completion": 0.95, "collisions": None},
+    "dynamic": {"budget": 1_000_000, "completion": 0.9, "collisions": None},
+    "complex-fixed": {"budget": 3_000_000, "completion": 0.9, "collisions": 0.5},
+}
+"""Per scenario: env-step budget, completion target and collisions-per-episode cap."""
+VARIANTS = {
+    "sdrl": ["--algo", "sdrl"],
+    "sdrl-cold": ["--algo", "sdrl", "--bc-warm-start", "False"],
+    "ppo": ["--algo", "ppo"],
+    "ppo-warm": ["--algo", "ppo", "--bc-warm-start", "True"],
+    "gail": ["--algo", "gail"],
+    "bc": ["--algo", "bc"],
+    "sac": ["--algo", "sac"],
+}
+"""Benchmark rows: an algorithm and its flags (``sdrl-cold``: Algorithm 1 without the BC
+warm start; ``ppo-warm``: PPO after the same warm start)."""
+THROUGHPUT_TARGET = 10_000
+"""Env steps/s PPO must reach end to end on ``dynamic``."""
+
+
+def first_reach(metrics: Path, completion: float, collisions: float | None,
+                window: int) -> tuple[int | None, float | None]:
+    """The (global_step, wall_time) at which the rolling targets are first met."""
+    recent: deque[tuple[float, float]] = deque(maxlen=window)
+    with metrics.open() as handle:
+        for row in csv.DictReader(handle):
+            recent.append((float(row["completion_rate"]), float(row["collisions"])))
+            if len(recent) < window:
+                continue
+            comp = sum(c for c, _ in recent) / window
+            coll = sum(k for _, k in recent) / window
+            if comp >= completion and (collisions is None or coll < collisions):
+                return int(row["global_step"]), float(row["wall_time"])
+    return None, None
+
+
+def final_window(metrics: Path, window: int) -> dict[str, float]:
+    """Mean completion and collisions of the last ``window`` training episodes."""
+    with metrics.open() as handle:
+        rows = list(csv.DictReader(handle))[-window:]
+    return {"train_completion": float(np.mean([float(r["completion_rate"]) for r in rows])),
+            "train_collisions": float(np.mean([float(r["collisions"]) for r in rows]))}
+
+
+def last_sps(losses: Path) -> float:
+    with losses.open() as handle:
+        rows = list(csv.DictReader(handle))
+    return float(rows[-1]["charts/SPS"])
+
+
+def train_run(algo: str, scenario: str, seed: int, steps: int, out: Path,
+              extra: list[str]) -> Path:
+    """Run (or reuse) one training run; its directory."""
+    if (out / "summary.json").exists():
+        return out
+    resume = ["--resume"] if (out / "checkpoints" / "latest.pt").exists() else []
+    cmd = [sys.executable, "-m", "sdrl.train", *VARIANTS[algo], "--scenario", scenario,
+           "--seed", str(seed), "--total-steps", str(steps), "--out", str(out),
+           "--torch-threads", "1", *extra, *resume]
+    if resume:
+        cmd = [sys.executable, "-m", "sdrl.train", "--out", str(out), "--resume"]
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with (out.parent / f"{out.name}.log").open("w") as log:
+        result = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT)
+    if result.returncode != 0:
+        raise RuntimeError(f"{' '.join(cmd)} failed; see {out.parent / (out.name + '.log')}")
+    return out
+
+
+def analyse(out: Path, scenario: str, window: int) -> dict[str, Any]:
+    target = TARGETS[scenario]
+    step, wall = first_reach(out / "metrics.csv", target["completion"], target["collisions"],
+                             window)
+    summary = json.loads((out / "summary.json").read_text())
+    return {"steps_to_target": step, "seconds_to_target": wall,
+            "sps": last_sps(out / "losses.csv"), **final_window(out / "metrics.csv", window),
+            "eval_completion": summary["completion_rate"],
+            "eval_collisions": summary["collisions_per_episode"],
+            "optimality_gap": summary["optimality_gap"],
+            "train_seconds": summary["train_wall_time"]}
+
+
+def _num(value: float) -> str:
+    return f"{value:,.0f}" if abs(value) >= 100 else f"{value:.3g}"
+
+
+def spread(values: list[float | None]) -> str:
+    """``mean ± std (n/N)`` of the values that exist."""
+    got = [v for v in values if v is not None]
+    if not got:
+        return f"not reached (0/{len(values)})"
+    text = f"{_num(float(np.mean(got)))} ± {_num(float(np.std(got)))}"
+    return text if len(got) == len(values) else f"{text} ({len(got)}/{len(values)})"
+
+
+def learning(args: argparse.Namespace) -> dict[str, Any]:
+    jobs = [(a, s, seed) for s in args.scenarios for a in args.algos for seed in args.seeds]
+    results: dict[str, Any] = {}
+    bar = tqdm(total=len(jobs), desc="training runs", unit="run")
+
+    def one(job: tuple[str, str, int]) -> None:
+        algo, scenario, seed = job
+        steps = args.total_steps or TARGETS[scenario]["budget"]
+        out = train_run(algo, scenario, seed, steps, args.out / f"{algo}-{scenario}-s{seed}",
+                        args.extra)
+        results[f"{algo}/{scenario}/{seed}"] = analyse(out, scenario, args.window)
+        bar.update()
+
+    with ThreadPoolExecutor(args.jobs) as pool:
+        list(pool.map(one, jobs))
+    bar.close()
+    return results
+
+
+def report(results: dict[str, Any], args: argparse.Namespace) -> list[str]:
+    lines = ["| algorithm | scenario | env steps to target | seconds to target | final train "
+             "completion | collisions/ep | eval completion | optimality gap | env steps/s |",
+             "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+    verdicts = []
+    for scenario in args.scenarios:
+        for algo in args.algos:
+            runs = [results[f"{algo}/{scenario}/{s}"] for s in args.seeds]
+            col = {k: [r[k] for r in runs] for k in runs[0]}
+            lines.append(
+                f"| {algo} | {scenario} | {spread(col['steps_to_target'])} | "
+                f"{spread(col['seconds_to_target'])} | {spread(col['train_completion'])} | "
+                f"{spread(col['train_collisions'])} | {spread(col['eval_completion'])} | "
+                f"{spread(col['optimality_gap'])} | {spread(col['sps'])} |")
+            if algo == "sdrl":
+                budget = args.total_steps or TARGETS[scenario]["budget"]
+                ok = all(s is not None and s <= budget for s in col["steps_to_target"])
+                verdicts.append(f"sdrl {scenario}: target {TARGETS[scenario]} "
+                                f"{'met' if ok else 'NOT met'} on {len(runs)} seeds")
+    if {"sdrl", "ppo"} <= set(args.algos) and "dynamic" in args.scenarios:
+        steps = {a: [results[f"{a}/dynamic/{s}"]["steps_to_target"] for s in args.seeds]
+                 for a in ("sdrl", "ppo")}
+        if all(v is not None for v in steps["sdrl"] + steps["ppo"]):
+            ratio = np.mean(steps["sdrl"]) / np.mean(steps["ppo"])
+            verdicts.append(f"sdrl/ppo env steps to 0.9 on dynamic: {ratio:.3f} "
+                            f"({'met' if ratio <= 0.5 else 'NOT met'}: <= 0.5)")
+    return lines + [""] + verdicts
+
+
+def sb3_ppo(seed: int, steps: int, window: int, num_envs: int) -> dict[str, Any]:
+    """SB3 PPO on ``dynamic`` with our hyperparameters; steps and seconds to 0.9."""
+    import gymnasium as gym
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import VecEnv
+
+    from warehouse.vector import WarehouseVectorEnv
+
+    torch.set_num_threads(1)
+
+    class Adapter(VecEnv):
+        """SB3's VecEnv over the batched engine (one vehicle, rewards scaled by 0.1)."""
+
+        def __init__(self, num_envs: int):
+            self.inner = WarehouseVectorEnv(num_envs=num_envs, scenario="dynamic")
+            dim = self.inner.single_observation_space.shape[-1]
+            super().__init__(num_envs, gym.spaces.Box(-1, 1, (dim,), np.float32),
+                             gym.spaces.Discrete(5))
+
+        def reset(self):
+            obs, _ = self.inner.reset(seed=self._seeds[0])
+            self._reset_seeds()
+            return obs[:, 0]
+
+        def step_async(self, actions):
+            self.actions = np.asarray(actions).reshape(self.num_envs, 1)
+
+        def step_wait(self):
+            obs, reward, term, trunc, info = self.inner.step(self.actions)
+            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+            for i in np.flatnonzero(term | trunc):
+                infos[i] = {"terminal_observation": info["final_obs"][i, 0],
+                            "TimeLimit.truncated": bool(trunc[i] and not term[i]),
+                            "completion": float(info["episode"]["completion_rate"][i])}
+            return obs[:, 0], (0.1 * reward).astype(np.float32), term | trunc, infos
+
+        def close(self):
+            return None
+
+        def get_attr(self, name, indices=None):
+            return [getattr(self.inner, name, None)] * self.num_envs
+
+        def set_attr(self, name, value, indices=None):
+            return None
+
+        def env_method(self, name, *args, indices=None, **kwargs):
+            return [None] * self.num_envs
+
+        def env_is_wrapped(self, wrapper_class, indices=None):
+            return [False] * self.num_envs
+
+    class Target(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.recent: deque[float] = deque(maxlen=window)
+            self.reached: tuple[int, float] | None = None
+            self.started = time.perf_counter()
+
+        def _on_step(self) -> bool:
+            for info in self.locals["infos"]:
+                if "completion" in info:
+                    self.recent.append(info["completion"])
+            if len(self.recent) == window and np.mean(self.recent) >= 0.9:
+                self.reached = (self.num_timesteps, time.perf_counter() - self.started)
+                return False
+            return True
+
+    env = Adapter(num_envs)
+    env.seed(seed)
+    model = PPO("MlpPolicy", env, n_steps=128, batch_size=128 * num_envs // 4, n_epochs=4,
+                learning_rate=lambda f: 3e-4 * f, gamma=0.99, gae_lambda=0.95, clip_range=0.2,
+                ent_coef=0.01, vf_coef=0.5, max_grad_norm=0.5, seed=seed, device="cpu",
+                policy_kwargs={"net_arch": {"pi": [128, 128], "vf": [128, 128]},
+                               "activation_fn": torch.nn.Tanh})
+    callback = Target()
+    model.learn(total_timesteps=steps, callback=callback)
+    elapsed = time.perf_counter() - callback.started
+    reached = callback.reached or (None, None)
+    return {"steps_to_target": reached[0], "seconds_to_target": reached[1],
+            "sps": model.num_timesteps / elapsed}
+
+
+def throughput(args: argparse.Namespace) -> list[str]:
+    """Solo PPO runs on dynamic: ours and (with ``--sb3``) Stable-Baselines3's."""
+    lines = ["| PPO on dynamic, alone | envs | env steps to 0.9 | seconds to 0.9 | env steps/s |",
+             "| --- | --- | --- | --- | --- |"]
+    verdicts = []
+    for num_envs in args.throughput_envs:
+        ours = []
+        for seed in tqdm(args.seeds, desc=f"throughput: ours, {num_envs} envs", unit="run"):
+            out = train_run("ppo", "dynamic", seed, args.throughput_steps,
+                            args.out / f"solo-ppo-dynamic-e{num_envs}-s{seed}",
+                            ["--eval.no-optimality-gap", "--num-envs", str(num_envs)])
+            step, wall = first_reach(out / "metrics.csv", 0.9, None, args.window)
+            ours.append({"steps_to_target": step, "seconds_to_target": wall,
+                         "sps": last_sps(out / "losses.csv")})
+        rows = [("sdrl.ppo", ours)]
+        if args.sb3:
+            sb3 = [sb3_ppo(seed, args.throughput_steps, args.window, num_envs)
+                   for seed in tqdm(args.seeds, desc=f"throughput: SB3, {num_envs} envs",
+                                    unit="run")]
+            rows.append(("stable-baselines3 PPO", sb3))
+        for name, runs in rows:
+            lines.append(f"| {name} | {num_envs} | "
+                         f"{spread([r['steps_to_target'] for r in runs])} | "
+                         f"{spread([r['seconds_to_target'] for r in runs])} | "
+                         f"{spread([r['sps'] for r in runs])} |")
+        sps = float(np.mean([r["sps"] for r in ours]))
+        verdict = "met" if sps >= THROUGHPUT_TARGET else "NOT met"
+        verdicts.append(f"throughput >= {THROUGHPUT_TARGET:,} env steps/s at {num_envs} envs: "
+                        f"{verdict} ({sps:,.0f})")
+    return [*lines, "", *verdicts]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="bench.py train", description=__doc__.splitlines()[0])
+    parser.add_argument("--algos", nargs="*", default=["sdrl", "ppo"], choices=list(VARIANTS))
+    parser.add_argument("--scenarios", nargs="*", default=["simple-fixed", "dynamic"],
+                        choices=list(TARGETS))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
+    parser.add_argument("--total-steps", type=int, help="override every scenario's budget")
+    parser.add_argument("--jobs", type=int, default=2, help="training runs at a time")
+    parser.add_argument("--window", type=int, default=50, help="episodes in the rolling mean")
+    parser.add_argument("--out", type=Path, default=Path("runs/bench"))
+    parser.add_argument("--throughput", action="store_true", help="solo PPO timing runs")
+    parser.add_argument("--throughput-steps", type=int, default=300_000)
+    parser.add_argument("--throughput-envs", nargs="+", type=int, default=[10])
+    parser.add_argument("--sb3", action="store_true", help="also time Stable-Baselines3 PPO")
+    parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[],
+                        help="flags passed on to every sdrl.train run")
+    args = parser.parse_args(argv)
+    os.environ.setdefault("RERUN_ANALYTICS", "0")
+    started = time.perf_counter()
+    lines: list[str] = []
+    results: dict[str, Any] = {}
+    if args.algos and args.scenarios:
+        results = learning(args)
+        lines += report(results, args)
+    if args.throughput:
+        lines += ["", *throughput(args)]
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "results.json").write_text(json.dumps(results, indent=2))
+    (args.out / "results.md").write_text("\n".join(lines) + "\n")
+    print("\n".join(lines))
+    print(f"\n({math.ceil(time.perf_counter() - started)} s; runs in {args.out})")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
