@@ -33,19 +33,10 @@ import torch
 from tqdm import tqdm
 
 from sdrl.config import TrainConfig, from_dict, to_dict
+from sdrl.envs import EPISODE_KEYS
 from sdrl.errors import CheckpointError
 
-METRIC_COLUMNS = (
-    "global_step",
-    "wall_time",
-    "return",
-    "steps",
-    "completion_rate",
-    "collisions",
-    "collisions_obstacle",
-    "collisions_wall",
-    "collisions_agent",
-)
+METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
 CHECKPOINT_FORMAT = 1
 
 
