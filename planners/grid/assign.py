@@ -111,30 +111,41 @@ def _subset_costs(cost: np.ndarray) -> list[int]:
     return [int(c) for c in best]
 
 
-def _exact(dvc: np.ndarray, dcc: np.ndarray) -> list[list[int]]:
-    m, k = dvc.shape
-    full = 1 << k
-    tables = [held_karp(dvc[v], dcc) for v in range(m)]
-    costs = [_subset_costs(cost) for cost, _ in tables]
-    score = [(c, c) for c in costs[0]]
+def _subset_dp(
+    costs: list[list[int]], full: int, combine, allowed
+) -> tuple[list[float], list[list[int]]]:
+    """Best value per cargo subset over the vehicles so far, and the subset each one takes."""
+    score = [float(c) if allowed(c) else float("inf") for c in costs[0]]
     choice: list[list[int]] = [list(range(full))]
-    for v in range(1, m):
+    for v in range(1, len(costs)):
         best_v = costs[v]
         new_score, new_choice = [], []
         for mask in range(full):
             top, pick = score[mask], 0
             sub = mask
             while sub:
-                prev_mk, prev_tot = score[mask ^ sub]
-                cv = best_v[sub]
-                cand = (max(prev_mk, cv), prev_tot + cv)
-                if cand < top:
-                    top, pick = cand, sub
+                if allowed(best_v[sub]):
+                    cand = combine(score[mask ^ sub], best_v[sub])
+                    if cand < top:
+                        top, pick = cand, sub
                 sub = (sub - 1) & mask
             new_score.append(top)
             new_choice.append(pick)
         score = new_score
         choice.append(new_choice)
+    return score, choice
+
+
+def _exact(dvc: np.ndarray, dcc: np.ndarray) -> list[list[int]]:
+    m, k = dvc.shape
+    full = 1 << k
+    tables = [held_karp(dvc[v], dcc) for v in range(m)]
+    costs = [_subset_costs(cost) for cost, _ in tables]
+    # (makespan, total) does not decompose over vehicles lexicographically, so solve it in
+    # two passes: the least makespan (min-max decomposes), then the least total under it.
+    makespans, _ = _subset_dp(costs, full, max, lambda c: True)
+    cap = makespans[full - 1]
+    _, choice = _subset_dp(costs, full, lambda a, b: a + b, lambda c: c <= cap)
     tours: list[list[int]] = [[] for _ in range(m)]
     mask = full - 1
     for v in range(m - 1, 0, -1):

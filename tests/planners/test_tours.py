@@ -7,7 +7,7 @@ import itertools
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import warehouse  # noqa: F401  (registers the env ids)
@@ -43,8 +43,10 @@ def metric_instances(draw):
     return d[:m, m:], d[m:, m:]
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=200, deadline=None)
 @given(metric_instances())
+@example((np.array([[2, 3, 4], [3, 2, 5], [3, 4, 3]]),
+          np.array([[0, 1, 2], [1, 0, 3], [2, 3, 0]])))  # a prefix-greedy DP got (3, 7)
 def test_exact_assignment_equals_brute_force(case):
     dvc, dcc = case
     result = assign_tours(dvc, dcc)
