@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 from gymnasium.utils import seeding
 
-from warehouse.actions import MOVES, NUM_ACTIONS
+from warehouse.actions import ACTION_NAMES, MOVES, NUM_ACTIONS
 from warehouse.distances import FAR, UNREACHABLE, bfs_distances, reachable_from
 from warehouse.errors import ActionError, ConfigError, ResetNeededError
 from warehouse.geometry import FREE, OBSTACLE, WALL, occupancy_grid
@@ -101,6 +101,7 @@ class WarehouseCore:
         self.ep_collisions = np.zeros((b, 3), dtype=np.int64)
         self.needs_reset = np.ones(b, dtype=bool)
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(b)]
+        self.action_names = ACTION_NAMES
         self._not_self = ~np.eye(n, dtype=bool)[None]
 
     # ------------------------------------------------------------------ coordinates
@@ -132,12 +133,11 @@ class WarehouseCore:
         self.table_row_of = np.full(self.cells_per_env, -1, dtype=np.int64)
         self.table_row_of[sources] = np.arange(len(sources))
 
-    def distances(
-        self, cell: np.ndarray, cargo_cell: np.ndarray, cargo_row: np.ndarray
-    ) -> np.ndarray:
-        """``(b, n, k)`` distances from vehicle cells to every cargo (collected or not)."""
+    def distances(self, rows: slice | np.ndarray) -> np.ndarray:
+        """``(b, n, k)`` distances from the vehicles of the given envs to every cargo."""
+        cell, cargo_cell = self.cell[rows], self.cargo_cell[rows]
         if self.geodesic:
-            index = cargo_row[:, None, :] * self.cells_per_env + cell[:, :, None]
+            index = self.cargo_row[rows][:, None, :] * self.cells_per_env + cell[:, :, None]
             return self.table[index].astype(np.int64)
         vr, vc = np.divmod(cell, self.padded_cols)
         cr, cc = np.divmod(cargo_cell, self.padded_cols)
@@ -173,7 +173,8 @@ class WarehouseCore:
         self.layer[envs] = self.static_bits
         self.layer[envs[:, None], cargo] |= CARGO_BIT
         self.layer[envs[:, None], vehicles] |= VEHICLE_BIT
-        self.dist_now[envs] = self.distances(vehicles, cargo, self.cargo_row[envs])
+        self._place(envs)
+        self.dist_now[envs] = self.distances(envs)
         self.near_idx[envs], self.near_dist[envs] = nearest_cargo(
             self.dist_now[envs], self.nearest_count
         )
@@ -200,7 +201,7 @@ class WarehouseCore:
             env, vehicle = np.argwhere(bad)[0]
             raise ActionError(
                 f"action {actions[env, vehicle]} of vehicle {vehicle} in env {env} is out of "
-                f"range; valid actions are 0..{NUM_ACTIONS - 1} (wait, north, east, south, west)"
+                f"range; valid actions are 0..{NUM_ACTIONS - 1} ({', '.join(self.action_names)})"
             )
         return actions
 
@@ -222,6 +223,31 @@ class WarehouseCore:
             target = np.where(conflict, current, target)
         return target, hit
 
+    def _place(self, envs: np.ndarray) -> None:
+        """Motion-model state of freshly reset envs (the lattice model has none)."""
+
+    def _move(self, actions: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Targets ``(B, n)`` cells and the obstacle, wall and agent hits of ``actions``."""
+        current = self.cell
+        proposed = current + self.moves[actions]
+        code = self.static[proposed]
+        hit_obstacle = code == OBSTACLE
+        hit_wall = code == WALL
+        target = np.where(code == FREE, proposed, current)
+        if self.n_vehicles > 1:
+            target, hit_agent = self._resolve_vehicle_conflicts(current, target)
+        else:
+            hit_agent = np.zeros_like(hit_obstacle)
+        return target, hit_obstacle, hit_wall, hit_agent
+
+    def _arrivals(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Cargo picked by moving to ``target``: per-vehicle counts ``(B, n)``, and the
+        ``(env, cargo)`` index pairs of every pick."""
+        cargo_here = self.cargo_grid[np.arange(self.num_envs)[:, None], target]
+        picked = cargo_here >= 0
+        env_idx, veh_idx = np.nonzero(picked)
+        return picked.astype(np.int64), env_idx, cargo_here[env_idx, veh_idx].astype(np.int64)
+
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every env one step.
 
@@ -237,30 +263,20 @@ class WarehouseCore:
         actions = self.check_actions(actions)
         rewards_cfg = self.config.rewards
         current = self.cell
-        proposed = current + self.moves[actions]
-        code = self.static[proposed]
-        hit_obstacle = code == OBSTACLE
-        hit_wall = code == WALL
-        target = np.where(code == FREE, proposed, current)
-        if self.n_vehicles > 1:
-            target, hit_agent = self._resolve_vehicle_conflicts(current, target)
-        else:
-            hit_agent = np.zeros_like(hit_obstacle)
-
-        rows = np.arange(self.num_envs)[:, None]
-        cargo_here = self.cargo_grid[rows, target]
-        picked = cargo_here >= 0
-        if picked.any():
-            env_idx, veh_idx = np.nonzero(picked)
-            self.alive[env_idx, cargo_here[env_idx, veh_idx]] = False
+        target, hit_obstacle, hit_wall, hit_agent = self._move(actions)
+        picked, env_idx, taken = self._arrivals(target)
+        if env_idx.size:
+            where = self.cargo_cell[env_idx, taken]
+            self.alive[env_idx, taken] = False
             np.subtract.at(self.left, env_idx, 1)
-            self.cargo_grid[env_idx, target[env_idx, veh_idx]] = -1
-            self.layer[env_idx, target[env_idx, veh_idx]] &= ~CARGO_BIT
+            self.cargo_grid[env_idx, where] = -1
+            self.layer[env_idx, where] &= ~CARGO_BIT
+        rows = np.arange(self.num_envs)[:, None]
         self.layer[rows, current] &= ~VEHICLE_BIT
         self.layer[rows, target] |= VEHICLE_BIT
         self.cell = target
 
-        d_after_all = self.distances(target, self.cargo_cell, self.cargo_row)
+        d_after_all = self.distances(slice(None))
         alive_mask = self.alive[:, None, :]
         if self.paper_shaping:
             before = self.near_dist[:, :, 0]
@@ -279,7 +295,7 @@ class WarehouseCore:
             "step": np.full(actions.shape, rewards_cfg.step),
             "closer": closer,
             "pick": picked * rewards_cfg.pick,
-            "complete": (picked & all_done[:, None]) * rewards_cfg.complete,
+            "complete": ((picked > 0) & all_done[:, None]) * rewards_cfg.complete,
             "obstacle": hit_obstacle * rewards_cfg.obstacle,
             "wall": hit_wall * rewards_cfg.wall,
             "agent": hit_agent * rewards_cfg.agent,

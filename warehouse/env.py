@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from warehouse.actions import NUM_ACTIONS
+from warehouse.continuous import ContinuousCore
 from warehouse.core import WarehouseCore
 from warehouse.errors import ActionError, ConfigError
 from warehouse.layout import Layout
@@ -56,21 +57,25 @@ def make_core(
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ConfigError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
     chosen, config = resolve(scenario, layout, options)
-    return WarehouseCore(chosen, config, num_envs)
+    engine = ContinuousCore if config.motion == "continuous" else WarehouseCore
+    return engine(chosen, config, num_envs)
 
 
 class WarehouseEnv(gym.Env):
     """ULVs pick up cargo in a warehouse with obstacles (the SDRL paper's environment).
 
     ## Action space
-    ``MultiDiscrete([5] * n_vehicles)``, one action per vehicle: 0 wait, 1 north (row - 1),
-    2 east (col + 1), 3 south (row + 1), 4 west (col - 1) (``warehouse.actions``).
+    ``MultiDiscrete([5] * n_vehicles)``, one action per vehicle (``warehouse.actions``). With
+    ``motion="lattice"`` (default): 0 wait, 1 north (row - 1), 2 east (col + 1), 3 south
+    (row + 1), 4 west (col - 1). With ``motion="continuous"`` (unicycle, float poses;
+    :mod:`warehouse.continuous`): 0 noop, 1 forward, 2 backward, 3 turn left, 4 turn right.
 
     ## Observation space
     ``Box(-1, 1, (n_vehicles, obs_dim), float32)``; row ``i`` is vehicle ``i``'s egocentric
     view: blocked / other-vehicle / cargo windows of ``(2 r + 1)^2`` cells, the ``m`` nearest
     cargoes as (dcol, drow, distance, present), and its own position and the cargo left.
-    The exact layout is in :mod:`warehouse.observe`.
+    The exact layout is in :mod:`warehouse.observe`; the continuous model appends the
+    heading as ``(cos, sin)``.
 
     ## Rewards
     Table 1 of the paper per vehicle (:mod:`warehouse.rewards`); the returned reward is the
@@ -81,14 +86,16 @@ class WarehouseEnv(gym.Env):
     ``terminated`` when all cargo is collected, or (``reset_on_collision``) at any collision;
     ``truncated`` after ``max_steps``. Then ``info["episode"]`` holds ``return`` (mean per
     vehicle), ``steps``, ``completion_rate``, ``collisions`` and ``collisions_obstacle``,
-    ``collisions_wall``, ``collisions_agent``. Every info has ``positions`` ((n, 2) cells)
-    and ``cargo_left``. Stepping an ended episode raises ``ResetNeededError``.
+    ``collisions_wall``, ``collisions_agent``. Every info has ``positions`` ((n, 2) cells, or
+    ``(x, y)`` metres in the continuous model) and ``cargo_left``. Stepping an ended episode
+    raises ``ResetNeededError``.
 
     ## Arguments
     ``scenario`` (``dynamic``, ``simple-fixed``, ``complex-fixed``) or ``layout`` (a
     :class:`~warehouse.layout.Layout` or a layout file), ``render_mode`` (``rgb_array`` or
     ``ansi``), and any :class:`~warehouse.scenarios.EnvConfig` field (``randomize``,
-    ``reset_on_collision``, ``max_steps``, ``rewards``, ``obs_radius``, ``nearest_cargo``).
+    ``reset_on_collision``, ``max_steps``, ``rewards``, ``obs_radius``, ``nearest_cargo``,
+    ``motion``, ``linear_step``, ``angular_step_deg``, ``pick_radius``).
 
     ## Version history
     * v0: first release.
@@ -141,6 +148,10 @@ class WarehouseEnv(gym.Env):
         positions differ at every reset).
         """
         core = self.core
+        if isinstance(core, ContinuousCore):
+            return self.layout.with_agents(
+                core.positions()[0], core.cargo_xy[0][core.alive[0]]
+            )
         return self.layout.replace_agents(
             core.positions()[0], core.to_cells(core.cargo_cell[0][core.alive[0]])
         )

@@ -117,14 +117,21 @@ class Layout:
 
     def replace_agents(self, vehicles: np.ndarray, cargo: np.ndarray) -> Layout:
         """A copy with vehicles and cargo moved to the centres of the given ``(col, row)`` cells."""
+        return self.with_agents(
+            [self.cell_center(int(c), int(r)) for c, r in vehicles],
+            [self.cell_center(int(c), int(r)) for c, r in cargo],
+        )
+
+    def with_agents(self, vehicles: Any, cargo: Any) -> Layout:
+        """A copy with vehicles and cargo at the given ``(x, y)`` points in metres."""
         return Layout(
             name=self.name,
             size=self.size,
             cell_size=self.cell_size,
             vehicle_radius=self.vehicle_radius,
             obstacles=self.obstacles,
-            cargo=tuple(self.cell_center(int(c), int(r)) for c, r in cargo),
-            vehicles=tuple(self.cell_center(int(c), int(r)) for c, r in vehicles),
+            cargo=tuple((float(x), float(y)) for x, y in cargo),
+            vehicles=tuple((float(x), float(y)) for x, y in vehicles),
             wall_thickness=self.wall_thickness,
             source=self.source,
         )

@@ -46,6 +46,9 @@ def observation_size(obs_radius: int, nearest_cargo: int) -> int:
 class Observer:
     """Builds ``(B, n, obs_dim)`` observations from a :class:`WarehouseCore`'s arrays."""
 
+    extra = 0
+    """Values a motion model appends after the lattice layout."""
+
     def __init__(self, core: WarehouseCore):
         self.core = core
         radius = core.config.obs_radius
@@ -54,7 +57,8 @@ class Observer:
         self.area = self.window.size
         self.centre = self.area // 2
         self.nearest = core.config.nearest_cargo
-        self.size = observation_size(radius, self.nearest)
+        self.base_size = observation_size(radius, self.nearest)
+        self.size = self.base_size + self.extra
         env_start = np.arange(core.num_envs) * core.cells_per_env
         self.window_at = env_start[:, None, None] + self.window
 
@@ -85,8 +89,9 @@ class Observer:
         vec[..., 1] = (t_row - v_row[:, :, None]) * present / core.rows
         vec[..., 2] = np.minimum(near_dist * present / (core.rows + core.cols), 1.0)
         vec[..., 3] = present
-        out[:, :, start + 4 * m : -3] = 0.0
-        own = out[:, :, -3:]
+        end = self.base_size
+        out[:, :, start + 4 * m : end - 3] = 0.0
+        own = out[:, :, end - 3 : end]
         own[:, :, 0] = (v_col - core.pad) / max(core.cols - 1, 1)
         own[:, :, 1] = (v_row - core.pad) / max(core.rows - 1, 1)
         own[:, :, 2] = (core.cargo_left()[rows] / core.n_cargo)[:, None]
@@ -97,13 +102,17 @@ def nearest_cargo(dist: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]
     """The ``count`` nearest cargoes per vehicle, ties broken by cargo index.
 
     Args:
-        dist: ``(B, n, k)`` distances (``FAR`` for collected cargo).
+        dist: ``(B, n, k)`` distances (``FAR`` for collected cargo); integer cells
+            (lattice) or float (continuous).
         count: how many to return (at most ``k``).
 
     Returns:
         ``(index, distance)``, both ``(B, n, count)``, nearest first.
     """
     k = dist.shape[2]
+    if np.issubdtype(dist.dtype, np.floating):
+        order = np.argsort(dist, axis=2, kind="stable")[:, :, :count]
+        return order, np.take_along_axis(dist, order, axis=2)
     # One integer key per cargo orders by distance, then by index.
     keys = dist * k + np.arange(k)
     if count < k:

@@ -8,8 +8,10 @@ scenario                   world    vehicles  cargo   obstacles    positions    
 ``complex-fixed``          20 x 14  5         20      6 racks + 2  fixed                200
 ========================== ======== ========= ======= ============ ==================== =========
 
-``dynamic`` penalises collisions and goes on; the fixed scenarios end the episode
-(``terminated``) on any collision. All end on completion, and are truncated at ``max_steps``.
+With ``motion="continuous"`` the step limits are three times these
+(``CONTINUOUS_STEPS_FACTOR``) unless ``max_steps`` is given. ``dynamic`` penalises collisions
+and goes on; the fixed scenarios end the episode (``terminated``) on any collision. All end
+on completion, and are truncated at ``max_steps``.
 The layouts live in ``warehouse/layouts/*.yaml`` and load through the same validating loader
 as user files, so every cargo is reachable.
 """
@@ -25,6 +27,12 @@ from typing import Any
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout, load_layout
 from warehouse.rewards import RewardConfig
+
+MOTIONS = ("lattice", "continuous")
+"""The motion models (DESIGN: planner outputs are executable in both)."""
+CONTINUOUS_STEPS_FACTOR = 3
+"""A continuous episode's default step limit is the scenario's times this: half-cell drives
+and turns need about three actions per lattice move."""
 
 
 @dataclass(frozen=True)
@@ -43,6 +51,14 @@ class EnvConfig:
     """Radius of the egocentric window: it spans (2 r + 1) x (2 r + 1) cells."""
     nearest_cargo: int = 3
     """Number of nearest uncollected cargoes described in the observation vector."""
+    motion: str = "lattice"
+    """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
+    linear_step: float = 0.5
+    """Continuous model: metres driven by one forward or backward action."""
+    angular_step_deg: float = 45.0
+    """Continuous model: degrees turned by one turn action."""
+    pick_radius: float = 0.4
+    """Continuous model: a cargo is picked when a vehicle centre comes this close (metres)."""
 
     def __post_init__(self) -> None:
         if self.max_steps < 1:
@@ -51,6 +67,16 @@ class EnvConfig:
             raise ConfigError(f"obs_radius must be >= 1, got {self.obs_radius}")
         if self.nearest_cargo < 1:
             raise ConfigError(f"nearest_cargo must be >= 1, got {self.nearest_cargo}")
+        if self.motion not in MOTIONS:
+            raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
+        if self.linear_step <= 0:
+            raise ConfigError(f"linear_step must be > 0 metres, got {self.linear_step}")
+        if not 0 < self.angular_step_deg <= 180:
+            raise ConfigError(
+                f"angular_step_deg must be in (0, 180], got {self.angular_step_deg}"
+            )
+        if self.pick_radius <= 0:
+            raise ConfigError(f"pick_radius must be > 0 metres, got {self.pick_radius}")
         if not isinstance(self.rewards, RewardConfig):
             raise ConfigError("rewards must be a RewardConfig (or a dict of its fields)")
 
@@ -121,4 +147,6 @@ def resolve(
         chosen = layout
     else:
         chosen = load_layout(layout)
+    if options.get("motion") == "continuous" and "max_steps" not in options:
+        base = replace(base, max_steps=base.max_steps * CONTINUOUS_STEPS_FACTOR)
     return chosen, base.with_options(**options)

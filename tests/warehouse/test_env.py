@@ -39,13 +39,16 @@ def play(env: WarehouseEnv, actions: list) -> list[tuple]:
     return [env.step(np.atleast_1d(a)) for a in actions]
 
 
+@pytest.mark.parametrize("motion", ["lattice", "continuous"])
 @pytest.mark.parametrize("env_id", [*warehouse.ENV_IDS.values()])
-def test_check_env_on_every_scenario(env_id):
-    check_env(gym.make(env_id).unwrapped, skip_render_check=False)
+def test_check_env_on_every_scenario(env_id, motion):
+    check_env(gym.make(env_id, motion=motion).unwrapped, skip_render_check=False)
 
 
-def test_check_env_on_a_custom_layout():
-    env = gym.make(warehouse.CUSTOM_ENV_ID, layout=CORRIDOR, render_mode="rgb_array")
+@pytest.mark.parametrize("motion", ["lattice", "continuous"])
+def test_check_env_on_a_custom_layout(motion):
+    env = gym.make(warehouse.CUSTOM_ENV_ID, layout=CORRIDOR, render_mode="rgb_array",
+                   motion=motion)
     check_env(env.unwrapped)
 
 

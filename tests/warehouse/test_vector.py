@@ -12,10 +12,13 @@ from warehouse.env import WarehouseEnv
 from warehouse.vector import DEFAULT_NUM_ENVS, WarehouseVectorEnv
 
 
+@pytest.mark.parametrize("motion", ["lattice", "continuous"])
 @pytest.mark.parametrize("scenario", warehouse.SCENARIOS)
-def test_vector_env_equals_single_envs_step_by_step(scenario):
+def test_vector_env_equals_single_envs_step_by_step(scenario, motion):
     count, seed, steps = 3, 11, 250
     options = {"max_steps": 40, "reset_on_collision": False} if scenario == "complex-fixed" else {}
+    if motion == "continuous":
+        options.update(motion=motion, max_steps=60)
     vector = WarehouseVectorEnv(num_envs=count, scenario=scenario, **options)
     singles = [WarehouseEnv(scenario=scenario, **options) for _ in range(count)]
     obs, _ = vector.reset(seed=seed)
