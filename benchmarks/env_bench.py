@@ -1,8 +1,11 @@
 """Env throughput: agent-steps/s of the single env and the batched vector engine.
 
-For each scenario it times random-action rollouts (observations included, autoreset on) of
-the single gymnasium env, the vector engine at B = 10, 256 and 1024, and, as the baseline
-measured in the same run, ``gymnasium.vector.SyncVectorEnv`` over single envs at the same B.
+For each scenario and motion model it times random-action rollouts (observations included,
+autoreset on) of the single gymnasium env, the vector engine at B = 10, 256 and 1024, and,
+as the baseline measured in the same run, ``gymnasium.vector.SyncVectorEnv`` over single envs
+at the same B. For the continuous model it also times the swept-disc collision test of the
+hot path (``warehouse.collide``, batched numpy) against the same queries through FCL
+(``CollisionWorld.segment``, one at a time).
 """
 
 from __future__ import annotations
@@ -16,7 +19,10 @@ import numpy as np
 from tqdm import tqdm
 
 import warehouse
+from warehouse.collide import BoxArrays, outside_world, segment_box_distance
 from warehouse.env import WarehouseEnv
+from warehouse.geometry import CollisionWorld
+from warehouse.scenarios import get_scenario
 from warehouse.vector import WarehouseVectorEnv
 
 TARGET = 1_000_000
@@ -33,8 +39,8 @@ def _rate(step: Callable[[int], object], agents_per_step: int, seconds: float) -
     return count * agents_per_step / elapsed
 
 
-def single_env_rate(scenario: str, seconds: float) -> float:
-    env = WarehouseEnv(scenario=scenario)
+def single_env_rate(scenario: str, motion: str, seconds: float) -> float:
+    env = WarehouseEnv(scenario=scenario, motion=motion)
     env.reset(seed=0)
     actions = np.random.default_rng(0).integers(0, 5, size=(4096, env.n_vehicles))
 
@@ -52,40 +58,73 @@ def vector_rate(envs: gym.vector.VectorEnv, n_vehicles: int, seconds: float) -> 
     return _rate(lambda i: envs.step(actions[i % 64]), envs.num_envs * n_vehicles, seconds)
 
 
+def collision_rates(
+    scenario: str, count: int = 200_000, fcl_count: int = 5_000
+) -> tuple[float, float]:
+    """Swept-disc checks per second: batched numpy, and FCL one query at a time."""
+    layout = get_scenario(scenario).layout
+    rng = np.random.default_rng(0)
+    start = rng.uniform((0, 0), layout.size, size=(count, 2))
+    end = start + rng.normal(scale=0.5, size=(count, 2))
+    boxes = BoxArrays(layout.obstacles)
+    began = time.perf_counter()
+    for chunk in range(0, count, 4096):
+        a, b = start[chunk : chunk + 4096], end[chunk : chunk + 4096]
+        hit = segment_box_distance(a, b, boxes).min(axis=1) < layout.vehicle_radius
+        hit |= outside_world(b, layout.size, layout.vehicle_radius)
+    numpy_rate = count / (time.perf_counter() - began)
+    world = CollisionWorld(layout)
+    began = time.perf_counter()
+    for a, b in zip(start[:fcl_count].tolist(), end[:fcl_count].tolist(), strict=True):
+        world.segment(tuple(a), tuple(b))
+    return numpy_rate, fcl_count / (time.perf_counter() - began)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="bench.py env", description=__doc__.splitlines()[0])
     parser.add_argument("--scenarios", nargs="+", default=list(warehouse.SCENARIOS))
+    parser.add_argument("--motions", nargs="+", default=["lattice", "continuous"],
+                        choices=["lattice", "continuous"])
     parser.add_argument("--batches", nargs="+", type=int, default=[10, 256, 1024])
     parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
     parser.add_argument("--no-baseline", action="store_true", help="skip SyncVectorEnv")
     args = parser.parse_args(argv)
 
     rows = []
-    jobs = [(s, b) for s in args.scenarios for b in [1, *args.batches]]
-    for scenario, batch in tqdm(jobs, desc="env bench", unit="run"):
+    jobs = [(s, m, b) for m in args.motions for s in args.scenarios for b in [1, *args.batches]]
+    for scenario, motion, batch in tqdm(jobs, desc="env bench", unit="run"):
         n = WarehouseEnv(scenario=scenario).n_vehicles
         if batch == 1:
-            rows.append((scenario, 1, single_env_rate(scenario, args.seconds), None))
+            rows.append((scenario, motion, 1, single_env_rate(scenario, motion, args.seconds),
+                         None))
             continue
-        engine = vector_rate(WarehouseVectorEnv(batch, scenario=scenario), n, args.seconds)
+        engine = vector_rate(WarehouseVectorEnv(batch, scenario=scenario, motion=motion), n,
+                             args.seconds)
         baseline = None
         if not args.no_baseline:
             sync = gym.vector.SyncVectorEnv(
-                [lambda s=scenario: WarehouseEnv(scenario=s) for _ in range(batch)],
+                [lambda s=scenario, m=motion: WarehouseEnv(scenario=s, motion=m)
+                 for _ in range(batch)],
                 autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
             )
             baseline = vector_rate(sync, n, args.seconds)
-        rows.append((scenario, batch, engine, baseline))
+        rows.append((scenario, motion, batch, engine, baseline))
 
-    print(f"\n{'scenario':<15}{'B':>6}{'agent-steps/s':>16}{'SyncVectorEnv':>16}{'ratio':>8}")
-    for scenario, batch, rate, baseline in rows:
+    print(f"\n{'scenario':<15}{'motion':<12}{'B':>6}{'agent-steps/s':>16}{'SyncVectorEnv':>16}"
+          f"{'ratio':>8}")
+    for scenario, motion, batch, rate, baseline in rows:
         base = f"{baseline:>16,.0f}" if baseline else f"{'-':>16}"
         ratio = f"{rate / baseline:>7.1f}x" if baseline else f"{'-':>8}"
         label = "single env" if batch == 1 else str(batch)
-        print(f"{scenario:<15}{label:>6}{rate:>16,.0f}{base}{ratio}")
-    target = [r for r in rows if r[0] == "dynamic" and r[1] == 1024]
+        print(f"{scenario:<15}{motion:<12}{label:>6}{rate:>16,.0f}{base}{ratio}")
+    if "continuous" in args.motions:
+        print(f"\n{'scenario':<15}{'numpy swept checks/s':>22}{'FCL checks/s':>14}{'ratio':>8}")
+        for scenario in args.scenarios:
+            fast, fcl_rate = collision_rates(scenario)
+            print(f"{scenario:<15}{fast:>22,.0f}{fcl_rate:>14,.0f}{fast / fcl_rate:>7.0f}x")
+    target = [r for r in rows if r[0] == "dynamic" and r[1] == "lattice" and r[2] == 1024]
     if target:
-        verdict = "met" if target[0][2] >= TARGET else "NOT met"
+        verdict = "met" if target[0][3] >= TARGET else "NOT met"
         print(f"\ntarget >= {TARGET:,} agent-steps/s at B=1024 on dynamic: {verdict}")
     return 0
 

@@ -23,6 +23,7 @@ from sdrl.errors import TrainConfigError
 
 Algo = Literal["sdrl", "ppo", "gail", "bc", "sac"]
 ScenarioName = Literal["dynamic", "simple-fixed", "complex-fixed"]
+Motion = Literal["lattice", "continuous"]
 RewardForm = Literal["positive", "negative", "logit"]
 
 DEFAULT_TOTAL_STEPS = {
@@ -173,6 +174,8 @@ class TrainConfig:
     layout: Path | None = None
     """A layout file (YAML/JSON/MovingAI map) instead of a scenario: ``warehouse/Custom-v0``
     with the default env options (fixed positions, collisions penalised, 200 steps)."""
+    motion: Motion = "lattice"
+    """Motion model: lattice (N/E/S/W cells) or continuous (unicycle; OMPL-planned experts)."""
     total_steps: int | None = None
     """Env-step budget (default: dynamic 1M, simple-fixed 200k, complex-fixed 3M, custom 1M)."""
     num_envs: int = 10
@@ -221,6 +224,10 @@ class TrainConfig:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
         if self.scenario is not None and self.layout is not None:
             raise TrainConfigError("--layout replaces the scenario: give --scenario or --layout")
+        if self.motion == "continuous" and self.rrd is not None:
+            raise TrainConfigError(
+                "--rrd replays lattice runs; it does not draw the continuous model yet"
+            )
         if self.eta is not None:
             if self.algo != "sdrl":
                 raise TrainConfigError(

@@ -34,15 +34,15 @@ EPISODE_KEYS = (
 
 
 def make_env(
-    scenario: str | None, layout: Path | str | None, num_envs: int
+    scenario: str | None, layout: Path | str | None, num_envs: int, motion: str = "lattice"
 ) -> WarehouseVectorEnv:
-    """The vector env of a scenario or of a custom layout (with the default env options)."""
-    return WarehouseVectorEnv(num_envs=num_envs, scenario=scenario, layout=layout)
+    """The vector env of a scenario or of a custom layout (default options but the motion)."""
+    return WarehouseVectorEnv(num_envs=num_envs, scenario=scenario, layout=layout, motion=motion)
 
 
 def make_train_env(config: TrainConfig) -> WarehouseVectorEnv:
     """The training env of a config."""
-    return make_env(config.env_scenario, config.layout, config.num_envs)
+    return make_env(config.env_scenario, config.layout, config.num_envs, config.motion)
 
 
 def obs_dim_of(envs: WarehouseVectorEnv) -> int:

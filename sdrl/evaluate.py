@@ -100,9 +100,10 @@ def evaluate_policy(
     planner_steps: PlannerSteps | None = None,
     device: str = "cpu",
     show_progress: bool = True,
+    motion: str = "lattice",
 ) -> dict[str, Any]:
     """The evaluation summary of ``actor`` on a scenario or layout (see the module doc)."""
-    envs = make_env(scenario, layout, config.episodes)
+    envs = make_env(scenario, layout, config.episodes, motion)
     check_obs_dim(envs, actor.obs_dim, "the checkpoint's policy")
     episodes = run_episodes(actor, envs, config, torch.device(device))
     seeds = [config.seed + i for i in range(config.episodes)]
@@ -117,6 +118,7 @@ def evaluate_policy(
     return {
         "scenario": scenario,
         "layout": None if layout is None else str(layout),
+        "motion": motion,
         "episodes": len(episodes),
         "seed": config.seed,
         "greedy": config.greedy,
@@ -130,11 +132,13 @@ def evaluate_policy(
     }
 
 
-def default_planner_steps(scenario: str | None, layout: Path | str | None) -> PlannerSteps:
+def default_planner_steps(
+    scenario: str | None, layout: Path | str | None, motion: str = "lattice"
+) -> PlannerSteps:
     """The planners' episode lengths (:func:`sdrl.experts.planner_steps_for`)."""
     from sdrl.experts import planner_steps_for
 
-    return planner_steps_for(scenario, layout)
+    return planner_steps_for(scenario, layout, motion=motion)
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -191,8 +195,9 @@ def main(argv: list[str] | None = None) -> int:
             raise TrainConfigError(f"--episodes must be >= 1, got {eval_config.episodes}")
         actor = Actor.from_payload(state["policy"])
         gap = config.eval.optimality_gap if args.gap is None else args.gap
-        planner = default_planner_steps(scenario, layout) if gap else None
-        summary = evaluate_policy(actor, scenario, layout, eval_config, planner)
+        planner = default_planner_steps(scenario, layout, config.motion) if gap else None
+        summary = evaluate_policy(actor, scenario, layout, eval_config, planner,
+                                  motion=config.motion)
     except (SdrlError, WarehouseError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2

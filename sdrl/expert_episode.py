@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+import zlib
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
@@ -32,11 +33,39 @@ class Attempt:
 
 
 def _env(spec: ExpertSpec, state: dict[str, Any]) -> WarehouseEnv:
-    key = (spec.scenario, spec.layout)
+    key = (spec.scenario, spec.layout, spec.motion)
     if state.get("key") != key:
-        state["env"] = WarehouseEnv(scenario=spec.scenario, layout=spec.layout)
+        state["env"] = WarehouseEnv(scenario=spec.scenario, layout=spec.layout,
+                                    motion=spec.motion)
         state["key"] = key
     return state["env"]
+
+
+@dataclass(frozen=True)
+class _Planned:
+    """A plan's joint actions (None if it failed) and what to record of it."""
+
+    actions: np.ndarray | None
+    meta: dict[str, Any]
+
+
+def _plan(spec: ExpertSpec, env: WarehouseEnv) -> _Planned:
+    layout = env.current_layout()
+    if spec.planner == "ompl":
+        from planners.continuous.fleet import plan_ompl_tours
+
+        # Seeded by the instance, not the reset seed: one instance, one expert (a fixed
+        # scenario's episodes then all show the learner the same demonstration).
+        instance_seed = zlib.crc32(repr((layout.vehicles, layout.cargo)).encode())
+        plan = plan_ompl_tours(layout, env.config, planner=spec.sampler,
+                               time_limit=spec.time_limit, seed=instance_seed)
+        meta = {"status": plan.status.value, "solver": f"ompl-{plan.planner}",
+                "cost": plan.length, "lower_bound": plan.lower_bound}
+        return _Planned(np.asarray(plan.actions) if plan.status.solved else None, meta)
+    result = plan_cargo_tours(layout, time_limit=spec.time_limit, solver=spec.planner)
+    meta = {"status": result.status.value, "solver": result.solver,
+            "cost": result.sum_of_costs, "lower_bound": result.lower_bound}
+    return _Planned(paths_to_actions(result.paths) if result.status.solved else None, meta)
 
 
 def plan_and_replay(
@@ -55,17 +84,11 @@ def plan_and_replay(
     obs, _ = env.reset(seed=seed)
     meta: dict[str, Any] = {"kept": False, "seed": seed, "planner": spec.planner, "steps": 0}
     began = time.perf_counter()
-    result = plan_cargo_tours(env.current_layout(), time_limit=spec.time_limit, solver=spec.planner)
-    meta.update(
-        status=result.status.value,
-        solver=result.solver,
-        cost=result.sum_of_costs,
-        lower_bound=result.lower_bound,
-        planning_time_s=time.perf_counter() - began,
-    )
-    if not result.status.solved:
-        return Attempt(index, {**meta, "reason": f"planner {result.status.value}"})
-    actions = paths_to_actions(result.paths)
+    planned = _plan(spec, env)
+    meta.update(planned.meta, planning_time_s=time.perf_counter() - began)
+    if planned.actions is None:
+        return Attempt(index, {**meta, "reason": f"planner {meta['status']}"})
+    actions = planned.actions
     observations, rewards, vehicle_rewards, terminations, truncations = [obs], [], [], [], []
     info: dict[str, Any] = {}
     for joint in actions:

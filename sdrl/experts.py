@@ -37,9 +37,11 @@ from warehouse import ENV_IDS, SCENARIOS
 from warehouse.scenarios import resolve
 
 GENERATOR_VERSION = "1"
-PLANNERS = ("cbs", "prioritized")
+PLANNERS = ("cbs", "prioritized", "ompl")
 """Tour planners: ``cbs`` (CBS over goal sequences, prioritized SIPP if CBS times out) or
-``prioritized`` (the large-fleet planner alone)."""
+``prioritized`` (the large-fleet planner alone), both on the lattice; ``ompl`` (sampling
+planners per leg, tracked into actions, prioritized in space-time) for either motion."""
+MOTIONS = ("lattice", "continuous")
 SEED_STRIDE = 1_000_000
 
 
@@ -52,9 +54,11 @@ class ExpertSpec:
     layout: str | None = None
     """Path to a layout file (replaces the scenario's layout)."""
     planner: str = "cbs"
-    """Tour planner: ``cbs`` or ``prioritized``."""
+    """Tour planner: ``cbs``, ``prioritized`` or ``ompl``."""
     motion: str = "lattice"
-    """Motion model of the env (``lattice``)."""
+    """Motion model of the env: ``lattice`` or ``continuous`` (needs ``ompl``)."""
+    sampler: str = "bitstar"
+    """The OMPL planner of ``ompl``'s legs (``planners.sampling.SAMPLING_PLANNERS``)."""
     episodes: int = 200
     """Verified episodes to keep."""
     seed: int = 0
@@ -73,9 +77,21 @@ class ExpertSpec:
             raise GenerationError(
                 f"unknown planner {self.planner!r}; choose one of {', '.join(PLANNERS)}"
             )
-        if self.motion != "lattice":
+        if self.motion not in MOTIONS:
             raise GenerationError(
-                f"motion {self.motion!r} is not available yet; the lattice model is"
+                f"unknown motion {self.motion!r}; choose one of {', '.join(MOTIONS)}"
+            )
+        if self.motion == "continuous" and self.planner != "ompl":
+            raise GenerationError(
+                f"planner {self.planner!r} plans on the lattice; continuous experts need "
+                "--planner ompl"
+            )
+        from planners.sampling import SAMPLING_PLANNERS
+
+        if self.sampler not in SAMPLING_PLANNERS:
+            raise GenerationError(
+                f"unknown OMPL planner {self.sampler!r}; choose one of "
+                f"{', '.join(SAMPLING_PLANNERS)}"
             )
         if self.episodes < 1 or self.time_limit < 0:
             raise GenerationError("episodes must be >= 1 and time_limit >= 0")
@@ -86,13 +102,17 @@ class ExpertSpec:
 
     @property
     def dataset_id(self) -> str:
-        """The Minari id, ``warehouse/<scenario or layout>-<planner>-v0``."""
-        return f"warehouse/{self.name}-{self.planner}-v0"
+        """The Minari id, ``warehouse/<scenario or layout>-<planner>[-continuous]-v0``."""
+        motion = "" if self.motion == "lattice" else f"-{self.motion}"
+        return f"warehouse/{self.name}-{self.planner}{motion}-v0"
 
     @property
     def env_kwargs(self) -> dict[str, Any]:
-        """Keyword arguments that rebuild the env (scenario and layout path)."""
-        return {"scenario": self.scenario, "layout": self.layout}
+        """Keyword arguments that rebuild the env (scenario, layout path, motion)."""
+        kwargs: dict[str, Any] = {"scenario": self.scenario, "layout": self.layout}
+        if self.motion != "lattice":
+            kwargs["motion"] = self.motion
+        return kwargs
 
     @property
     def env_id(self) -> str:
@@ -307,7 +327,8 @@ def ensure_expert_dataset(
     layout: str | Path | None,
     *,
     episodes: int = 200,
-    planner: str = "cbs",
+    planner: str | None = None,
+    motion: str = "lattice",
     seed: int = 0,
     cache_dir: Path | None = None,
     workers: int = 1,
@@ -316,11 +337,13 @@ def ensure_expert_dataset(
     """The path of the expert dataset for a scenario or layout, generated on first use.
 
     Datasets are cached under ``cache_dir / <key>`` where the key hashes the settings and
-    the layout's content, so a changed layout never reuses stale experts.
+    the layout's content, so a changed layout never reuses stale experts. The planner
+    defaults to ``cbs`` on the lattice and ``ompl`` for the continuous model.
     """
     spec = ExpertSpec(scenario=scenario if layout is None else None,
                       layout=None if layout is None else str(layout),
-                      planner=planner, episodes=episodes, seed=seed)
+                      planner=planner or default_planner(motion), motion=motion,
+                      episodes=episodes, seed=seed)
     out_dir = (cache_dir or default_cache_dir()) / spec.cache_key()
     target = _dataset_path(out_dir, spec.dataset_id)
     if not (target / "summary.json").exists():
@@ -329,8 +352,14 @@ def ensure_expert_dataset(
     return target
 
 
+def default_planner(motion: str) -> str:
+    """The expert planner of a motion model: ``cbs`` (lattice) or ``ompl`` (continuous)."""
+    return "ompl" if motion == "continuous" else "cbs"
+
+
 def planner_steps_for(
-    scenario: str | None, layout: str | Path | None, time_limit: float = 10.0
+    scenario: str | None, layout: str | Path | None, time_limit: float = 10.0,
+    motion: str = "lattice",
 ) -> Callable[[int], int | None]:
     """A function from an env reset seed to the planner's verified episode length (or None).
 
@@ -338,7 +367,7 @@ def planner_steps_for(
     """
     spec = ExpertSpec(scenario=scenario if layout is None else None,
                       layout=None if layout is None else str(layout), episodes=1,
-                      time_limit=time_limit)
+                      time_limit=time_limit, motion=motion, planner=default_planner(motion))
     state: dict[str, Any] = {}
     cache: dict[int, int | None] = {}
 

@@ -41,7 +41,8 @@ def minari_root(path: Path) -> Iterator[None]:
 
 def make_env(spec: ExpertSpec) -> gym.Env:
     """The registered env of a spec, so Minari records an env spec it can recover."""
-    kwargs = {} if spec.layout is None else {"layout": str(spec.layout)}
+    kwargs = {key: value for key, value in spec.env_kwargs.items()
+              if key != "scenario" and value is not None}
     return gym.make(spec.env_id, **kwargs)
 
 

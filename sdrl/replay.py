@@ -179,12 +179,17 @@ def record_replay(
 
     Raises:
         CheckpointError: the checkpoint is missing or unreadable.
-        TrainConfigError: ``episodes`` is below 1.
+        TrainConfigError: ``episodes`` is below 1, or the run used the continuous model.
     """
     if episodes < 1:
         raise TrainConfigError(f"--episodes must be >= 1, got {episodes}")
     state = load_checkpoint(checkpoint)
     config = from_dict(TrainConfig, state["config"])
+    if config.motion != "lattice":
+        raise TrainConfigError(
+            f"{checkpoint} was trained with the {config.motion} motion model; the replay "
+            "draws lattice runs only (evaluate it with python -m sdrl.evaluate)"
+        )
     actor = Actor.from_payload(state["policy"])
     env = WarehouseEnv(scenario=config.env_scenario, layout=config.layout)
     first = config.eval.seed if seed is None else seed

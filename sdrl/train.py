@@ -87,7 +87,8 @@ def load_experts(config: TrainConfig, obs_dim: int) -> tuple[ExpertTransitions |
         from sdrl.experts import ensure_expert_dataset
 
         path = ensure_expert_dataset(
-            config.env_scenario, config.layout, episodes=config.expert_episodes
+            config.env_scenario, config.layout, episodes=config.expert_episodes,
+            motion=config.motion,
         )
     experts = load_expert_transitions(path)
     if experts.metadata["obs_dim"] != obs_dim:
@@ -119,9 +120,9 @@ def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
         run.close()
     planner = None
     if config.eval.optimality_gap:
-        planner = default_planner_steps(config.env_scenario, config.layout)
+        planner = default_planner_steps(config.env_scenario, config.layout, config.motion)
     summary = evaluate_policy(actor, config.env_scenario, config.layout, config.eval, planner,
-                              config.device, show_progress)
+                              config.device, show_progress, config.motion)
     summary = {"algo": config.algo, "run": str(out), "global_step": global_step,
                "train_wall_time": round(wall_time, 3), "experts": experts_path, **summary}
     (out / "summary.json").write_text(json.dumps(summary, indent=2))

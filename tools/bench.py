@@ -1,4 +1,4 @@
-"""Benchmarks: ``python tools/bench.py {env,planners,experts,train} [options]``.
+"""Benchmarks: ``python tools/bench.py {env,planners,sampling,experts,train} [options]``.
 
 Each benchmark takes ``--help``.
 
@@ -17,6 +17,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 BENCHMARKS = {
     "env": "benchmarks.env_bench",
     "planners": "benchmarks.planners_bench",
+    "sampling": "benchmarks.sampling_bench",
     "experts": "benchmarks.experts_bench",
     "train": "benchmarks.train_bench",
 }

@@ -14,8 +14,9 @@ import sys
 from dataclasses import asdict
 from pathlib import Path
 
+from planners.sampling import SAMPLING_PLANNERS
 from sdrl.errors import SdrlError
-from sdrl.experts import PLANNERS, ExpertSpec, generate
+from sdrl.experts import MOTIONS, PLANNERS, ExpertSpec, default_planner, generate
 from warehouse import SCENARIOS, WarehouseError
 from warehouse.layout import load_layout
 
@@ -34,8 +35,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     where.add_argument("--layout", type=Path, help="a layout file (.yaml, .json, .map)")
     parser.add_argument("--episodes", type=int, default=200, help="verified episodes to keep")
     parser.add_argument("--out", type=Path, required=True, help="DATA_DIR for the dataset")
-    parser.add_argument("--planner", choices=PLANNERS, default="cbs", help="tour planner")
-    parser.add_argument("--motion", default="lattice", help="motion model (lattice)")
+    parser.add_argument("--planner", choices=PLANNERS, default=None,
+                        help="tour planner (default: cbs on the lattice, ompl for continuous)")
+    parser.add_argument("--motion", choices=MOTIONS, default="lattice", help="motion model")
+    parser.add_argument("--sampler", choices=SAMPLING_PLANNERS, default="bitstar",
+                        help="OMPL planner of --planner ompl")
     parser.add_argument("--seed", type=int, default=0, help="base seed of the episode resets")
     parser.add_argument("--workers", type=int, default=1, help="planning processes")
     parser.add_argument("--time-limit", type=float, default=10.0, help="planning s per episode")
@@ -52,8 +56,9 @@ def main(argv: list[str] | None = None) -> int:
         spec = ExpertSpec(
             scenario=None if args.layout else (args.scenario or "dynamic"),
             layout=str(args.layout) if args.layout else None,
-            planner=args.planner,
+            planner=args.planner or default_planner(args.motion),
             motion=args.motion,
+            sampler=args.sampler,
             episodes=args.episodes,
             seed=args.seed,
             time_limit=args.time_limit,

@@ -66,6 +66,7 @@ class ContinuousCore(WarehouseCore):
         self.radius = layout.vehicle_radius
         self.cell_size = layout.cell_size
         self.boxes = BoxArrays(layout.obstacles)
+        self.box_clearance = self._box_clearance()
         self.turn = math.radians(config.angular_step_deg)
         self.pose = np.zeros((num_envs, self.n_vehicles, 3), dtype=np.float64)
         self.start_xy = self.pose[..., :2]
@@ -93,6 +94,20 @@ class ContinuousCore(WarehouseCore):
             )
             table = np.where(table >= FAR, np.minimum(neighbours + 1, FAR), table)
         self.table = table.astype(np.int16).ravel()
+
+    def _box_clearance(self) -> np.ndarray:
+        """Per flat padded cell, a lower bound on the distance from any of its points to any
+        box: drives starting in a cell whose bound exceeds a step plus the radius skip the
+        exact test (most drives, in the hot path)."""
+        clearance = np.zeros(self.cells_per_env)
+        if not self.boxes.count:
+            clearance[:] = np.inf
+            return clearance
+        flat = self.to_flat(np.argwhere(np.ones((self.rows, self.cols)))[:, ::-1])
+        centres = self.centres_of(flat)
+        to_box = segment_box_distance(centres, centres, self.boxes).min(axis=1)
+        clearance[flat] = to_box - self.cell_size * math.sqrt(0.5)
+        return clearance
 
     # ------------------------------------------------------------------ coordinates
     def cells_of(self, xy: np.ndarray) -> np.ndarray:
@@ -128,11 +143,14 @@ class ContinuousCore(WarehouseCore):
         step = drive * self.config.linear_step
         proposed = xy + step[..., None] * np.stack([np.cos(heading), np.sin(heading)], axis=-1)
         moving = drive != 0
-        if self.boxes.count:
-            clearance = segment_box_distance(xy, proposed, self.boxes).min(axis=-1)
-            hit_obstacle = moving & (clearance < self.radius)
-        else:
-            hit_obstacle = np.zeros_like(moving)
+        hit_obstacle = np.zeros_like(moving)
+        near = np.flatnonzero(
+            moving & (self.box_clearance[self.cell] < self.config.linear_step + self.radius)
+        )
+        if near.size:
+            start, end = xy.reshape(-1, 2)[near], proposed.reshape(-1, 2)[near]
+            clearance = segment_box_distance(start, end, self.boxes).min(axis=-1)
+            hit_obstacle.reshape(-1)[near] = clearance < self.radius
         hit_wall = moving & ~hit_obstacle & outside_world(proposed, self.layout.size, self.radius)
         target = np.where((hit_obstacle | hit_wall)[..., None], xy, proposed)
         hit_agent = np.zeros_like(moving)
@@ -157,10 +175,14 @@ class ContinuousCore(WarehouseCore):
         return target, hit
 
     def _arrivals(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        reach = point_segment_distance(
-            self.cargo_xy[:, None, :, :], self.start_xy[:, :, None, :], self.pose[:, :, None, :2]
-        )
-        near = (reach <= self.config.pick_radius) & self.alive[:, None, :]
+        near = np.zeros((self.num_envs, self.n_vehicles, self.n_cargo), dtype=bool)
+        env, vehicle = np.nonzero((self.start_xy != self.pose[..., :2]).any(axis=-1))
+        if env.size:  # only a drive picks: vehicles start apart from cargo, turns stay put
+            reach = point_segment_distance(
+                self.cargo_xy[env], self.start_xy[env, vehicle][:, None, :],
+                self.pose[env, vehicle, None, :2],
+            )
+            near[env, vehicle] = (reach <= self.config.pick_radius) & self.alive[env]
         # One cargo, one vehicle: a cargo goes to the lowest-indexed vehicle reaching it.
         near &= np.cumsum(near, axis=1) == 1
         env_idx, _, cargo_idx = np.nonzero(near)

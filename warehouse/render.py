@@ -31,7 +31,8 @@ def _interior(core: WarehouseCore, flat: np.ndarray) -> np.ndarray:
 
 def render_rgb(core: WarehouseCore, env: int = 0, cell_pixels: int = CELL_PIXELS) -> np.ndarray:
     """An ``(rows * px, cols * px, 3)`` uint8 picture: obstacles dark, cargo white discs,
-    vehicles coloured squares (the paper's Figure 2 palette)."""
+    vehicles coloured squares, or their footprint discs in the continuous model (the paper's
+    Figure 2 palette)."""
     static = _interior(core, core.static)
     image = np.empty((core.rows, core.cols, 3), dtype=np.uint8)
     image[:] = _COLOURS["free"]
@@ -48,6 +49,15 @@ def render_rgb(core: WarehouseCore, env: int = 0, cell_pixels: int = CELL_PIXELS
         ]
         tile[disc] = _COLOURS["cargo"]
         tile[ring] = _COLOURS["cargo_edge"]
+    pose = getattr(core, "pose", None)
+    if pose is not None:  # continuous model: discs at the exact positions
+        rows, cols = np.mgrid[0 : image.shape[0], 0 : image.shape[1]] + 0.5
+        scale = cell_pixels / core.layout.cell_size
+        radius = core.layout.vehicle_radius * scale
+        for i, (x, y, _) in enumerate(pose[env]):
+            inside = np.hypot(cols - x * scale, rows - y * scale) <= radius
+            image[inside] = _VEHICLE_COLOURS[i % len(_VEHICLE_COLOURS)]
+        return image
     for i, (col, row) in enumerate(core.to_cells(core.cell[env])):
         tile = image[
             row * cell_pixels : (row + 1) * cell_pixels, col * cell_pixels : (col + 1) * cell_pixels

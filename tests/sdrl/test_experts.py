@@ -31,12 +31,16 @@ def datasets(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("experts")
     for scenario, episodes in (("dynamic", 6), ("simple-fixed", 2), ("complex-fixed", 1)):
         generate(ExpertSpec(scenario=scenario, episodes=episodes), out, show_progress=False)
+    for scenario, episodes in (("dynamic", 2), ("complex-fixed", 1)):
+        generate(ExpertSpec(scenario=scenario, episodes=episodes, planner="ompl",
+                            motion="continuous"), out, show_progress=False)
     return out
 
 
 @pytest.mark.parametrize(
     "dataset_id", ["warehouse/dynamic-cbs-v0", "warehouse/simple-fixed-cbs-v0",
-                   "warehouse/complex-fixed-cbs-v0"]
+                   "warehouse/complex-fixed-cbs-v0", "warehouse/dynamic-ompl-continuous-v0",
+                   "warehouse/complex-fixed-ompl-continuous-v0"]
 )
 def test_round_trip_replays_every_episode_exactly(datasets, dataset_id):
     with minari_root(datasets):
@@ -45,7 +49,9 @@ def test_round_trip_replays_every_episode_exactly(datasets, dataset_id):
         episodes = list(data.iterate_episodes())
         extra = list(data.storage.get_episode_metadata(range(len(episodes))))
         meta = data.storage.metadata
-    assert meta["generator_version"] and meta["layout_hash"] and meta["motion"] == "lattice"
+    motion = "continuous" if dataset_id.endswith("continuous-v0") else "lattice"
+    assert meta["generator_version"] and meta["layout_hash"] and meta["motion"] == motion
+    assert env.unwrapped.config.motion == motion
     for episode, info in zip(episodes, extra, strict=True):
         assert {"seed", "planner", "cost", "lower_bound", "planning_time_s"} <= set(info)
         obs, _ = env.reset(seed=int(info["seed"]))
@@ -121,7 +127,8 @@ def test_refuses_to_overwrite_and_reports_bad_input(tmp_path):
 
     bad_layout = tmp_path / "bad.yaml"
     bad_layout.write_text("size: [4, 4]\ncargo: [[9, 9]]\nvehicles: [[0.5, 0.5]]\n")
-    for extra in (["--layout", str(bad_layout)], ["--scenario", "maze"], ["--planner", "magic"]):
+    for extra in (["--layout", str(bad_layout)], ["--scenario", "maze"], ["--planner", "magic"],
+                  ["--motion", "continuous", "--planner", "cbs"]):
         result = run_gen("--out", str(tmp_path), *extra)
         assert result.returncode == 2, extra
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr

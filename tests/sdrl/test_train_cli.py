@@ -159,3 +159,15 @@ def test_resume_refuses_contradicting_flags_and_fresh_runs_refuse_existing_dirs(
     assert again.returncode == 2 and "--resume" in again.stderr
     contradicting = run("--out", str(out), "--resume", "--seed", "7")
     assert contradicting.returncode == 2 and "--seed" in contradicting.stderr
+
+
+def test_continuous_motion_trains_on_ompl_experts(tmp_path):
+    out = tmp_path / "run"
+    result = run("--algo", "sdrl", "--motion", "continuous", *TINY, "--total-steps", "1024",
+                 "--expert-episodes", "2", "--out", str(out),
+                 env={"SDRL_CACHE": str(tmp_path / "cache")})
+    assert result.returncode == 0, result.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["motion"] == "continuous" and "ompl-continuous" in summary["experts"]
+    assert summary["optimality_gap"] is None or summary["optimality_gap"] > 0
+    assert json.loads((out / "config.json").read_text())["motion"] == "continuous"

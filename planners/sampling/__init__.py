@@ -1,0 +1,18 @@
+"""Sampling-based planners for one vehicle: OMPL with FCL validity checks, and a
+visibility-graph shortest path as their yardstick. See ``docs/planners.md``.
+"""
+
+from __future__ import annotations
+
+from planners.sampling.path import SampledPath, path_length
+from planners.sampling.planner import MOTIONS, SAMPLING_PLANNERS, plan_path
+from planners.sampling.visibility import visibility_shortest_path
+
+__all__ = [
+    "MOTIONS",
+    "SAMPLING_PLANNERS",
+    "SampledPath",
+    "path_length",
+    "plan_path",
+    "visibility_shortest_path",
+]
