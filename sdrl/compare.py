@@ -3,8 +3,10 @@
 Every run is ``python -m sdrl.train --algo A --scenario S --seed k --out DIR/runs/A-seedk``
 in its own subprocess (``--workers`` at a time; its output goes to ``DIR/logs/A-seedk.log``).
 A run that already has ``summary.json`` is finished and reused; one with a checkpoint but no
-summary is resumed (``--resume``); any other leftover is started afresh.
-Then::
+summary is resumed (``--resume``); any other leftover is started afresh. With ``--backend
+ray`` every run is a Ray task (one CPU) that trains in a scratch directory on its node and
+returns the run's files; the driver writes them into ``DIR/runs/A-seedk`` atomically (a
+leftover unfinished run is trained afresh there). Then::
 
     DIR/summary.md        per algorithm, mean +- std over seeds of the final evaluation
                           (return, steps, completion, collisions per episode, optimality
@@ -22,10 +24,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import shlex
 import shutil
 import subprocess
 import sys
+import tempfile
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,6 +40,7 @@ import numpy as np
 from tqdm import tqdm
 
 from sdrl import viz
+from sdrl.backends import BACKENDS, check_backend, ordered, ray_session
 from sdrl.config import Algo, ScenarioName
 from sdrl.errors import SdrlError, TrainConfigError
 from sdrl.figures import write_figures
@@ -64,6 +70,10 @@ class CompareConfig:
     """Further ``python -m sdrl.train`` flags given to every run (e.g. --eval.episodes 5)."""
     window: int = 20
     """Episodes in the rolling completion mean of "steps to 0.9"."""
+    backend: str = "local"
+    """``local`` subprocesses (``workers`` at a time) or ``ray`` tasks."""
+    ray_address: str | None = None
+    """Ray cluster address (``auto``, ``ray://HOST:10001``); default: a local instance."""
     show_progress: bool = True
     """Show a progress bar over the runs."""
 
@@ -80,6 +90,7 @@ class CompareConfig:
                 raise TrainConfigError(f"--{name} must be >= 1, got {getattr(self, name)}")
         if self.total_steps is not None and self.total_steps < 1:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
+        check_backend(self.backend, self.ray_address)
 
     def run_dir(self, algo: str, seed: int) -> Path:
         """``OUT/runs/<algo>-seed<k>``."""
@@ -95,16 +106,57 @@ def is_finished(run_dir: Path) -> bool:
     return (run_dir / "summary.json").is_file()
 
 
+def run_flags(config: CompareConfig, algo: str, seed: int) -> list[str]:
+    """The trainer's flags of one fresh run, but ``--out``."""
+    flags = ["--algo", algo, "--scenario", config.scenario, "--seed", str(seed)]
+    if config.total_steps is not None:
+        flags += ["--total-steps", str(config.total_steps)]
+    return [*flags, *config.train_args]
+
+
 def train_command(config: CompareConfig, algo: str, seed: int) -> list[str]:
     """The trainer's command line for one run (resuming it when a checkpoint exists)."""
     run_dir = config.run_dir(algo, seed)
     command = [sys.executable, "-m", "sdrl.train", "--out", str(run_dir)]
     if (run_dir / "checkpoints" / "latest.pt").is_file():
         return [*command, "--resume"]
-    command += ["--algo", algo, "--scenario", config.scenario, "--seed", str(seed)]
-    if config.total_steps is not None:
-        command += ["--total-steps", str(config.total_steps)]
-    return [*command, *config.train_args]
+    return [*command, *run_flags(config, algo, seed)]
+
+
+def train_elsewhere(flags: list[str]) -> dict[str, Any]:
+    """Train one run in a scratch directory and return its exit code, log and files (the
+    body of a Ray task: the node need not share a file system with the driver)."""
+    with tempfile.TemporaryDirectory(prefix="sdrl-run-") as scratch:
+        run_dir = Path(scratch) / "run"
+        done = subprocess.run([sys.executable, "-m", "sdrl.train", "--out", str(run_dir),
+                               *flags], capture_output=True, text=True)
+        files = {str(p.relative_to(run_dir)): p.read_bytes()
+                 for p in sorted(run_dir.rglob("*")) if p.is_file()}
+    return {"code": done.returncode, "log": done.stdout + done.stderr, "files": files,
+            "root": str(run_dir)}
+
+
+def _store_run(config: CompareConfig, algo: str, seed: int, result: dict[str, Any]) -> int:
+    """Write a returned run into ``OUT/runs`` atomically (built beside it, then renamed)."""
+    run_dir = config.run_dir(algo, seed)
+    log = config.out / "logs" / f"{algo}-seed{seed}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    log.write_text(result["log"])
+    if result["code"] != 0:
+        return int(result["code"])
+    staging = run_dir.with_name(f".{run_dir.name}.incoming")
+    shutil.rmtree(staging, ignore_errors=True)
+    for name, data in result["files"].items():
+        target = staging / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        if name.endswith(".json"):  # the run's own records name where it now lives
+            data = data.replace(json.dumps(result["root"]).encode(),
+                                json.dumps(str(run_dir)).encode())
+        target.write_bytes(data)
+    if run_dir.exists():
+        shutil.rmtree(run_dir)
+    os.replace(staging, run_dir)
+    return 0
 
 
 def _train(config: CompareConfig, algo: str, seed: int) -> tuple[str, int, int]:
@@ -119,6 +171,22 @@ def _train(config: CompareConfig, algo: str, seed: int) -> tuple[str, int, int]:
     return algo, seed, code
 
 
+def _finished_runs(config: CompareConfig,
+                   todo: list[tuple[str, int]]) -> Iterator[tuple[str, int, int]]:
+    """Train ``todo`` on the configured backend; yields ``(algo, seed, exit code)``."""
+    if config.backend == "ray":
+        with ray_session(config.ray_address) as ray:
+            jobs = ((run_flags(config, algo, seed),) for algo, seed in todo)
+            for (algo, seed), result in zip(todo, ordered(ray, train_elsewhere, jobs),
+                                            strict=False):
+                yield algo, seed, _store_run(config, algo, seed, result)
+        return
+    with ThreadPoolExecutor(max_workers=config.workers) as pool:
+        futures = [pool.submit(_train, config, algo, seed) for algo, seed in todo]
+        for future in as_completed(futures):
+            yield future.result()
+
+
 def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
     """Train the unfinished runs of the grid; returns the (algo, seed) pairs trained.
 
@@ -127,13 +195,9 @@ def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
     """
     todo = [(a, s) for a, s in config.grid() if not is_finished(config.run_dir(a, s))]
     failed: list[str] = []
-    with ThreadPoolExecutor(max_workers=config.workers) as pool, tqdm(
-        total=len(todo), desc=f"compare {config.scenario}", unit="run",
-        disable=not config.show_progress or not todo,
-    ) as bar:
-        futures = [pool.submit(_train, config, algo, seed) for algo, seed in todo]
-        for future in as_completed(futures):
-            algo, seed, code = future.result()
+    with tqdm(total=len(todo), desc=f"compare {config.scenario}", unit="run",
+              disable=not config.show_progress or not todo) as bar:
+        for algo, seed, code in _finished_runs(config, todo):
             if code != 0:
                 failed.append(f"{algo}-seed{seed} (exit {code}, see "
                               f"{config.out / 'logs' / f'{algo}-seed{seed}.log'})")
@@ -232,10 +296,15 @@ def parse_args(argv: list[str] | None = None) -> CompareConfig:
                         help="extra sdrl.train flags for every run, e.g. '--eval.episodes 5'")
     parser.add_argument("--window", type=int, default=default.window,
                         help="episodes in the rolling mean of 'steps to 0.9'")
+    parser.add_argument("--backend", choices=BACKENDS, default=default.backend,
+                        help="local subprocesses, or Ray tasks (pip install '.[ray]')")
+    parser.add_argument("--ray-address", default=None,
+                        help="Ray cluster: 'auto', 'ray://HOST:10001'; default: a local instance")
     args = parser.parse_args(argv)
     return CompareConfig(scenario=args.scenario, algos=tuple(args.algos), seeds=args.seeds,
                          total_steps=args.total_steps, out=args.out, workers=args.workers,
-                         train_args=tuple(shlex.split(args.train_args)), window=args.window)
+                         train_args=tuple(shlex.split(args.train_args)), window=args.window,
+                         backend=args.backend, ray_address=args.ray_address)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from sdrl.backends import check_backend, ordered, ray_session
 from sdrl.errors import GenerationError
 from sdrl.expert_episode import Attempt, plan_and_replay
 from warehouse import ENV_IDS, SCENARIOS
@@ -221,8 +222,47 @@ def _worker_attempt(job: tuple[ExpertSpec, int]) -> Attempt:
     return plan_and_replay(spec, index, attempt_seed(spec, index), _WORKER_STATE)
 
 
-def _attempts(spec: ExpertSpec, pending: Iterator[int], workers: int) -> Iterator[Attempt]:
+def plan_batch(spec: ExpertSpec, indices: list[int]) -> list[Attempt]:
+    """The attempts of ``indices`` in order (one Ray task of ``--backend ray``)."""
+    state: dict[str, Any] = {}
+    return [plan_and_replay(spec, i, attempt_seed(spec, i), state) for i in indices]
+
+
+def _batches(indices: Iterator[int], size: int) -> Iterator[list[int]]:
+    batch: list[int] = []
+    for index in indices:
+        batch.append(index)
+        if len(batch) == size:
+            yield batch
+            batch = []
+    if batch:
+        yield batch
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where attempts run: ``local`` processes (``workers``) or Ray tasks of ``batch`` attempts."""
+
+    name: str = "local"
+    workers: int = 1
+    ray_address: str | None = None
+    batch: int = 8
+
+    def __post_init__(self) -> None:
+        check_backend(self.name, self.ray_address)
+        if self.workers < 1 or self.batch < 1:
+            raise GenerationError("--workers and --batch-size must be >= 1")
+
+
+def _attempts(spec: ExpertSpec, pending: Iterator[int], backend: Backend) -> Iterator[Attempt]:
+    if backend.name == "ray":
+        with ray_session(backend.ray_address) as ray:
+            jobs = ((spec, batch) for batch in _batches(pending, backend.batch))
+            for attempts in ordered(ray, plan_batch, jobs):
+                yield from attempts
+        return
     jobs = ((spec, i) for i in pending)
+    workers = backend.workers
     if workers <= 1:
         state: dict[str, Any] = {}
         for job_spec, index in jobs:
@@ -239,8 +279,13 @@ def generate(
     workers: int = 1,
     overwrite: bool = False,
     show_progress: bool = True,
+    backend: Backend | None = None,
 ) -> GenerationSummary:
     """Generate (or resume generating) the verified expert dataset of ``spec`` in ``out_dir``.
+
+    ``backend`` chooses where attempts run (default: ``workers`` local processes); every
+    backend yields the attempts in order and only this process writes, so the dataset is
+    the same whatever runs them.
 
     Raises:
         GenerationError: bad settings, an unwritable ``out_dir``, an existing dataset without
@@ -264,7 +309,8 @@ def generate(
     with bar:
         # Results arrive in attempt order, so the finished attempts are always a prefix of
         # the attempt sequence: stopping here and resuming later picks the same episodes.
-        for attempt in _attempts(spec, pending, workers) if kept < spec.episodes else ():
+        backend = backend or Backend(workers=workers)
+        for attempt in _attempts(spec, pending, backend) if kept < spec.episodes else ():
             partial.save(attempt)
             metas[attempt.index] = attempt.meta
             kept += attempt.meta["kept"]

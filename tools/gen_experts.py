@@ -3,7 +3,9 @@
 Example: ``python tools/gen_experts.py --scenario dynamic --episodes 200 --out DATA_DIR``
 writes ``DATA_DIR/warehouse/dynamic-cbs-v0``; open it with
 ``MINARI_DATASETS_PATH=DATA_DIR`` and ``minari.load_dataset("warehouse/dynamic-cbs-v0")``.
-An interrupted run resumes when the same command is run again.
+An interrupted run resumes when the same command is run again. ``--backend ray`` runs the
+attempts as Ray tasks (a local instance, or ``--ray-address`` of a cluster); the dataset is
+the same as the local backend's.
 """
 
 from __future__ import annotations
@@ -15,8 +17,9 @@ from dataclasses import asdict
 from pathlib import Path
 
 from planners.sampling import SAMPLING_PLANNERS
+from sdrl.backends import BACKENDS
 from sdrl.errors import SdrlError
-from sdrl.experts import MOTIONS, PLANNERS, ExpertSpec, default_planner, generate
+from sdrl.experts import MOTIONS, PLANNERS, Backend, ExpertSpec, default_planner, generate
 from warehouse import SCENARIOS, WarehouseError
 from warehouse.layout import load_layout
 
@@ -41,7 +44,13 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--sampler", choices=SAMPLING_PLANNERS, default="bitstar",
                         help="OMPL planner of --planner ompl")
     parser.add_argument("--seed", type=int, default=0, help="base seed of the episode resets")
-    parser.add_argument("--workers", type=int, default=1, help="planning processes")
+    parser.add_argument("--workers", type=int, default=1, help="planning processes (local)")
+    parser.add_argument("--backend", choices=BACKENDS, default="local",
+                        help="local processes, or Ray tasks (pip install '.[ray]')")
+    parser.add_argument("--ray-address", default=None,
+                        help="Ray cluster: 'auto', 'ray://HOST:10001'; default: a local instance")
+    parser.add_argument("--batch-size", type=int, default=8,
+                        help="attempts per Ray task (--backend ray)")
     parser.add_argument("--time-limit", type=float, default=10.0, help="planning s per episode")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -65,9 +74,10 @@ def main(argv: list[str] | None = None) -> int:
         )
         if args.workers < 1:
             raise SdrlError(f"--workers must be >= 1, got {args.workers}")
+        backend = Backend(args.backend, args.workers, args.ray_address, args.batch_size)
         summary = generate(
-            spec, args.out, workers=args.workers, overwrite=args.overwrite,
-            show_progress=not args.quiet,
+            spec, args.out, overwrite=args.overwrite, show_progress=not args.quiet,
+            backend=backend,
         )
     except (SdrlError, WarehouseError) as exc:
         print(f"gen_experts.py: error: {exc}", file=sys.stderr)

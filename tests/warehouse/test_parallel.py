@@ -10,8 +10,9 @@ import warehouse
 
 
 @pytest.mark.parametrize("scenario", warehouse.SCENARIOS)
-def test_parallel_api(scenario):
-    parallel_api_test(warehouse.parallel_env(scenario=scenario), num_cycles=200)
+@pytest.mark.parametrize("motion", ["lattice", "continuous"])
+def test_parallel_api(scenario, motion):
+    parallel_api_test(warehouse.parallel_env(scenario=scenario, motion=motion), num_cycles=200)
 
 
 def test_agents_get_their_own_rewards_and_end_together():
