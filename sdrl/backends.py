@@ -15,6 +15,7 @@ Ray client to a remote head node. Every node needs the project installed
 
 from __future__ import annotations
 
+import warnings
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
@@ -34,7 +35,7 @@ def import_ray() -> Any:
     except ImportError:
         raise SdrlError(
             "--backend ray needs Ray, an optional extra: pip install '.[ray]' "
-            "(or pip install 'ray>=2.40')"
+            "(or pip install 'ray[client]>=2.40')"
         ) from None
     return ray
 
@@ -53,13 +54,32 @@ def ray_session(address: str | None) -> Iterator[Any]:
     ray = import_ray()
     started = not ray.is_initialized()
     if started:
-        ray.init(address=address or "local", include_dashboard=False, log_to_driver=False,
-                 configure_logging=False)
+        try:
+            with warnings.catch_warnings():  # the error below says it once
+                warnings.simplefilter("ignore")
+                ray.init(address=address or "local", include_dashboard=False,
+                         log_to_driver=False, configure_logging=False)
+        except (ConnectionError, RuntimeError, ValueError) as exc:
+            where = f"the Ray cluster at {address!r}" if address else "a local Ray instance"
+            raise SdrlError(f"cannot start or reach {where}: {_first_line(exc)}") from None
     try:
         yield ray
     finally:
         if started:
             ray.shutdown()
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+
+
+def _get(ray: Any, ref: Any) -> Any:
+    """A task's result; a task that failed for good becomes one :class:`SdrlError`."""
+    try:
+        return ray.get(ref)
+    except ray.exceptions.RayError as exc:
+        raise SdrlError(f"a Ray task failed after {RETRIES} retries or with an error: "
+                        f"{_first_line(exc)}") from None
 
 
 def cluster_cpus(ray: Any) -> int:
@@ -88,9 +108,9 @@ def ordered(
         for job in source:
             pending.append(remote.remote(*job))
             if len(pending) >= limit:
-                yield ray.get(pending.popleft())
+                yield _get(ray, pending.popleft())
         while pending:
-            yield ray.get(pending.popleft())
+            yield _get(ray, pending.popleft())
     finally:
         for ref in pending:
             ray.cancel(ref, force=True)

@@ -94,6 +94,14 @@ class _Vehicle:
     """``(T + 1, 2)`` centre at every time step of its schedule."""
 
 
+@dataclass(frozen=True)
+class _Failure:
+    """Why a vehicle could not be planned: ``INFEASIBLE`` when a leg is proved impossible."""
+
+    status: PlanStatus
+    message: str
+
+
 def _assignment(layout: Layout, rng: np.random.Generator, time_limit: float) -> TourAssignment:
     points = [*layout.vehicles, *layout.cargo]
     cm = np.full((len(points), len(points)), -1, dtype=np.int64)
@@ -125,7 +133,7 @@ def _plan_vehicle(
     leg_time: float,
     seed: int,
     stats: dict[str, Any],
-) -> tuple[np.ndarray, np.ndarray, np.ndarray] | str:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray] | _Failure:
     """Actions, their centres and the OMPL path through ``tour``; or why it failed.
 
     With a ``lattice`` (the free cells), the actions are lattice moves along the path's
@@ -142,14 +150,19 @@ def _plan_vehicle(
                            seed=seed + leg, static_discs=discs)
         stats["ompl_time_s"] += time.perf_counter() - began
         if not result.status.solved:
-            return f"OMPL {planner} {result.status.value} to cargo {cargo}: {result.message}"
+            # Proved only without other vehicles: with them, prioritized planning is incomplete.
+            proved = result.status is PlanStatus.INFEASIBLE and not discs
+            status = PlanStatus.INFEASIBLE if proved else PlanStatus.TIMEOUT
+            return _Failure(status, f"OMPL {planner} {result.status.value} to cargo {cargo}: "
+                                    f"{result.message}")
         path.append(result.points[1:])
         if lattice is not None:
             pose = (float(goal[0]), float(goal[1]), 0)
             continue
         tracked = track_path(space, model, pose, result.points, model.pick_radius - _MARGIN)
         if tracked is None:
-            return f"the tracker found no actions reaching cargo {cargo} along the path"
+            return _Failure(PlanStatus.TIMEOUT, f"the tracker found no actions reaching cargo "
+                                                f"{cargo} along the path")
         actions.extend(tracked.actions)
         poses.extend(tracked.poses)
         if tracked.poses:
@@ -163,7 +176,7 @@ def _plan_vehicle(
         try:
             cells = path_to_cells(layout, GridMap(free), whole)
         except PathError as exc:
-            return f"no lattice walk along the path: {exc}"
+            return _Failure(PlanStatus.TIMEOUT, f"no lattice walk along the path: {exc}")
         moves = paths_to_actions([cells])[:, 0]
         return moves, (cells + 0.5) * layout.cell_size, whole
     positions = np.array([start, *[(x, y) for x, y, _ in poses]], dtype=np.float64)
@@ -220,30 +233,29 @@ def plan_ompl_tours(
             for p in planned.values()
         )
         others = _timed(planned)
-        attempt: tuple[np.ndarray, np.ndarray] | None = None
-        reason = ""
+        attempt: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        reason = _Failure(PlanStatus.TIMEOUT, "")
         for discs in (waiting, waiting + parked):
             planned_path = _plan_vehicle(layout, lattice, model, starts[v], assignment.tours[v],
-                                         discs,
-                                         planner, leg_time, seed, stats)
-            if isinstance(planned_path, str):
+                                         discs, planner, leg_time, seed, stats)
+            if isinstance(planned_path, _Failure):
                 reason = planned_path
                 continue
             actions, positions, path = planned_path
             horizon = len(others) + 4 * len(actions) + 50
             timed = schedule(actions, positions, others, gap, horizon)
             if timed is not None:
-                attempt = (timed, path)
+                attempt = (timed, path, positions)
                 break
-            reason = "no schedule avoids the vehicles planned before it"
+            reason = _Failure(PlanStatus.TIMEOUT,
+                              "no schedule avoids the vehicles planned before it")
             stats["replanned"] += 1
         if time.perf_counter() - began > time_limit:
             return failed(PlanStatus.TIMEOUT, f"time limit of {time_limit} s reached at "
                           f"vehicle {v}")
         if attempt is None:
-            return failed(PlanStatus.INFEASIBLE if "infeasible" in reason else PlanStatus.TIMEOUT,
-                          f"vehicle {v}: {reason}")
-        timed, path = attempt
+            return failed(reason.status, f"vehicle {v}: {reason.message}")
+        timed, path, positions = attempt
         stats["waits"] += int((timed == NOOP).sum())
         planned[v] = _Vehicle(actions=timed, path=path,
                               trajectory=_scheduled_positions(timed, positions))

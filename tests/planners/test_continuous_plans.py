@@ -88,3 +88,10 @@ def test_ompl_tours_replay_collision_free_and_complete(scenario, motion):
     assert plan.length >= plan.lower_bound * 0.999
     episode = replay(layout, config, plan.actions)
     assert episode["collisions"] == 0 and episode["completion_rate"] == 1.0
+
+
+def test_ompl_tours_report_a_timeout_with_the_vehicle():
+    plan = plan_ompl_tours(builtin_layout("complex-fixed"), CONTINUOUS, time_limit=0.01)
+    assert plan.status is PlanStatus.TIMEOUT and not plan.status.solved
+    assert "time limit" in plan.message and "vehicle" in plan.message
+    assert plan.runtime_s < 10 and plan.actions.size == 0
