@@ -224,10 +224,6 @@ class TrainConfig:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
         if self.scenario is not None and self.layout is not None:
             raise TrainConfigError("--layout replaces the scenario: give --scenario or --layout")
-        if self.motion == "continuous" and self.rrd is not None:
-            raise TrainConfigError(
-                "--rrd replays lattice runs; it does not draw the continuous model yet"
-            )
         if self.eta is not None:
             if self.algo != "sdrl":
                 raise TrainConfigError(

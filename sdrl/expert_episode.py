@@ -42,30 +42,49 @@ def _env(spec: ExpertSpec, state: dict[str, Any]) -> WarehouseEnv:
 
 
 @dataclass(frozen=True)
-class _Planned:
-    """A plan's joint actions (None if it failed) and what to record of it."""
+class PlannedEpisode:
+    """A plan of the env's current instance.
+
+    Attributes:
+        actions: ``(T, n)`` joint env actions, None if the planner failed.
+        meta: ``status``, ``solver``, ``cost`` and ``lower_bound``.
+        paths: per vehicle, the planned path as ``(P, 2)`` points in metres (empty on failure).
+    """
 
     actions: np.ndarray | None
     meta: dict[str, Any]
+    paths: tuple[np.ndarray, ...] = ()
 
 
-def _plan(spec: ExpertSpec, env: WarehouseEnv) -> _Planned:
+def plan_episode(env: WarehouseEnv, planner: str, time_limit: float,
+                 sampler: str = "bitstar") -> PlannedEpisode:
+    """Plan the instance ``env`` was reset to, in the env's motion model.
+
+    ``planner`` ``cbs`` or ``prioritized`` plan lattice tours; ``ompl`` plans with the
+    sampling planners (``sampler``) for either model.
+    """
     layout = env.current_layout()
-    if spec.planner == "ompl":
+    if planner == "ompl":
         from planners.continuous.fleet import plan_ompl_tours
 
         # Seeded by the instance, not the reset seed: one instance, one expert (a fixed
         # scenario's episodes then all show the learner the same demonstration).
         instance_seed = zlib.crc32(repr((layout.vehicles, layout.cargo)).encode())
-        plan = plan_ompl_tours(layout, env.config, planner=spec.sampler,
-                               time_limit=spec.time_limit, seed=instance_seed)
+        plan = plan_ompl_tours(layout, env.config, planner=sampler, time_limit=time_limit,
+                               seed=instance_seed)
         meta = {"status": plan.status.value, "solver": f"ompl-{plan.planner}",
                 "cost": plan.length, "lower_bound": plan.lower_bound}
-        return _Planned(np.asarray(plan.actions) if plan.status.solved else None, meta)
-    result = plan_cargo_tours(layout, time_limit=spec.time_limit, solver=spec.planner)
+        if not plan.status.solved:
+            return PlannedEpisode(None, meta)
+        return PlannedEpisode(np.asarray(plan.actions), meta, plan.paths)
+    result = plan_cargo_tours(layout, time_limit=time_limit, solver=planner)
     meta = {"status": result.status.value, "solver": result.solver,
             "cost": result.sum_of_costs, "lower_bound": result.lower_bound}
-    return _Planned(paths_to_actions(result.paths) if result.status.solved else None, meta)
+    if not result.status.solved:
+        return PlannedEpisode(None, meta)
+    paths = tuple((np.asarray(p, dtype=np.float64) + 0.5) * layout.cell_size
+                  for p in result.paths)
+    return PlannedEpisode(paths_to_actions(result.paths), meta, paths)
 
 
 def plan_and_replay(
@@ -84,7 +103,7 @@ def plan_and_replay(
     obs, _ = env.reset(seed=seed)
     meta: dict[str, Any] = {"kept": False, "seed": seed, "planner": spec.planner, "steps": 0}
     began = time.perf_counter()
-    planned = _plan(spec, env)
+    planned = plan_episode(env, spec.planner, spec.time_limit, spec.sampler)
     meta.update(planned.meta, planning_time_s=time.perf_counter() - began)
     if planned.actions is None:
         return Attempt(index, {**meta, "reason": f"planner {meta['status']}"})

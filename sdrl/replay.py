@@ -2,9 +2,10 @@
 
 Each episode is played twice on the same instance (the env reset with the same seed): by
 the checkpoint's policy (actions sampled with a torch generator seeded by the episode's
-seed, as in :mod:`sdrl.evaluate`) and by the planners' expert (cargo tours planned with CBS,
-replayed as env actions). Both are recorded by :class:`TraceRecorder`, an observer fed the
-env's ``info`` after every step, and logged afterwards by :mod:`sdrl.viz` under
+seed, as in :mod:`sdrl.evaluate`) and by the planners' expert (cargo tours planned with CBS
+on the lattice, with the OMPL planners in the continuous model, replayed as env actions).
+Both are recorded by :class:`TraceRecorder`, an observer fed the env's ``info`` after every
+step, and logged afterwards by :mod:`sdrl.viz` (in metres) under
 ``world/expert/episode<k>`` and ``world/policy/episode<k>`` on one ``step`` timeline, the
 episodes one after another. When the checkpoint sits in a run directory
 (``RUN/checkpoints/*.pt``), the run's training curves are logged too::
@@ -31,13 +32,14 @@ from typing import Any
 import numpy as np
 import torch
 
-from planners.actions import paths_to_actions
-from planners.grid.tours import plan_cargo_tours
 from sdrl import viz
 from sdrl.config import TrainConfig, from_dict
 from sdrl.errors import CheckpointError, SdrlError, TrainConfigError
+from sdrl.expert_episode import plan_episode
+from sdrl.experts import default_planner
 from sdrl.nets import Actor, sample_actions
 from sdrl.run import load_checkpoint
+from warehouse.collide import point_segment_distance
 from warehouse.env import WarehouseEnv
 from warehouse.errors import WarehouseError
 from warehouse.layout import Layout
@@ -51,11 +53,11 @@ class EpisodeTrace:
 
     Attributes:
         layout: the episode's instance (vehicle starts and cargo of this reset).
-        positions: ``(T + 1, n, 2)`` ``(col, row)`` cells of the vehicles.
-        cargo: ``(T + 1, k, 2)`` cargo cells, ``-1`` rows once collected.
+        positions: ``(T + 1, n, 2)`` vehicle centres in metres.
+        cargo: ``(T + 1, k, 2)`` cargo positions in metres, ``nan`` rows once collected.
         events: ``(step, text)`` pickups and collisions.
         metrics: the env's ``info["episode"]`` at the end (empty if the plan ran out first).
-        planned: the planner's paths (expert episodes only).
+        planned: the planner's paths in metres (expert episodes only).
     """
 
     layout: Layout
@@ -74,24 +76,30 @@ class EpisodeTrace:
 class TraceRecorder:
     """Observer of one episode: fed the reset and every step's ``info``, builds a trace."""
 
-    def __init__(self, layout: Layout, info: dict[str, Any]):
-        self.layout = layout
-        self._cargo = layout.cargo_cells().copy()
-        self._positions = [np.array(info["positions"])]
+    def __init__(self, layout: Layout, info: dict[str, Any], continuous: bool = False):
+        self.layout, self.continuous = layout, continuous
+        self._cargo = np.array(layout.cargo, dtype=np.float64).reshape(-1, 2)
+        self._positions = [self._metres(info["positions"])]
         self._cargo_frames = [self._cargo.copy()]
         self._events: list[tuple[int, str]] = []
         self.metrics: dict[str, float] = {}
 
+    def _metres(self, positions: Any) -> np.ndarray:
+        """Vehicle centres in metres (the lattice reports cells)."""
+        points = np.asarray(positions, dtype=np.float64)
+        return points.copy() if self.continuous else (points + 0.5) * self.layout.cell_size
+
     def observe(self, info: dict[str, Any]) -> None:
         """Record the state after a step: positions, pickups, collisions, end metrics."""
         step = len(self._positions)
-        positions = np.array(info["positions"])
+        before, positions = self._positions[-1], self._metres(info["positions"])
         terms = info["reward_terms"]
         for vehicle in np.flatnonzero(terms["pick"] > 0):
-            hit = (self._cargo == positions[vehicle]).all(axis=1)
-            self._cargo[hit] = -1
-            self._events.append((step, f"vehicle {vehicle} picked cargo at "
-                                       f"{tuple(int(c) for c in positions[vehicle])}"))
+            # The cargo nearest to the vehicle's move (on the lattice: the cell it entered).
+            reach = point_segment_distance(self._cargo, before[vehicle], positions[vehicle])
+            self._cargo[int(np.nanargmin(reach))] = np.nan
+            x, y = positions[vehicle]
+            self._events.append((step, f"vehicle {vehicle} picked cargo at ({x:.1f}, {y:.1f})"))
         for kind in COLLISION_TERMS:
             for vehicle in np.flatnonzero(terms[kind] < 0):
                 self._events.append((step, f"vehicle {vehicle} collided ({kind})"))
@@ -106,11 +114,15 @@ class TraceRecorder:
                             tuple(self._events), self.metrics, planned)
 
 
+def _continuous(env: WarehouseEnv) -> bool:
+    return env.config.motion == "continuous"
+
+
 def play_policy(actor: Actor, env: WarehouseEnv, seed: int) -> EpisodeTrace:
     """The policy's episode on the instance of ``env.reset(seed=seed)`` (sampled actions)."""
     generator = torch.Generator().manual_seed(seed)
     obs, info = env.reset(seed=seed)
-    recorder = TraceRecorder(env.current_layout(), info)
+    recorder = TraceRecorder(env.current_layout(), info, _continuous(env))
     actor.eval()
     done = False
     while not done:
@@ -126,17 +138,17 @@ def play_expert(env: WarehouseEnv, seed: int, time_limit: float = 10.0) -> Episo
     """The planners' episode on the same instance, or None if the planner found no plan."""
     env.reset(seed=seed)
     layout = env.current_layout()
-    result = plan_cargo_tours(layout, time_limit=time_limit, solver="cbs")
-    if not result.status.solved:
+    planned = plan_episode(env, default_planner(env.config.motion), time_limit)
+    if planned.actions is None:
         return None
     _, info = env.reset(seed=seed)
-    recorder = TraceRecorder(layout, info)
-    for joint in paths_to_actions(result.paths):
+    recorder = TraceRecorder(layout, info, _continuous(env))
+    for joint in planned.actions:
         _, _, terminated, truncated, info = env.step(joint)
         recorder.observe(info)
         if terminated or truncated:
             break
-    return recorder.trace(tuple(np.asarray(p) for p in result.paths))
+    return recorder.trace(planned.paths)
 
 
 def log_pairs(recording: Any, pairs: list[tuple[EpisodeTrace | None, EpisodeTrace]]) -> None:
@@ -179,19 +191,14 @@ def record_replay(
 
     Raises:
         CheckpointError: the checkpoint is missing or unreadable.
-        TrainConfigError: ``episodes`` is below 1, or the run used the continuous model.
+        TrainConfigError: ``episodes`` is below 1.
     """
     if episodes < 1:
         raise TrainConfigError(f"--episodes must be >= 1, got {episodes}")
     state = load_checkpoint(checkpoint)
     config = from_dict(TrainConfig, state["config"])
-    if config.motion != "lattice":
-        raise TrainConfigError(
-            f"{checkpoint} was trained with the {config.motion} motion model; the replay "
-            "draws lattice runs only (evaluate it with python -m sdrl.evaluate)"
-        )
     actor = Actor.from_payload(state["policy"])
-    env = WarehouseEnv(scenario=config.env_scenario, layout=config.layout)
+    env = WarehouseEnv(scenario=config.env_scenario, layout=config.layout, motion=config.motion)
     first = config.eval.seed if seed is None else seed
     pairs = [(play_expert(env, s), play_policy(actor, env, s))
              for s in range(first, first + episodes)]

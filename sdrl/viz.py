@@ -131,10 +131,6 @@ def log_layout(recording: rr.RecordingStream, layout: Layout, root: str = "world
     )
 
 
-def _centres(layout: Layout, cells: np.ndarray) -> np.ndarray:
-    return (np.asarray(cells, dtype=np.float64) + 0.5) * layout.cell_size
-
-
 def log_episode(
     recording: rr.RecordingStream,
     layout: Layout,
@@ -154,8 +150,8 @@ def log_episode(
     (where the next one begins), so the views show one episode at a time.
 
     Args:
-        positions: ``(T + 1, n, 2)`` ``(col, row)`` cells of every vehicle at every step.
-        cargo: ``(T + 1, k, 2)`` cells of the cargo, with ``-1`` rows once collected.
+        positions: ``(T + 1, n, 2)`` centres of every vehicle at every step, metres.
+        cargo: ``(T + 1, k, 2)`` cargo positions in metres, ``nan`` rows once collected.
         tree: ``expert`` or ``policy``.
         episode: index used in the entity path.
         events: ``(step, text)`` pairs (pickups, collisions) logged as text.
@@ -169,23 +165,23 @@ def log_episode(
     if planned is not None:
         recording.set_time("step", sequence=start)
         recording.log(f"{base}/plan", rr.LineStrips2D(
-            [_centres(layout, p) for p in planned], colors=(150, 190, 255), radii=0.05,
+            [np.asarray(p)[:, :2] for p in planned], colors=(150, 190, 255), radii=0.05,
             draw_order=3.0))
     by_step: dict[int, list[str]] = {}
     for step, text in events:
         by_step.setdefault(step, []).append(text)
     for t in range(len(positions)):
         recording.set_time("step", sequence=start + t)
-        here = _centres(layout, positions[t])
+        here = positions[t]
         recording.log(f"{base}/vehicles", rr.Points2D(
             here, radii=layout.vehicle_radius, colors=colours,
             labels=[f"{tree} {i}" for i in range(n)], draw_order=5.0))
         recording.log(f"{base}/trails", rr.LineStrips2D(
-            [_centres(layout, positions[: t + 1, i]) for i in range(n)],
+            [positions[: t + 1, i] for i in range(n)],
             colors=TREE_COLOURS[tree], radii=0.06, draw_order=4.0))
-        left = cargo[t][(cargo[t] >= 0).all(axis=1)]
+        left = cargo[t][~np.isnan(cargo[t]).any(axis=1)]
         recording.log(f"{base}/cargo", rr.Points2D(
-            _centres(layout, left), radii=0.2 * layout.cell_size, colors=CARGO_COLOUR,
+            left, radii=0.2 * layout.cell_size, colors=CARGO_COLOUR,
             draw_order=4.5))
         for text in by_step.get(t, ()):
             recording.log(f"{base}/events", rr.TextLog(text))

@@ -6,10 +6,12 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sdrl import viz
-from sdrl.replay import main, record_training_run
+from sdrl.replay import main, play_expert, record_training_run
+from warehouse.env import WarehouseEnv
 
 TRAIN = ["--algo", "ppo", "--scenario", "simple-fixed", "--total-steps", "2000",
          "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap"]
@@ -68,3 +70,20 @@ def test_bad_checkpoint_is_a_one_line_error(tmp_path: Path,
 def test_bad_episode_count_is_rejected(run_dir: Path, tmp_path: Path) -> None:
     assert main([str(run_dir / "checkpoints" / "best.pt"), "--episodes", "0",
                  "--rrd", str(tmp_path / "x.rrd")]) == 2
+
+
+def test_a_continuous_run_replays_beside_its_ompl_expert(tmp_path: Path) -> None:
+    run = tmp_path / "continuous"
+    subprocess.run([sys.executable, "-m", "sdrl.train", *TRAIN, "--motion", "continuous",
+                    "--total-steps", "1000", "--out", str(run), "--rrd", str(tmp_path / "c.rrd")],
+                   check=True, capture_output=True)
+    contents = viz.rrd_contents(tmp_path / "c.rrd")
+    for tree in ("expert", "policy"):
+        assert f"/world/{tree}/episode0/vehicles" in contents
+    expert = record_training_run(run, tmp_path / "again.rrd")
+    assert "/world/expert/episode0/plan" in viz.rrd_contents(expert)
+    trace = play_expert(WarehouseEnv(scenario="simple-fixed", motion="continuous"), seed=0)
+    assert trace is not None and trace.metrics["completion_rate"] == 1.0
+    # Positions are metres off the cell centres, and every cargo is crossed off once picked.
+    assert not np.allclose(trace.positions % 1.0, 0.5)
+    assert np.isnan(trace.cargo[-1]).all() and len(trace.events) == 4

@@ -41,7 +41,7 @@ def test_expert_episode_is_logged_step_by_step(tmp_path: Path) -> None:
         assert contents[f"{base}/events"]["TextLog"] == 4  # the four pickups, no collision
     assert "/world/expert/episode0/plan" in contents
     # Cargo disappears as it is picked: the last frame has none left.
-    assert (expert.cargo[0] >= 0).all() and (expert.cargo[-1] < 0).all()
+    assert not np.isnan(expert.cargo[0]).any() and np.isnan(expert.cargo[-1]).all()
 
 
 def test_episodes_follow_each_other_and_are_cleared(tmp_path: Path) -> None:
