@@ -17,18 +17,11 @@ import torch.nn.functional as F
 
 from sdrl.config import BCConfig, TrainConfig
 from sdrl.data import ExpertTransitions
-from sdrl.envs import (
-    env_state,
-    finished_episodes,
-    load_env_state,
-    make_train_env,
-    numpy_rng_state,
-    obs_dim_of,
-    set_numpy_rng_state,
-)
+from sdrl.envs import finished_episodes
 from sdrl.errors import DataError
 from sdrl.nets import Actor, sample_actions
 from sdrl.run import Run
+from sdrl.session import Session
 
 BC_LOG_KEYS = ("losses/bc_loss", "losses/bc_accuracy", "charts/SPS", "charts/episodic_return")
 
@@ -82,26 +75,20 @@ def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> A
     """Behaviour cloning with in-env monitoring; returns the trained policy."""
     if experts is None:
         raise DataError("behaviour cloning needs an expert dataset (--experts PATH)")
-    torch.set_num_threads(config.torch_threads)
-    device = torch.device(config.device)
-    generator = torch.Generator().manual_seed(config.seed)
-    rng = np.random.default_rng(config.seed)
-    envs = make_train_env(config)
-    n, num_envs = envs.n_vehicles, config.num_envs
-    obs, _ = envs.reset(seed=config.seed)
-    actor = Actor(obs_dim_of(envs), config.ppo.hidden_sizes, generator).to(device)
+    session = Session.start(config)
+    device, generator, rng, envs = session.device, session.generator, session.rng, session.envs
+    n, num_envs = session.n_vehicles, config.num_envs
+    actor = Actor(session.obs_dim, config.ppo.hidden_sizes, generator).to(device)
     optimizer = torch.optim.Adam(actor.parameters(), lr=config.bc.learning_rate)
     epochs = config.bc.epochs
     steps_per_epoch = math.ceil(config.steps / epochs / num_envs)
     global_step, start_epoch = 0, 0
-    if run.state is not None:
-        learner = run.state["learner"]
+    if (resumed := session.resume(run)) is not None:
+        learner, global_step = resumed
         actor.load_state_dict(learner["actor"])
         optimizer.load_state_dict(learner["optimizer"])
-        generator.set_state(learner["torch_rng"])
-        set_numpy_rng_state(rng, learner["numpy_rng"])
-        obs = load_env_state(envs, run.state["env"])
-        global_step, start_epoch = run.state["global_step"], learner["epoch"]
+        start_epoch = learner["epoch"]
+    obs = session.obs
     run.start_clock()
 
     for epoch in range(start_epoch, epochs):
@@ -122,13 +109,9 @@ def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> A
         run.log_losses(global_step, stats)
         run.progress(global_step)
         if run.checkpoint_due(global_step, last=epoch == epochs - 1):
-            learner_state = {
-                "actor": actor.state_dict(),
-                "optimizer": optimizer.state_dict(),
-                "torch_rng": generator.get_state(),
-                "numpy_rng": numpy_rng_state(rng),
+            session.obs = obs
+            session.checkpoint(run, global_step, actor.payload(), {
+                "actor": actor.state_dict(), "optimizer": optimizer.state_dict(),
                 "epoch": epoch + 1,
-            }
-            run.save(global_step, {"policy": actor.payload(), "learner": learner_state,
-                                   "env": env_state(envs)})
+            })
     return actor

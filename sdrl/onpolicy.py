@@ -21,27 +21,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import torch
 
 from sdrl.bc import clone
 from sdrl.buffers import RolloutBuffer
 from sdrl.config import TrainConfig
 from sdrl.data import ExpertTransitions
-from sdrl.envs import (
-    env_state,
-    finished_episodes,
-    load_env_state,
-    make_train_env,
-    numpy_rng_state,
-    obs_dim_of,
-    per_agent,
-    set_numpy_rng_state,
-)
+from sdrl.envs import finished_episodes, per_agent
 from sdrl.errors import DataError
 from sdrl.gail import GAIL, GAIL_LOG_KEYS
 from sdrl.nets import Actor
 from sdrl.ppo import PPO, PPO_LOG_KEYS, compute_gae, next_values
 from sdrl.run import Run
+from sdrl.session import Session
 
 CHART_KEYS = ("charts/SPS", "charts/episodic_return", "charts/completion_rate")
 
@@ -55,14 +46,10 @@ def log_keys(config: TrainConfig) -> tuple[str, ...]:
 def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> Actor:
     """Train SDRL / PPO / GAIL as configured; returns the trained policy."""
     cfg, eta = config.ppo, config.mix
-    torch.set_num_threads(config.torch_threads)
-    device = torch.device(config.device)
-    generator = torch.Generator().manual_seed(config.seed)
-    rng = np.random.default_rng(config.seed)
-    envs = make_train_env(config)
-    num_envs, n = config.num_envs, envs.n_vehicles
-    agents, obs_dim = num_envs * n, obs_dim_of(envs)
-    obs, _ = envs.reset(seed=config.seed)
+    session = Session.start(config)
+    device, generator, rng, envs = session.device, session.generator, session.rng, session.envs
+    num_envs, n = config.num_envs, session.n_vehicles
+    agents, obs_dim = num_envs * n, session.obs_dim
 
     ppo = PPO(obs_dim, cfg, generator, device)
     gail = None
@@ -75,17 +62,15 @@ def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> A
     num_iterations = math.ceil(config.steps / steps_per_iteration)
     global_step, start = 0, 0
 
-    if run.state is not None:
-        learner = run.state["learner"]
+    if (resumed := session.resume(run)) is not None:
+        learner, global_step = resumed
         ppo.load_state_dict(learner["ppo"])
         if gail is not None:
             gail.load_state_dict(learner["gail"])
-        generator.set_state(learner["torch_rng"])
-        set_numpy_rng_state(rng, learner["numpy_rng"])
-        obs = load_env_state(envs, run.state["env"])
-        global_step, start = run.state["global_step"], learner["iteration"]
+        start = learner["iteration"]
     elif config.warm_start:
         clone(ppo.agent.actor, experts, config.bc, rng, device)  # type: ignore[arg-type]
+    obs = session.obs
     run.start_clock()
 
     for iteration in range(start, num_iterations):
@@ -141,13 +126,10 @@ def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> A
         run.progress(global_step)
 
         if run.checkpoint_due(global_step, last=iteration == num_iterations - 1):
-            learner_state = {
+            session.obs = obs
+            session.checkpoint(run, global_step, ppo.agent.actor.payload(), {
                 "ppo": ppo.state_dict(),
                 "gail": gail.state_dict() if gail is not None else None,
-                "torch_rng": generator.get_state(),
-                "numpy_rng": numpy_rng_state(rng),
                 "iteration": iteration + 1,
-            }
-            run.save(global_step, {"policy": ppo.agent.actor.payload(), "learner": learner_state,
-                                   "env": env_state(envs)})
+            })
     return ppo.agent.actor

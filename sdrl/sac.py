@@ -25,18 +25,10 @@ import torch.nn.functional as F
 from sdrl.buffers import ReplayBuffer, ReplaySamples
 from sdrl.config import SACConfig, TrainConfig
 from sdrl.data import ExpertTransitions
-from sdrl.envs import (
-    env_state,
-    finished_episodes,
-    load_env_state,
-    make_train_env,
-    numpy_rng_state,
-    obs_dim_of,
-    per_agent,
-    set_numpy_rng_state,
-)
+from sdrl.envs import finished_episodes, per_agent
 from sdrl.nets import Actor, QNetwork, sample_actions
 from sdrl.run import Run
+from sdrl.session import Session
 from warehouse.actions import NUM_ACTIONS
 
 SAC_LOG_KEYS = (
@@ -143,26 +135,20 @@ class SAC:
 def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> Actor:
     """Discrete SAC on the training envs; returns the trained policy."""
     cfg = config.sac
-    torch.set_num_threads(config.torch_threads)
-    device = torch.device(config.device)
-    generator = torch.Generator().manual_seed(config.seed)
-    rng = np.random.default_rng(config.seed)
-    envs = make_train_env(config)
-    num_envs, n = config.num_envs, envs.n_vehicles
-    agents, obs_dim = num_envs * n, obs_dim_of(envs)
-    obs, _ = envs.reset(seed=config.seed)
+    session = Session.start(config)
+    device, generator, rng, envs = session.device, session.generator, session.rng, session.envs
+    num_envs, n = config.num_envs, session.n_vehicles
+    agents, obs_dim = num_envs * n, session.obs_dim
     sac = SAC(obs_dim, cfg, generator, device)
     replay = ReplayBuffer(cfg.buffer_size, obs_dim)
     num_updates_steps = math.ceil(config.steps / num_envs)
     global_step, start = 0, 0
-    if run.state is not None:
-        learner = run.state["learner"]
+    if (resumed := session.resume(run)) is not None:
+        learner, global_step = resumed
         sac.load_state_dict(learner["sac"])
         replay.load_state_dict(learner["replay"])
-        generator.set_state(learner["torch_rng"])
-        set_numpy_rng_state(rng, learner["numpy_rng"])
-        obs = load_env_state(envs, run.state["env"])
-        global_step, start = run.state["global_step"], learner["step"]
+        start = learner["step"]
+    obs = session.obs
     run.start_clock()
     stats: dict[str, float] = {}
     returns: list[float] = []
@@ -198,13 +184,8 @@ def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> A
         stats, returns = {}, []
         # Checkpoints fall on log rows, so nothing accumulated is lost on resume.
         if run.checkpoint_due(global_step, last):
-            learner_state = {
-                "sac": sac.state_dict(),
-                "replay": replay.state_dict(),
-                "torch_rng": generator.get_state(),
-                "numpy_rng": numpy_rng_state(rng),
-                "step": step + 1,
-            }
-            run.save(global_step, {"policy": sac.actor.payload(), "learner": learner_state,
-                                   "env": env_state(envs)})
+            session.obs = obs
+            session.checkpoint(run, global_step, sac.actor.payload(), {
+                "sac": sac.state_dict(), "replay": replay.state_dict(), "step": step + 1,
+            })
     return sac.actor
