@@ -1,6 +1,11 @@
-"""Fixtures of the learner tests: a scripted geodesic-greedy expert (no planner needed)."""
+"""Fixtures of the learner tests: a scripted geodesic-greedy expert (no planner needed), and
+one short PPO run shared by the compare, replay and browser tests."""
 
 from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,3 +87,17 @@ def simple_experts() -> ExpertTransitions:
 def random_samples() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Uniform-random-policy samples of 30 ``dynamic`` episodes."""
     return rollout("dynamic", 30, seed=1000, policy="random")
+
+
+_TINY_RUN = ["--algo", "ppo", "--scenario", "simple-fixed", "--total-steps", "2000",
+            "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap"]
+"""Trainer flags of the shared run (a few seconds of PPO on simple-fixed)."""
+
+
+@pytest.fixture(scope="session")
+def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A finished PPO run directory, trained once per test session."""
+    run = tmp_path_factory.getbasetemp() / "ppo-simple-fixed-2000"
+    subprocess.run([sys.executable, "-m", "sdrl.train", *_TINY_RUN, "--out", str(run)],
+                   check=True, capture_output=True)
+    return run

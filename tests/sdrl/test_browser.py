@@ -34,19 +34,10 @@ from sdrl.replay import (
     viewer_url,
 )
 
-TRAIN = ["--algo", "ppo", "--scenario", "simple-fixed", "--total-steps", "2000",
-         "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap"]
 DOCS_SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "replay.png"
 WIDTH, HEIGHT = 1600, 900
 
 
-def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A finished PPO run, trained once per test session (shared with the replay tests)."""
-    run = tmp_path_factory.getbasetemp() / "ppo-simple-fixed-2000"
-    if not (run / "summary.json").is_file():
-        subprocess.run([sys.executable, "-m", "sdrl.train", *TRAIN, "--out", str(run)],
-                       check=True, capture_output=True)
-    return run
 
 
 def _free_port() -> int:
@@ -182,9 +173,8 @@ def _replay_cli(checkpoint: Path, rrd: Path) -> tuple[subprocess.Popen, str]:
 
 
 @pytest.mark.browser
-def test_replay_and_curves_are_drawn(browser: Chromium, tmp_path: Path,
-                                     tmp_path_factory: pytest.TempPathFactory) -> None:
-    run = trained_run(tmp_path_factory)
+def test_replay_and_curves_are_drawn(browser: Chromium, tmp_path: Path, trained_run: Path) -> None:
+    run = trained_run
     cli, url = _replay_cli(run / "checkpoints" / "best.pt", tmp_path / "replay.rrd")
     try:
         png = _wait_for(browser, url, _map_drawn)

@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -15,27 +13,18 @@ from matplotlib import image
 from sdrl import viz
 from sdrl.compare import main, steps_to_completion
 
-TRAIN = ["--algo", "ppo", "--scenario", "simple-fixed", "--total-steps", "2000",
-         "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap"]
 ARGS = ["--scenario", "simple-fixed", "--algos", "ppo", "sac", "--seeds", "1",
         "--total-steps", "2000", "--workers", "2", "--window", "5",
         "--train-args", "--num-envs 4 --eval.episodes 2 --eval.no-optimality-gap"]
 
 
-def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A finished PPO run, trained once per test session (shared with the replay tests)."""
-    run = tmp_path_factory.getbasetemp() / "ppo-simple-fixed-2000"
-    if not (run / "summary.json").is_file():
-        subprocess.run([sys.executable, "-m", "sdrl.train", *TRAIN, "--out", str(run)],
-                       check=True, capture_output=True)
-    return run
 
 
 @pytest.fixture(scope="module")
-def compared(tmp_path_factory: pytest.TempPathFactory) -> Path:
+def compared(tmp_path_factory: pytest.TempPathFactory, trained_run: Path) -> Path:
     """A comparison whose ppo run was finished beforehand; only sac is trained."""
     out = tmp_path_factory.mktemp("compare")
-    shutil.copytree(trained_run(tmp_path_factory), out / "runs" / "ppo-seed1")
+    shutil.copytree(trained_run, out / "runs" / "ppo-seed1")
     assert main([*ARGS, "--out", str(out)]) == 0
     return out
 

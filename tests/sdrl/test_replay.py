@@ -13,22 +13,10 @@ from sdrl import viz
 from sdrl.replay import main, play_expert, record_training_run
 from warehouse.env import WarehouseEnv
 
-TRAIN = ["--algo", "ppo", "--scenario", "simple-fixed", "--total-steps", "2000",
-         "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap"]
-
-
-def trained_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A finished PPO run, trained once per test session (shared by the replay tests)."""
-    run = tmp_path_factory.getbasetemp() / "ppo-simple-fixed-2000"
-    if not (run / "summary.json").is_file():
-        subprocess.run([sys.executable, "-m", "sdrl.train", *TRAIN, "--out", str(run)],
-                       check=True, capture_output=True)
-    return run
-
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return trained_run(tmp_path_factory)
+def run_dir(trained_run: Path) -> Path:
+    return trained_run
 
 
 def test_replay_logs_expert_beside_policy(run_dir: Path, tmp_path: Path,
@@ -74,8 +62,10 @@ def test_bad_episode_count_is_rejected(run_dir: Path, tmp_path: Path) -> None:
 
 def test_a_continuous_run_replays_beside_its_ompl_expert(tmp_path: Path) -> None:
     run = tmp_path / "continuous"
-    subprocess.run([sys.executable, "-m", "sdrl.train", *TRAIN, "--motion", "continuous",
-                    "--total-steps", "1000", "--out", str(run), "--rrd", str(tmp_path / "c.rrd")],
+    subprocess.run([sys.executable, "-m", "sdrl.train", "--algo", "ppo", "--scenario",
+                    "simple-fixed", "--motion", "continuous", "--total-steps", "1000",
+                    "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap",
+                    "--out", str(run), "--rrd", str(tmp_path / "c.rrd")],
                    check=True, capture_output=True)
     contents = viz.rrd_contents(tmp_path / "c.rrd")
     for tree in ("expert", "policy"):
