@@ -192,7 +192,7 @@ def plan_ompl_tours(
     leg_time: float = 0.1,
     seed: int = 0,
 ) -> ContinuousPlan:
-    """Plan env actions that collect every cargo of ``layout`` in the continuous model.
+    """Plan env actions that collect every cargo of ``layout``, in ``config.motion``.
 
     Args:
         layout: the instance (vehicles start at their points, heading east).
