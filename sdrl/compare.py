@@ -174,7 +174,7 @@ def _train(config: CompareConfig, algo: str, seed: int) -> tuple[str, int, int]:
 def _finished_runs(config: CompareConfig,
                    todo: list[tuple[str, int]]) -> Iterator[tuple[str, int, int]]:
     """Train ``todo`` on the configured backend; yields ``(algo, seed, exit code)``."""
-    if config.backend == "ray":
+    if config.backend == "ray" and todo:
         with ray_session(config.ray_address) as ray:
             jobs = ((run_flags(config, algo, seed),) for algo, seed in todo)
             for (algo, seed), result in zip(todo, ordered(ray, train_elsewhere, jobs),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -115,3 +116,12 @@ def test_compare_on_ray_writes_the_local_summary_and_run_layout(tmp_path):
                                for p in (local / "runs" / run).rglob("*"))
         assert str(ray / "runs" / run) in (ray / "runs" / run / "config.json").read_text()
     assert not list((ray / "runs").glob(".*incoming"))
+    # A driver run again (after an interruption, or to extend the grid) reuses what it wrote.
+    shutil.rmtree(ray / "runs" / "ppo-seed2")
+    kept = (ray / "runs" / "ppo-seed1" / "summary.json").stat().st_mtime_ns
+    again = subprocess.run([sys.executable, "-m", "sdrl.compare", *flags, "--backend", "ray",
+                            "--out", str(ray)], capture_output=True, text=True, timeout=300,
+                           env=env)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert (ray / "runs" / "ppo-seed1" / "summary.json").stat().st_mtime_ns == kept
+    assert (ray / "summary.md").read_text() == (local / "summary.md").read_text()
