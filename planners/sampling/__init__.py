@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from planners.sampling.path import SampledPath, path_length
 from planners.sampling.planner import MOTIONS, SAMPLING_PLANNERS, plan_path
+from planners.sampling.roadmap import prm_roadmap
 from planners.sampling.visibility import visibility_shortest_path
 
 __all__ = [
@@ -14,5 +15,6 @@ __all__ = [
     "SampledPath",
     "path_length",
     "plan_path",
+    "prm_roadmap",
     "visibility_shortest_path",
 ]
