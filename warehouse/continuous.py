@@ -53,8 +53,40 @@ from warehouse.observe import Observer
 from warehouse.scenarios import EnvConfig
 
 
+class ContinuousObserver(Observer):
+    """The lattice observation with exact offsets and positions, plus ``(cos, sin)`` heading."""
+
+    extra = 2
+
+    def offsets(
+        self, rows: slice | np.ndarray, cell: np.ndarray, near_idx: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        core = self.core
+        assert isinstance(core, ContinuousCore)
+        pose = core.pose[rows]
+        width, height = core.layout.size
+        target = np.take_along_axis(
+            core.cargo_xy[rows][:, None, :, :], near_idx[..., None], axis=2
+        )
+        return ((target[..., 0] - pose[:, :, None, 0]) / width,
+                (target[..., 1] - pose[:, :, None, 1]) / height,
+                pose[..., 0] / width, pose[..., 1] / height)
+
+    def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
+        core = self.core
+        assert isinstance(core, ContinuousCore)
+        out = super().observe(envs)
+        rows: slice | np.ndarray = slice(None) if envs is None else np.asarray(envs, np.int64)
+        heading = core.pose[rows][..., 2]
+        out[:, :, self.base_size] = np.cos(heading)
+        out[:, :, self.base_size + 1] = np.sin(heading)
+        return out
+
+
 class ContinuousCore(WarehouseCore):
     """State and step of ``num_envs`` continuous-motion episodes on one layout."""
+
+    observer_class = ContinuousObserver
 
     def __init__(self, layout: Layout, config: EnvConfig, num_envs: int):
         super().__init__(layout, config, num_envs)
@@ -72,7 +104,6 @@ class ContinuousCore(WarehouseCore):
         self.start_xy = self.pose[..., :2]
         self.cargo_xy = np.zeros((num_envs, self.n_cargo, 2), dtype=np.float64)
         self.action_names = CONTINUOUS_ACTION_NAMES
-        self.observer = ContinuousObserver(self)
         if self.geodesic:
             self._extend_table_into_blocked_cells()
 
@@ -196,33 +227,3 @@ class ContinuousCore(WarehouseCore):
     def poses(self) -> np.ndarray:
         """``(B, n, 3)`` vehicle poses ``(x, y, heading)``."""
         return self.pose.copy()
-
-
-class ContinuousObserver(Observer):
-    """The lattice observation with exact offsets and positions, plus ``(cos, sin)`` heading."""
-
-    extra = 2
-
-    def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
-        core = self.core
-        assert isinstance(core, ContinuousCore)
-        out = super().observe(envs)
-        rows: slice | np.ndarray = slice(None) if envs is None else np.asarray(envs, np.int64)
-        pose = core.pose[rows]
-        b, n, _ = pose.shape
-        width, height = core.layout.size
-        m = core.near_idx.shape[2]
-        near_idx, present = core.near_idx[rows], core.near_dist[rows] < FAR
-        target = np.take_along_axis(
-            core.cargo_xy[rows][:, None, :, :], near_idx[..., None], axis=2
-        )
-        start = 3 * self.area
-        vec = out[:, :, start : start + 4 * m].reshape(b, n, m, 4)
-        vec[..., 0] = (target[..., 0] - pose[:, :, None, 0]) * present / width
-        vec[..., 1] = (target[..., 1] - pose[:, :, None, 1]) * present / height
-        end = self.base_size
-        out[:, :, end - 3] = pose[..., 0] / width
-        out[:, :, end - 2] = pose[..., 1] / height
-        out[:, :, end] = np.cos(pose[..., 2])
-        out[:, :, end + 1] = np.sin(pose[..., 2])
-        return out

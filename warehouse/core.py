@@ -47,6 +47,9 @@ class WarehouseCore:
         num_envs: batch size B.
     """
 
+    observer_class: type[Observer] = Observer
+    """Builds the observations (a motion model may extend them)."""
+
     def __init__(self, layout: Layout, config: EnvConfig, num_envs: int):
         if num_envs < 1:
             raise ConfigError(f"num_envs must be >= 1, got {num_envs}")
@@ -81,7 +84,7 @@ class WarehouseCore:
         self.paper_shaping = config.rewards.shaping == "paper"
         if self.geodesic:
             self._build_distance_table(free)
-        self.observer = Observer(self)
+        self.observer = self.observer_class(self)
 
         b, n, k = num_envs, self.n_vehicles, self.n_cargo
         self.cell = np.zeros((b, n), dtype=np.int64)

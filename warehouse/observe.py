@@ -80,22 +80,33 @@ class Observer:
         m = core.near_idx.shape[2]
         near_idx, near_dist = core.near_idx[rows], core.near_dist[rows]
         present = near_dist < FAR
-        target_cell = np.take_along_axis(core.cargo_cell[rows][:, None, :], near_idx, axis=2)
-        t_row, t_col = np.divmod(target_cell, core.padded_cols)
-        v_row, v_col = np.divmod(cell, core.padded_cols)
+        dx, dy, own_x, own_y = self.offsets(rows, cell, near_idx)
         start = 3 * a
         vec = out[:, :, start : start + 4 * m].reshape(b, n, m, 4)
-        vec[..., 0] = (t_col - v_col[:, :, None]) * present / core.cols
-        vec[..., 1] = (t_row - v_row[:, :, None]) * present / core.rows
+        vec[..., 0] = dx * present
+        vec[..., 1] = dy * present
         vec[..., 2] = np.minimum(near_dist * present / (core.rows + core.cols), 1.0)
         vec[..., 3] = present
         end = self.base_size
         out[:, :, start + 4 * m : end - 3] = 0.0
         own = out[:, :, end - 3 : end]
-        own[:, :, 0] = (v_col - core.pad) / max(core.cols - 1, 1)
-        own[:, :, 1] = (v_row - core.pad) / max(core.rows - 1, 1)
+        own[:, :, 0] = own_x
+        own[:, :, 1] = own_y
         own[:, :, 2] = (core.cargo_left()[rows] / core.n_cargo)[:, None]
         return out
+
+    def offsets(
+        self, rows: slice | np.ndarray, cell: np.ndarray, near_idx: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Normalised ``(dx, dy)`` to the nearest cargoes ``(b, n, m)`` and own ``(x, y)``
+        ``(b, n)``; on the lattice, in cells."""
+        core = self.core
+        target_cell = np.take_along_axis(core.cargo_cell[rows][:, None, :], near_idx, axis=2)
+        t_row, t_col = np.divmod(target_cell, core.padded_cols)
+        v_row, v_col = np.divmod(cell, core.padded_cols)
+        return ((t_col - v_col[:, :, None]) / core.cols, (t_row - v_row[:, :, None]) / core.rows,
+                (v_col - core.pad) / max(core.cols - 1, 1),
+                (v_row - core.pad) / max(core.rows - 1, 1))
 
 
 def nearest_cargo(dist: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:
