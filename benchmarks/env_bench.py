@@ -10,23 +10,40 @@ hot path (``warehouse.collide``, batched numpy) against the same queries through
 
 from __future__ import annotations
 
-import argparse
+import sys
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
+import tyro
 from tqdm import tqdm
 
-import warehouse
 from warehouse.collide import BoxArrays, outside_world, segment_box_distance
 from warehouse.env import WarehouseEnv
 from warehouse.geometry import CollisionWorld
-from warehouse.scenarios import get_scenario
+from warehouse.scenarios import MOTIONS, SCENARIOS, Motion, ScenarioName, get_scenario
 from warehouse.vector import WarehouseVectorEnv
 
 TARGET = 1_000_000
 """Agent-steps/s the vector engine must reach at B = 1024 on ``dynamic`` (one core)."""
+
+
+@dataclass(frozen=True)
+class EnvBenchArgs:
+    """Flags of ``bench.py env``."""
+
+    scenarios: tuple[ScenarioName, ...] = SCENARIOS
+    """Built-in scenarios to time."""
+    motions: tuple[Motion, ...] = MOTIONS
+    """Motion models to time (the collision-check table needs continuous)."""
+    batches: tuple[int, ...] = (10, 256, 1024)
+    """Vector-env batch sizes B (the single env is always timed too)."""
+    seconds: float = 1.0
+    """Time per measurement."""
+    baseline: bool = True
+    """Time gymnasium's SyncVectorEnv at each B as the baseline."""
 
 
 def _rate(step: Callable[[int], object], agents_per_step: int, seconds: float) -> float:
@@ -81,14 +98,9 @@ def collision_rates(
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench.py env", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", nargs="+", default=list(warehouse.SCENARIOS))
-    parser.add_argument("--motions", nargs="+", default=["lattice", "continuous"],
-                        choices=["lattice", "continuous"])
-    parser.add_argument("--batches", nargs="+", type=int, default=[10, 256, 1024])
-    parser.add_argument("--seconds", type=float, default=1.0, help="time per measurement")
-    parser.add_argument("--no-baseline", action="store_true", help="skip SyncVectorEnv")
-    args = parser.parse_args(argv)
+    """Run the benchmark and print its tables; returns 0 (tyro exits 2 on a bad flag)."""
+    args = tyro.cli(EnvBenchArgs, args=sys.argv[1:] if argv is None else argv,
+                    prog="bench.py env", description=__doc__.split("\n\n")[0])
 
     rows = []
     jobs = [(s, m, b) for m in args.motions for s in args.scenarios for b in [1, *args.batches]]
@@ -101,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
         engine = vector_rate(WarehouseVectorEnv(batch, scenario=scenario, motion=motion), n,
                              args.seconds)
         baseline = None
-        if not args.no_baseline:
+        if args.baseline:
             sync = gym.vector.SyncVectorEnv(
                 [lambda s=scenario, m=motion: WarehouseEnv(scenario=s, motion=m)
                  for _ in range(batch)],

@@ -1,6 +1,6 @@
 """Expert generation throughput: verified episodes/s, by scenario, backend and worker count.
 
-Each run generates a fresh dataset in a temporary folder with ``sdrl.experts.generate``
+Each run generates a fresh dataset in a temporary folder with ``sdrl.experts.generate.generate``
 (plan, replay-verify, write Minari) and reports verified episodes per second; the local
 one-worker run of the same scenario is the baseline of the speed-up column. With
 ``--backends local ray`` the Ray backend runs on a local Ray instance (all cores; started
@@ -10,28 +10,42 @@ round trip of empty tasks, per task and per episode at the batch size.
 
 from __future__ import annotations
 
-import argparse
 import tempfile
 import time
 from contextlib import ExitStack
+from dataclasses import dataclass
 from pathlib import Path
 
-from sdrl.backends import ray_session
-from sdrl.experts import Backend, ExpertSpec, GenerationSummary, generate
+import tyro
+
+from sdrl.experts.backends import BackendName, ray_session
+from sdrl.experts.generate import Backend, GenerationSummary, generate
+from sdrl.experts.spec import ExpertSpec
+from warehouse.scenarios import ScenarioName
+from warehouse.spec import EnvSpec
 
 TARGETS = {"dynamic": 20.0, "complex-fixed": 2.0}
 """Verified episodes/s to reach on this 2-core machine (lattice)."""
 
 
+@dataclass(frozen=True)
+class ExpertsBenchArgs:
+    """Expert generation throughput: verified episodes/s per backend and worker count."""
+
+    scenarios: tuple[ScenarioName, ...] = ("dynamic", "complex-fixed")
+    """Scenarios to generate."""
+    episodes: tuple[int, ...] = (200, 20)
+    """Episodes per scenario (one value per scenario)."""
+    workers: tuple[int, ...] = (1, 2)
+    """Local worker counts to time."""
+    backends: tuple[BackendName, ...] = ("local",)
+    """Backends to time."""
+    batch_size: int = 8
+    """Attempts per Ray task."""
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench.py experts", description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", nargs="+", default=list(TARGETS))
-    parser.add_argument("--episodes", type=int, nargs="+", default=[200, 20],
-                        help="episodes per scenario (one value per scenario)")
-    parser.add_argument("--workers", type=int, nargs="+", default=[1, 2])
-    parser.add_argument("--backends", nargs="+", choices=["local", "ray"], default=["local"])
-    parser.add_argument("--batch-size", type=int, default=8, help="attempts per Ray task")
-    args = parser.parse_args(argv)
+    args = tyro.cli(ExpertsBenchArgs, args=argv, prog="bench.py experts")
     counts = dict(zip(args.scenarios, args.episodes * len(args.scenarios), strict=False))
     rows: list[tuple[str, str, GenerationSummary, float]] = []
     with ExitStack() as stack:
@@ -44,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
             baseline = None
             for label, backend in _backends(args):
                 with tempfile.TemporaryDirectory() as out:
-                    spec = ExpertSpec(scenario=scenario, episodes=counts[scenario])
+                    spec = ExpertSpec(env=EnvSpec(scenario), episodes=counts[scenario])
                     summary = generate(spec, Path(out), backend=backend)
                 rate = summary.episodes_per_s
                 baseline = baseline or rate
@@ -69,7 +83,7 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
-def _backends(args: argparse.Namespace) -> list[tuple[str, Backend]]:
+def _backends(args: ExpertsBenchArgs) -> list[tuple[str, Backend]]:
     out = []
     if "local" in args.backends:
         out += [(f"local x{w}", Backend(workers=w)) for w in args.workers]

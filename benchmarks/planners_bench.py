@@ -19,16 +19,17 @@ instance their costs must agree (both are optimal), and any mismatch is printed.
 
 from __future__ import annotations
 
-import argparse
 import os
 import statistics
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
+import tyro
 from tqdm import tqdm
 
 from planners.grid.cbs import CBSConfig
@@ -40,7 +41,12 @@ REPO = Path(__file__).resolve().parents[1]
 ALL_MAPS = ("empty-8-8", "empty-16-16", "random-32-32-10", "room-32-32-4", "maze-32-32-2",
             "warehouse-10-20-10-2-1", "warehouse-10-20-10-2-2")
 FLEET_MAP = "warehouse-10-20-10-2-1"
-VARIANTS = {
+Variant = Literal["full", "no-prioritize", "no-bypass", "no-heuristic", "no-cat", "no-target",
+                  "plain"]
+"""CBS configurations: all improvements, each one switched off, and none."""
+FleetSolver = Literal["pp", "ecbs", "lacam", "pibt"]
+"""The large-fleet solvers."""
+VARIANTS: dict[Variant, CBSConfig] = {
     "full": CBSConfig(),
     "no-prioritize": CBSConfig(prioritize=False),
     "no-bypass": CBSConfig(bypass=False),
@@ -71,6 +77,36 @@ def default_data() -> Path:
     """The MovingAI folder: ``$MAPF_BENCHMARK_DIR`` or ``shared/data`` beside the repo."""
     env = os.environ.get("MAPF_BENCHMARK_DIR")
     return Path(env) if env else REPO.parent / "shared" / "data" / "mapf-benchmark"
+
+
+@dataclass(frozen=True)
+class PlannersBenchArgs:
+    """Flags of ``bench.py planners`` (defaults: the full protocol)."""
+
+    data: Path = field(default_factory=default_data)
+    """MovingAI folder (maps and random scenarios)."""
+    maps: tuple[str, ...] = ALL_MAPS
+    """Map names of the CBS section."""
+    scens: tuple[int, ...] = (1, 2, 3, 4, 5)
+    """Random scenario numbers of the CBS section."""
+    agents: tuple[int, ...] = (5, 10, 15, 20, 25, 30)
+    """Agent counts K of the CBS section, increasing."""
+    time_limit: float = 60.0
+    """CBS seconds per instance."""
+    variants: tuple[Variant, ...] = tuple(VARIANTS)
+    """CBS configurations (each improvement switched off)."""
+    pymapf: bool = True
+    """Run pymapf's CBS as the baseline."""
+    fleet_solvers: tuple[FleetSolver, ...] = ("pp", "ecbs", "lacam")
+    """Large-fleet solvers; the first one is checked against the 200-vehicle target."""
+    fleet_agents: tuple[int, ...] = (50, 100, 150, 200)
+    """Agent counts of the large-fleet section."""
+    fleet_scens: tuple[int, ...] = (1, 2, 3, 4, 5)
+    """Random scenario numbers of the large-fleet section."""
+    fleet_time_limit: float = 10.0
+    """Seconds per large-fleet instance."""
+    sections: tuple[Literal["cbs", "fleet"], ...] = ("cbs", "fleet")
+    """Sections to run."""
 
 
 def _pymapf_runner(map_path: Path) -> Callable[[np.ndarray, np.ndarray, float], tuple]:
@@ -104,9 +140,9 @@ def _attempt(name: str, grid: GridMap, pm: Callable | None, starts: np.ndarray,
     return ok, cost, time.perf_counter() - began
 
 
-def run_cbs(args: argparse.Namespace) -> tuple[dict, list[str]]:
+def run_cbs(args: PlannersBenchArgs) -> tuple[dict, list[str]]:
     """CBS variants and pymapf on every (map, scen, K); returns results and cost mismatches."""
-    solvers = [*args.variants, *([] if args.no_pymapf else [PYMAPF])]
+    solvers = [*args.variants, *([PYMAPF] if args.pymapf else [])]
     table: dict[tuple[str, int, str], Runs] = {}
     mismatches: list[str] = []
     total = len(args.maps) * len(args.scens) * len(args.agents) * len(solvers)
@@ -114,7 +150,7 @@ def run_cbs(args: argparse.Namespace) -> tuple[dict, list[str]]:
     for map_name in args.maps:
         map_path = args.data / f"{map_name}.map"
         grid = load_grid(map_path)
-        pm = None if args.no_pymapf else _pymapf_runner(map_path)
+        pm = _pymapf_runner(map_path) if args.pymapf else None
         warm = load_scen(args.data / f"{map_name}-random-{args.scens[0]}.scen")[:2]
         for name in solvers:  # untimed warm-up: first calls pay for imports and caches
             _attempt(name, grid, pm, np.array([a.start for a in warm]),
@@ -147,9 +183,9 @@ def run_cbs(args: argparse.Namespace) -> tuple[dict, list[str]]:
     return table, mismatches
 
 
-def print_cbs(args: argparse.Namespace, table: dict, mismatches: list[str]) -> bool:
+def print_cbs(args: PlannersBenchArgs, table: dict, mismatches: list[str]) -> bool:
     """Print the CBS table; True if the time-ratio target holds."""
-    solvers = [*args.variants, *([] if args.no_pymapf else [PYMAPF])]
+    solvers = [*args.variants, *([PYMAPF] if args.pymapf else [])]
     head = f"{'map':<24}{'K':>4}" + "".join(f"{n[:13]:>15}" for n in solvers)
     print(f"\nCBS: success rate / median seconds ({len(args.scens)} scenarios, "
           f"{args.time_limit:g} s limit; failures count as the limit)")
@@ -164,7 +200,7 @@ def print_cbs(args: argparse.Namespace, table: dict, mismatches: list[str]) -> b
                 rate = sum(runs.solved) / len(runs.solved)
                 cells.append(f"{rate:4.0%} {statistics.median(runs.times):8.3f}")
             print(f"{map_name:<24}{k:>4}" + "".join(f"{c:>15}" for c in cells))
-            if not args.no_pymapf and "full" in args.variants:
+            if args.pymapf and "full" in args.variants:
                 ours, theirs = table[(map_name, k, "full")], table[(map_name, k, PYMAPF)]
                 ours_total += sum(ours.times)
                 theirs_total += sum(theirs.times)
@@ -177,7 +213,7 @@ def print_cbs(args: argparse.Namespace, table: dict, mismatches: list[str]) -> b
         spent = sum(sum(r.times) for r in runs_all)
         print(f"  {name:<14} solved {solved}/{count}, total {spent:.1f} s")
     ok = True
-    if not args.no_pymapf and "full" in args.variants and pairs:
+    if args.pymapf and "full" in args.variants and pairs:
         ours_both, theirs_both = (sum(x) for x in zip(*pairs, strict=True))
         ratio = ours_both / theirs_both
         geo = float(np.exp(np.mean([np.log(a / b) for a, b in pairs])))
@@ -192,7 +228,7 @@ def print_cbs(args: argparse.Namespace, table: dict, mismatches: list[str]) -> b
     return ok and not mismatches
 
 
-def run_fleet(args: argparse.Namespace) -> bool:
+def run_fleet(args: PlannersBenchArgs) -> bool:
     """Large-fleet solvers on warehouse-10-20-10-2-1; True if the 200-agent target holds."""
     grid = load_grid(args.data / f"{FLEET_MAP}.map")
     rows = []
@@ -234,32 +270,15 @@ def run_fleet(args: argparse.Namespace) -> bool:
     return ok
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The benchmark's flags (defaults: the full protocol)."""
-    parser = argparse.ArgumentParser(prog="bench.py planners", description=__doc__.splitlines()[0])
-    parser.add_argument("--data", type=Path, default=default_data(), help="MovingAI folder")
-    parser.add_argument("--maps", nargs="+", default=list(ALL_MAPS))
-    parser.add_argument("--scens", type=int, nargs="+", default=[1, 2, 3, 4, 5],
-                        help="random scenario numbers")
-    parser.add_argument("--agents", type=int, nargs="+", default=[5, 10, 15, 20, 25, 30])
-    parser.add_argument("--time-limit", type=float, default=60.0, help="CBS seconds")
-    parser.add_argument("--variants", nargs="+", default=list(VARIANTS), choices=list(VARIANTS),
-                        help="CBS configurations (each improvement switched off)")
-    parser.add_argument("--no-pymapf", action="store_true", help="skip the pymapf baseline")
-    parser.add_argument("--fleet-solvers", nargs="+", default=["pp", "ecbs", "lacam"],
-                        choices=["pp", "ecbs", "lacam", "pibt"],
-                        help="the first one is checked against the 200-vehicle target")
-    parser.add_argument("--fleet-agents", type=int, nargs="+", default=[50, 100, 150, 200])
-    parser.add_argument("--fleet-scens", type=int, nargs="+", default=[1, 2, 3, 4, 5])
-    parser.add_argument("--fleet-time-limit", type=float, default=10.0)
-    parser.add_argument("--sections", nargs="+", default=["cbs", "fleet"],
-                        choices=["cbs", "fleet"])
-    return parser
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; 0 when every target was met, 1 otherwise, 2 on bad arguments."""
-    args = build_parser().parse_args(argv)
+    args = tyro.cli(PlannersBenchArgs, args=sys.argv[1:] if argv is None else argv,
+                    prog="bench.py planners", description=__doc__.split("\n\n")[0])
+    empty = [f"--{f.name.replace('_', '-')}" for f in fields(args) if getattr(args, f.name) == ()]
+    if empty:
+        print(f"bench.py planners: error: {', '.join(empty)} needs at least one value",
+              file=sys.stderr)
+        return 2
     if not args.data.is_dir():
         print(f"bench.py planners: error: no benchmark data at {args.data}", file=sys.stderr)
         return 2

@@ -17,25 +17,45 @@ Python validity checker, on the same random states.
 
 from __future__ import annotations
 
-import argparse
 import math
 import statistics
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
+import tyro
 from ompl import geometric as og
 from tqdm import tqdm
 
+from planners.cli import SamplingPlannerName
 from planners.sampling import SAMPLING_PLANNERS, plan_path, visibility_shortest_path
 from planners.sampling.backend import make_space
 from planners.sampling.validity import FootprintChecker
 from warehouse.geometry import FREE, CollisionWorld
 from warehouse.layout import Layout, Point
-from warehouse.scenarios import SCENARIOS, builtin_layout
+from warehouse.scenarios import SCENARIOS, ScenarioName, builtin_layout
 
 TARGET = (1.0, 1.0, 1.02)
 """Budget (s), success rate and worst length / shortest the best planner must reach."""
+
+
+@dataclass(frozen=True)
+class SamplingBenchArgs:
+    """Flags of ``bench.py sampling`` (defaults: the full protocol)."""
+
+    scenarios: tuple[ScenarioName, ...] = SCENARIOS
+    """Built-in layouts to plan on."""
+    planners: tuple[SamplingPlannerName, ...] = SAMPLING_PLANNERS
+    """OMPL planners to compare."""
+    budgets: tuple[float, ...] = (0.1, 0.5, 1.0)
+    """Time limits in seconds."""
+    pairs: int = 20
+    """Start/goal pairs per layout."""
+    checks: int = 20000
+    """Footprint queries per validity-rate measurement."""
+    seed: int = 0
+    """Seed of the pairs and the states; planner seeds follow from it."""
 
 
 def draw_pairs(layout: Layout, count: int, rng: np.random.Generator
@@ -89,20 +109,14 @@ def check_rates(layout: Layout, count: int, rng: np.random.Generator) -> tuple[f
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench.py sampling",
-                                     description=__doc__.splitlines()[0])
-    parser.add_argument("--scenarios", nargs="+", default=list(SCENARIOS), choices=SCENARIOS)
-    parser.add_argument("--planners", nargs="+", default=list(SAMPLING_PLANNERS),
-                        choices=SAMPLING_PLANNERS)
-    parser.add_argument("--budgets", nargs="+", type=float, default=[0.1, 0.5, 1.0],
-                        help="time limits in seconds")
-    parser.add_argument("--pairs", type=int, default=20, help="start/goal pairs per layout")
-    parser.add_argument("--checks", type=int, default=20000,
-                        help="footprint queries per validity-rate measurement")
-    parser.add_argument("--seed", type=int, default=0)
-    args = parser.parse_args(argv)
-    if args.pairs < 1 or min(args.budgets) <= 0:
-        parser.error("--pairs must be >= 1 and every budget positive")
+    """Run the benchmark; 0 when the target was met on every layout, 1 otherwise, 2 on bad
+    arguments."""
+    args = tyro.cli(SamplingBenchArgs, args=sys.argv[1:] if argv is None else argv,
+                    prog="bench.py sampling", description=__doc__.split("\n\n")[0])
+    if args.pairs < 1 or min(args.budgets, default=0.0) <= 0:
+        print("bench.py sampling: error: --pairs must be >= 1 and --budgets positive seconds",
+              file=sys.stderr)
+        return 2
 
     rng = np.random.default_rng(args.seed)
     rows: list[tuple[str, str, float, float, float, float, float, float]] = []

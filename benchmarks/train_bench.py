@@ -11,26 +11,28 @@ Throughput runs (``--throughput``): PPO on ``dynamic`` alone on the machine, our
 Stable-Baselines3's with the same hyperparameters, network and reward scale (SB3 through a
 thin ``VecEnv`` adapter of the same vector env), timed to the completion target.
 
-    python tools/bench.py train --algos sdrl ppo --scenarios simple-fixed dynamic --seeds 1 2 3
+    python tools/bench.py train --algos sdrl ppo --scenarios simple-fixed dynamic --seeds 3
     python tools/bench.py train --throughput --sb3 --algos --scenarios
 """
 
 from __future__ import annotations
 
-import argparse
 import csv
 import json
 import math
 import os
+import shlex
 import subprocess
 import sys
 import time
 from collections import deque
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
+import tyro
 from tqdm import tqdm
 
 TARGETS = {
@@ -52,6 +54,42 @@ VARIANTS = {
 warm start; ``ppo-warm``: PPO after the same warm start)."""
 THROUGHPUT_TARGET = 10_000
 """Env steps/s PPO must reach end to end on ``dynamic``."""
+Variant = Literal["sdrl", "sdrl-cold", "ppo", "ppo-warm", "gail", "bc", "sac"]
+BenchScenario = Literal["simple-fixed", "dynamic", "complex-fixed"]
+
+
+@dataclass(frozen=True)
+class TrainBenchArgs:
+    """Training benchmark: learning targets per algorithm and scenario, and throughput."""
+
+    algos: tuple[Variant, ...] = ("sdrl", "ppo")
+    """Benchmark rows (``sdrl-cold``: no BC warm start; ``ppo-warm``: PPO after it)."""
+    scenarios: tuple[BenchScenario, ...] = ("simple-fixed", "dynamic")
+    """Scenarios of the learning runs."""
+    seeds: int = 3
+    """Seeds per row: 1, 2, ..., seeds (as in ``python -m sdrl.compare``)."""
+    total_steps: int | None = None
+    """Override every scenario's env-step budget."""
+    jobs: int = 2
+    """Training runs at a time."""
+    window: int = 50
+    """Episodes in the rolling mean of the targets."""
+    out: Path = Path("runs/bench")
+    """Directory of the runs and of results.json / results.md."""
+    throughput: bool = False
+    """Also time PPO alone on the machine (``dynamic``)."""
+    throughput_steps: int = 300_000
+    """Env steps of each throughput run."""
+    throughput_envs: tuple[int, ...] = (10,)
+    """Vector-env sizes of the throughput runs."""
+    sb3: bool = False
+    """Also time Stable-Baselines3's PPO in the throughput runs."""
+    train_args: str = ""
+    """Further ``python -m sdrl.train`` flags for every run, quoted as one shell word."""
+
+    @property
+    def seed_list(self) -> list[int]:
+        return list(range(1, self.seeds + 1))
 
 
 def first_reach(metrics: Path, completion: float, collisions: float | None,
@@ -129,8 +167,8 @@ def spread(values: list[float | None]) -> str:
     return text if len(got) == len(values) else f"{text} ({len(got)}/{len(values)})"
 
 
-def learning(args: argparse.Namespace) -> dict[str, Any]:
-    jobs = [(a, s, seed) for s in args.scenarios for a in args.algos for seed in args.seeds]
+def learning(args: TrainBenchArgs) -> dict[str, Any]:
+    jobs = [(a, s, seed) for s in args.scenarios for a in args.algos for seed in args.seed_list]
     results: dict[str, Any] = {}
     bar = tqdm(total=len(jobs), desc="training runs", unit="run")
 
@@ -138,7 +176,7 @@ def learning(args: argparse.Namespace) -> dict[str, Any]:
         algo, scenario, seed = job
         steps = args.total_steps or TARGETS[scenario]["budget"]
         out = train_run(algo, scenario, seed, steps, args.out / f"{algo}-{scenario}-s{seed}",
-                        args.extra)
+                        shlex.split(args.train_args))
         results[f"{algo}/{scenario}/{seed}"] = analyse(out, scenario, args.window)
         bar.update()
 
@@ -148,14 +186,14 @@ def learning(args: argparse.Namespace) -> dict[str, Any]:
     return results
 
 
-def report(results: dict[str, Any], args: argparse.Namespace) -> list[str]:
+def report(results: dict[str, Any], args: TrainBenchArgs) -> list[str]:
     lines = ["| algorithm | scenario | env steps to target | seconds to target | final train "
              "completion | collisions/ep | eval completion | optimality gap | env steps/s |",
              "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
     verdicts = []
     for scenario in args.scenarios:
         for algo in args.algos:
-            runs = [results[f"{algo}/{scenario}/{s}"] for s in args.seeds]
+            runs = [results[f"{algo}/{scenario}/{s}"] for s in args.seed_list]
             col = {k: [r[k] for r in runs] for k in runs[0]}
             lines.append(
                 f"| {algo} | {scenario} | {spread(col['steps_to_target'])} | "
@@ -168,7 +206,7 @@ def report(results: dict[str, Any], args: argparse.Namespace) -> list[str]:
                 verdicts.append(f"sdrl {scenario}: target {TARGETS[scenario]} "
                                 f"{'met' if ok else 'NOT met'} on {len(runs)} seeds")
     if {"sdrl", "ppo"} <= set(args.algos) and "dynamic" in args.scenarios:
-        steps = {a: [results[f"{a}/dynamic/{s}"]["steps_to_target"] for s in args.seeds]
+        steps = {a: [results[f"{a}/dynamic/{s}"]["steps_to_target"] for s in args.seed_list]
                  for a in ("sdrl", "ppo")}
         if all(v is not None for v in steps["sdrl"] + steps["ppo"]):
             ratio = np.mean(steps["sdrl"]) / np.mean(steps["ppo"])
@@ -261,24 +299,24 @@ def sb3_ppo(seed: int, steps: int, window: int, num_envs: int) -> dict[str, Any]
             "sps": model.num_timesteps / elapsed}
 
 
-def throughput(args: argparse.Namespace) -> list[str]:
+def throughput(args: TrainBenchArgs) -> list[str]:
     """Solo PPO runs on dynamic: ours and (with ``--sb3``) Stable-Baselines3's."""
     lines = ["| PPO on dynamic, alone | envs | env steps to 0.9 | seconds to 0.9 | env steps/s |",
              "| --- | --- | --- | --- | --- |"]
     verdicts = []
     for num_envs in args.throughput_envs:
         ours = []
-        for seed in tqdm(args.seeds, desc=f"throughput: ours, {num_envs} envs", unit="run"):
+        for seed in tqdm(args.seed_list, desc=f"throughput: ours, {num_envs} envs", unit="run"):
             out = train_run("ppo", "dynamic", seed, args.throughput_steps,
                             args.out / f"solo-ppo-dynamic-e{num_envs}-s{seed}",
                             ["--eval.no-optimality-gap", "--num-envs", str(num_envs)])
             step, wall = first_reach(out / "metrics.csv", 0.9, None, args.window)
             ours.append({"steps_to_target": step, "seconds_to_target": wall,
                          "sps": last_sps(out / "losses.csv")})
-        rows = [("sdrl.ppo", ours)]
+        rows = [("sdrl.algos.ppo", ours)]
         if args.sb3:
             sb3 = [sb3_ppo(seed, args.throughput_steps, args.window, num_envs)
-                   for seed in tqdm(args.seeds, desc=f"throughput: SB3, {num_envs} envs",
+                   for seed in tqdm(args.seed_list, desc=f"throughput: SB3, {num_envs} envs",
                                     unit="run")]
             rows.append(("stable-baselines3 PPO", sb3))
         for name, runs in rows:
@@ -294,22 +332,7 @@ def throughput(args: argparse.Namespace) -> list[str]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="bench.py train", description=__doc__.splitlines()[0])
-    parser.add_argument("--algos", nargs="*", default=["sdrl", "ppo"], choices=list(VARIANTS))
-    parser.add_argument("--scenarios", nargs="*", default=["simple-fixed", "dynamic"],
-                        choices=list(TARGETS))
-    parser.add_argument("--seeds", nargs="+", type=int, default=[1, 2, 3])
-    parser.add_argument("--total-steps", type=int, help="override every scenario's budget")
-    parser.add_argument("--jobs", type=int, default=2, help="training runs at a time")
-    parser.add_argument("--window", type=int, default=50, help="episodes in the rolling mean")
-    parser.add_argument("--out", type=Path, default=Path("runs/bench"))
-    parser.add_argument("--throughput", action="store_true", help="solo PPO timing runs")
-    parser.add_argument("--throughput-steps", type=int, default=300_000)
-    parser.add_argument("--throughput-envs", nargs="+", type=int, default=[10])
-    parser.add_argument("--sb3", action="store_true", help="also time Stable-Baselines3 PPO")
-    parser.add_argument("--extra", nargs=argparse.REMAINDER, default=[],
-                        help="flags passed on to every sdrl.train run")
-    args = parser.parse_args(argv)
+    args = tyro.cli(TrainBenchArgs, args=argv, prog="bench.py train")
     os.environ.setdefault("RERUN_ANALYTICS", "0")
     started = time.perf_counter()
     lines: list[str] = []

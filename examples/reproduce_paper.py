@@ -17,12 +17,12 @@ Run: ``python examples/reproduce_paper.py [--out runs/paper] [--quick]``.
 
 from __future__ import annotations
 
-import argparse
 import sys
+from dataclasses import dataclass
 from pathlib import Path
 
+from sdrl.cli import run_cli
 from sdrl.compare import CompareConfig, compare
-from sdrl.errors import SdrlError
 
 PAPER_ALGOS = {
     "dynamic": ("sdrl", "ppo", "gail", "bc", "sac"),
@@ -30,7 +30,7 @@ PAPER_ALGOS = {
     "complex-fixed": ("sdrl", "ppo", "gail"),
 }
 """The algorithms the paper compares on each scenario."""
-QUICK_TRAIN_ARGS = ("--num-envs", "4", "--eval.episodes", "1", "--eval.no-optimality-gap")
+QUICK_TRAIN_ARGS = "--num-envs 4 --eval.episodes 1 --eval.no-optimality-gap"
 
 
 DEFAULT_STEPS = {"dynamic": 100_000, "simple-fixed": 60_000, "complex-fixed": 150_000}
@@ -44,35 +44,47 @@ def configs(out: Path, budget: dict[str, int], seeds: int, workers: int,
         CompareConfig(
             scenario=scenario, algos=("ppo",) if quick else algos, seeds=1 if quick else seeds,
             total_steps=512 if quick else budget[scenario], out=out / scenario,
-            workers=workers, train_args=QUICK_TRAIN_ARGS if quick else (),
+            workers=workers, train_args=QUICK_TRAIN_ARGS if quick else "",
         )
         for scenario, algos in PAPER_ALGOS.items()
     ]
 
 
-def main(argv: list[str] | None = None) -> int:
+@dataclass(frozen=True)
+class ReproduceArgs:
+    """Reproduce the paper's comparison on all three scenarios at a CPU-sized budget."""
+
+    out: Path = Path("runs/paper")
+    """Output directory (one comparison per scenario under it)."""
+    seeds: int = 3
+    """Seeds per algorithm."""
+    workers: int = 2
+    """Runs trained in parallel."""
+    dynamic_steps: int = DEFAULT_STEPS["dynamic"]
+    """Env steps per run on dynamic."""
+    simple_fixed_steps: int = DEFAULT_STEPS["simple-fixed"]
+    """Env steps per run on simple-fixed."""
+    complex_fixed_steps: int = DEFAULT_STEPS["complex-fixed"]
+    """Env steps per run on complex-fixed."""
+    quick: bool = False
+    """Smoke run: PPO, one seed, 512 steps per scenario."""
+
+
+def reproduce(args: ReproduceArgs) -> int:
     """Run the three comparisons and print where their summaries and figures are."""
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--out", type=Path, default=Path("runs/paper"), help="output directory")
-    parser.add_argument("--seeds", type=int, default=3, help="seeds per algorithm")
-    parser.add_argument("--workers", type=int, default=2, help="runs trained in parallel")
-    for scenario, steps in DEFAULT_STEPS.items():
-        parser.add_argument(f"--{scenario}-steps", type=int, default=steps,
-                            help=f"env steps per run on {scenario}")
-    parser.add_argument("--quick", action="store_true",
-                        help="smoke run: PPO, one seed, 512 steps per scenario")
-    args = parser.parse_args(argv)
-    budget = {scenario: getattr(args, f"{scenario.replace('-', '_')}_steps")
-              for scenario in DEFAULT_STEPS}
-    try:
-        for config in configs(args.out, budget, args.seeds, args.workers, args.quick):
-            written = compare(config)
-            print(Path(written["summary"]).read_text())
-            print(f"figures: {written['figure_all'].parent}\n")
-    except SdrlError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    budget = {"dynamic": args.dynamic_steps, "simple-fixed": args.simple_fixed_steps,
+              "complex-fixed": args.complex_fixed_steps}
+    for config in configs(args.out, budget, args.seeds, args.workers, args.quick):
+        written = compare(config)
+        print(Path(written["summary"]).read_text())
+        print(f"figures: {written['figure_all'].parent}\n")
     return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """The command line of :class:`ReproduceArgs`."""
+    return run_cli(ReproduceArgs, sys.argv[1:] if argv is None else argv,
+                   "reproduce_paper.py", reproduce)
 
 
 if __name__ == "__main__":

@@ -39,7 +39,8 @@ def scripted_actions(obs: np.ndarray, obs_radius: int, rng: np.random.Generator)
     return actions
 
 
-def main(argv: list[str] | None = None) -> None:
+def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
+    """Print, and return, each scenario's episode metrics averaged over ``--episodes``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=20, help="episodes per scenario")
     parser.add_argument("--seed", type=int, default=0)
@@ -48,6 +49,7 @@ def main(argv: list[str] | None = None) -> None:
     header = f"{'scenario':<15}{'return':>10}{'steps':>8}{'completion':>12}{'collisions':>12}"
     print(header)
     print("-" * len(header))
+    results = {}
     for scenario, env_id in warehouse.ENV_IDS.items():
         env = gym.make(env_id)
         radius = env.unwrapped.config.obs_radius
@@ -60,10 +62,12 @@ def main(argv: list[str] | None = None) -> None:
                     metrics.append(info["episode"])
                     break
         mean = {k: float(np.mean([m[k] for m in metrics])) for k in metrics[0]}
+        results[scenario] = mean
         print(
             f"{scenario:<15}{mean['return']:>10.1f}{mean['steps']:>8.1f}"
             f"{mean['completion_rate']:>12.2f}{mean['collisions']:>12.2f}"
         )
+    return results
 
 
 if __name__ == "__main__":

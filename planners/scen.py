@@ -4,7 +4,7 @@ Scenario format (Stern et al. 2019): a ``version 1`` line, then one agent per li
 tab-separated fields: bucket, map file, map width, map height, start x, start y, goal x,
 goal y, optimal length (8-connected, diagonal sqrt(2), no corner cutting). ``x`` is the
 column and ``y`` the row from the top left. The first ``K`` lines are the ``K`` agents of a
-MAPF instance. Maps load through :func:`warehouse.layout.load_movingai_map`.
+MAPF instance. Maps load through :func:`warehouse.loaders.load_movingai_map`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 from planners.errors import ScenarioFileError
 from planners.grid.graph import GridMap
 from warehouse.errors import LayoutError
-from warehouse.layout import load_movingai_map
+from warehouse.loaders import load_movingai_map
 
 
 @dataclass(frozen=True)

@@ -15,6 +15,7 @@ pibt       PIBT (Okumura et al. 2022)                       valid plan if it fin
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -28,7 +29,9 @@ from planners.grid.instance import Instance
 from planners.grid.prioritized import solve_prioritized
 from planners.result import PlanResult
 
-SOLVERS = ("astar", "cbs", "ecbs", "pp", "lacam", "pibt")
+SolverName = Literal["astar", "cbs", "ecbs", "pp", "lacam", "pibt"]
+"""The grid solvers of :func:`solve`."""
+SOLVERS: tuple[SolverName, ...] = get_args(SolverName)
 """Names accepted by :func:`solve`."""
 
 

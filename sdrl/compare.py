@@ -22,7 +22,6 @@ Example::
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shlex
@@ -34,29 +33,28 @@ from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, get_args
+from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
 from sdrl import viz
-from sdrl.backends import BACKENDS, check_backend, ordered, ray_session
-from sdrl.config import Algo, ScenarioName
+from sdrl.cli import run_cli
+from sdrl.config import ALGOS, Algo
 from sdrl.errors import SdrlError, TrainConfigError
+from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.figures import write_figures
 from sdrl.replay import read_metrics
-
-ALGOS: tuple[str, ...] = get_args(Algo)
-SCENARIOS: tuple[str, ...] = get_args(ScenarioName)
+from warehouse.scenarios import SCENARIOS, ScenarioName
 
 
 @dataclass(frozen=True)
 class CompareConfig:
     """A grid of training runs on one scenario."""
 
-    scenario: str = "dynamic"
+    scenario: ScenarioName = "dynamic"
     """Built-in scenario every run trains on."""
-    algos: tuple[str, ...] = ("sdrl", "ppo", "gail", "bc", "sac")
+    algos: tuple[Algo, ...] = ("sdrl", "ppo", "gail", "bc", "sac")
     """Algorithms to compare (any of sdrl, ppo, gail, bc, sac)."""
     seeds: int = 3
     """Seeds per algorithm: 1, 2, ..., seeds."""
@@ -66,11 +64,12 @@ class CompareConfig:
     """Output directory (runs, summary.md, figures, compare.rrd)."""
     workers: int = 1
     """Runs trained at the same time."""
-    train_args: tuple[str, ...] = ()
-    """Further ``python -m sdrl.train`` flags given to every run (e.g. --eval.episodes 5)."""
+    train_args: str = ""
+    """Further ``python -m sdrl.train`` flags for every run, quoted as one shell word
+    (e.g. ``--train-args '--eval.episodes 5'``)."""
     window: int = 20
     """Episodes in the rolling completion mean of "steps to 0.9"."""
-    backend: str = "local"
+    backend: BackendName = "local"
     """``local`` subprocesses (``workers`` at a time) or ``ray`` tasks."""
     ray_address: str | None = None
     """Ray cluster address (``auto``, ``ray://HOST:10001``); default: a local instance."""
@@ -111,7 +110,7 @@ def run_flags(config: CompareConfig, algo: str, seed: int) -> list[str]:
     flags = ["--algo", algo, "--scenario", config.scenario, "--seed", str(seed)]
     if config.total_steps is not None:
         flags += ["--total-steps", str(config.total_steps)]
-    return [*flags, *config.train_args]
+    return [*flags, *shlex.split(config.train_args)]
 
 
 def train_command(config: CompareConfig, algo: str, seed: int) -> list[str]:
@@ -265,8 +264,9 @@ def compare(config: CompareConfig) -> dict[str, Path]:
     """Train the grid (reusing finished runs), then write the summary, figures and .rrd."""
     config.out.mkdir(parents=True, exist_ok=True)
     run_grid(config)
-    curves = {algo: [read_metrics(config.run_dir(algo, s)) for s in range(1, config.seeds + 1)]
-              for algo in config.algos}
+    curves: dict[str, list[list[dict[str, float]]]] = {
+        algo: [read_metrics(config.run_dir(algo, s)) for s in range(1, config.seeds + 1)]
+        for algo in config.algos}
     written = {"summary": write_summary(config)}
     figures = write_figures(curves, config.out / "figures", config.scenario)
     written.update({f"figure_{k}": v for k, v in figures.items()})
@@ -280,43 +280,17 @@ def compare(config: CompareConfig) -> dict[str, Path]:
     return written
 
 
-def parse_args(argv: list[str] | None = None) -> CompareConfig:
-    """The config of the command line (a :class:`TrainConfigError` on bad values)."""
-    parser = argparse.ArgumentParser(prog="python -m sdrl.compare",
-                                     description=__doc__.split("\n")[0])
-    default = CompareConfig()
-    parser.add_argument("--scenario", default=default.scenario, choices=SCENARIOS)
-    parser.add_argument("--algos", nargs="+", default=list(default.algos), choices=ALGOS)
-    parser.add_argument("--seeds", type=int, default=default.seeds, help="seeds per algorithm")
-    parser.add_argument("--total-steps", type=int, default=None, help="env steps per run")
-    parser.add_argument("--out", type=Path, default=default.out, help="output directory")
-    parser.add_argument("--workers", type=int, default=default.workers,
-                        help="runs trained in parallel")
-    parser.add_argument("--train-args", default="",
-                        help="extra sdrl.train flags for every run, e.g. '--eval.episodes 5'")
-    parser.add_argument("--window", type=int, default=default.window,
-                        help="episodes in the rolling mean of 'steps to 0.9'")
-    parser.add_argument("--backend", choices=BACKENDS, default=default.backend,
-                        help="local subprocesses, or Ray tasks (pip install '.[ray]')")
-    parser.add_argument("--ray-address", default=None,
-                        help="Ray cluster: 'auto', 'ray://HOST:10001'; default: a local instance")
-    args = parser.parse_args(argv)
-    return CompareConfig(scenario=args.scenario, algos=tuple(args.algos), seeds=args.seeds,
-                         total_steps=args.total_steps, out=args.out, workers=args.workers,
-                         train_args=tuple(shlex.split(args.train_args)), window=args.window,
-                         backend=args.backend, ray_address=args.ray_address)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Run the comparison; 2 on bad flags or a failed run."""
-    try:
-        written = compare(parse_args(argv))
-    except SdrlError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(Path(written["summary"]).read_text())
-    print(f"figures in {written['figure_all'].parent}; curves: rerun {written['rrd']}")
-    return 0
+
+    def body(config: CompareConfig) -> int:
+        written = compare(config)
+        print(Path(written["summary"]).read_text())
+        print(f"figures in {written['figure_all'].parent}; curves: rerun {written['rrd']}")
+        return 0
+
+    return run_cli(CompareConfig, sys.argv[1:] if argv is None else argv,
+                   "python -m sdrl.compare", body)
 
 
 if __name__ == "__main__":

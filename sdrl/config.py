@@ -16,14 +16,17 @@ import dataclasses
 import types
 import typing
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any, Literal, get_args
 
 from sdrl.errors import TrainConfigError
+from warehouse.scenarios import Motion, ScenarioName
+from warehouse.spec import EnvSpec
 
 Algo = Literal["sdrl", "ppo", "gail", "bc", "sac"]
-ScenarioName = Literal["dynamic", "simple-fixed", "complex-fixed"]
-Motion = Literal["lattice", "continuous"]
+"""The learners of ``--algo``."""
+ALGOS: tuple[Algo, ...] = get_args(Algo)
 RewardForm = Literal["positive", "negative", "logit"]
 
 DEFAULT_TOTAL_STEPS = {
@@ -72,6 +75,9 @@ class PPOConfig:
     """Multiplier of the external reward w_ex (Table 1's terms reach +60 in one step)."""
     hidden_sizes: tuple[int, ...] = (128, 128)
     """Hidden layer widths of the actor and of the critic (separate tanh MLPs)."""
+    target_kl: float | None = None
+    """Stop an update's epochs early once the approximate KL to the rollout policy exceeds
+    this (CleanRL's ``target_kl``); None: always run ``update_epochs``."""
 
 
 @dataclass(frozen=True)
@@ -157,6 +163,9 @@ class EvalConfig:
     ``seed`` (either is reproducible; greedy policies loop where observations alias)."""
     optimality_gap: bool = True
     """Plan the evaluation instances to measure the optimality gap (policy / planner steps)."""
+    every: int = 0
+    """Also evaluate every this many env steps during training, logging ``eval/*`` columns
+    in losses.csv (0: only the final evaluation)."""
 
 
 @dataclass(frozen=True)
@@ -206,6 +215,9 @@ class TrainConfig:
     """Env steps between checkpoints (latest and best); one is always written at the end."""
     log_window: int = 50
     """Finished episodes in the recent-completion average (progress bar, best checkpoint)."""
+    stop_at_completion: float | None = None
+    """Stop training early once the recent-completion average (a full ``log_window`` of
+    training episodes) reaches this; None: train for the whole budget."""
     ppo: PPOConfig = field(default_factory=PPOConfig)
     """PPO settings (sdrl, ppo, gail)."""
     gail: GAILConfig = field(default_factory=GAILConfig)
@@ -224,6 +236,14 @@ class TrainConfig:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
         if self.scenario is not None and self.layout is not None:
             raise TrainConfigError("--layout replaces the scenario: give --scenario or --layout")
+        if self.stop_at_completion is not None and not 0.0 < self.stop_at_completion <= 1.0:
+            raise TrainConfigError(
+                f"--stop-at-completion must be in (0, 1], got {self.stop_at_completion}"
+            )
+        if self.ppo.target_kl is not None and self.ppo.target_kl <= 0:
+            raise TrainConfigError(f"--ppo.target-kl must be > 0, got {self.ppo.target_kl}")
+        if self.eval.every < 0:
+            raise TrainConfigError(f"--eval.every must be >= 0, got {self.eval.every}")
         if self.eta is not None:
             if self.algo != "sdrl":
                 raise TrainConfigError(
@@ -245,23 +265,23 @@ class TrainConfig:
             if not sizes or min(sizes) < 1:
                 raise TrainConfigError(f"--{name}.hidden-sizes needs positive widths, got {sizes}")
 
+    @cached_property
+    def env(self) -> EnvSpec:
+        """The env of the run: the scenario (default ``dynamic``) or the layout file."""
+        if self.layout is not None:
+            return EnvSpec(scenario=None, layout=str(self.layout), motion=self.motion)
+        return EnvSpec(scenario=self.scenario or "dynamic", motion=self.motion)
+
     @property
     def steps(self) -> int:
         """The env-step budget (``total_steps`` or the scenario's default)."""
         if self.total_steps is not None:
             return self.total_steps
-        return DEFAULT_TOTAL_STEPS[self.env_scenario]
+        return DEFAULT_TOTAL_STEPS[self.env.scenario]
 
     @property
-    def env_scenario(self) -> str | None:
-        """The scenario the env is built from (None for a custom layout)."""
-        if self.layout is not None:
-            return None
-        return self.scenario or "dynamic"
-
-    @property
-    def mix(self) -> float:
-        """eta of equation 4 for the on-policy algorithms."""
+    def eta_value(self) -> float:
+        """eta of equation 4 (``--eta``, or the algorithm's: sdrl 0.5, ppo 0, gail 1)."""
         return self.eta if self.eta is not None else DEFAULT_ETA.get(self.algo, 0.0)
 
     @property
@@ -274,14 +294,7 @@ class TrainConfig:
     @property
     def needs_experts(self) -> bool:
         """Whether this run reads the expert dataset."""
-        return self.algo in ("bc", "gail") or self.warm_start or self.mix > 0.0
-
-    @property
-    def task_name(self) -> str:
-        """The scenario name, or the layout file's stem for a custom layout."""
-        if self.layout is not None:
-            return Path(self.layout).stem
-        return str(self.env_scenario)
+        return self.algo in ("bc", "gail") or self.warm_start or self.eta_value > 0.0
 
 
 def _flag(prefix: str, name: str) -> str:
@@ -307,7 +320,8 @@ def to_dict(config: object) -> dict[str, Any]:
 
     def convert(value: Any) -> Any:
         if dataclasses.is_dataclass(value) and not isinstance(value, type):
-            return {f.name: convert(getattr(value, f.name)) for f in dataclasses.fields(value)}
+            return {f.name: convert(getattr(value, f.name)) for f in dataclasses.fields(value)
+                    if f.init}
         if isinstance(value, Path):
             return str(value)
         if isinstance(value, tuple):

@@ -14,15 +14,15 @@ quality; instances the planner fails on are left out). ``summary.json`` holds
 ``completion_rate``, ``return``, ``steps`` and ``collisions_per_episode`` (means over the
 episodes), ``optimality_gap`` and the counts behind it.
 
-``python -m sdrl.evaluate CHECKPOINT`` runs the same evaluation on a saved checkpoint.
+``python -m sdrl.evaluate CHECKPOINT`` runs the same evaluation on a saved checkpoint, with
+the same ``--eval.*`` flags as ``python -m sdrl.train`` (their defaults: the run's).
 """
 
 from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any
 
@@ -31,15 +31,16 @@ import torch
 import tyro
 from tqdm import tqdm
 
-from sdrl.config import EvalConfig, ScenarioName, TrainConfig, from_dict
-from sdrl.envs import EPISODE_KEYS, check_obs_dim, make_env
-from sdrl.errors import SdrlError, TrainConfigError
-from sdrl.nets import Actor, sample_actions
-from sdrl.run import load_checkpoint
-from warehouse.errors import WarehouseError
+from sdrl.algos.nets import Actor, sample_actions
+from sdrl.checkpoint import load_checkpoint
+from sdrl.cli import run_cli
+from sdrl.config import EvalConfig
+from sdrl.envs import EPISODE_KEYS, check_obs_dim
+from sdrl.errors import TrainConfigError
+from sdrl.experts.cache import PlannerSteps, planner_steps_for
+from warehouse.scenarios import Motion, ScenarioName
+from warehouse.spec import EnvSpec
 from warehouse.vector import WarehouseVectorEnv
-
-PlannerSteps = Callable[[int], "int | None"]
 
 
 def run_episodes(
@@ -94,16 +95,16 @@ def optimality_gap(
 
 def evaluate_policy(
     actor: Actor,
-    scenario: str | None,
-    layout: Path | str | None,
+    env: EnvSpec,
     config: EvalConfig,
+    *,
     planner_steps: PlannerSteps | None = None,
     device: str = "cpu",
     show_progress: bool = True,
-    motion: str = "lattice",
 ) -> dict[str, Any]:
-    """The evaluation summary of ``actor`` on a scenario or layout (see the module doc)."""
-    envs = make_env(scenario, layout, config.episodes, motion)
+    """The evaluation summary of ``actor`` on ``env`` (see the module doc); the optimality
+    gap is measured when ``planner_steps`` is given."""
+    envs = env.make_vec(config.episodes)
     check_obs_dim(envs, actor.obs_dim, "the checkpoint's policy")
     episodes = run_episodes(actor, envs, config, torch.device(device))
     seeds = [config.seed + i for i in range(config.episodes)]
@@ -112,13 +113,15 @@ def evaluate_policy(
         gap, gap_count = optimality_gap(
             episodes, seeds, planner_steps, not envs.config.randomize, show_progress
         )
+
     def mean(key: str) -> float:
         return float(np.mean([ep[key] for ep in episodes]))
 
     return {
-        "scenario": scenario,
-        "layout": None if layout is None else str(layout),
-        "motion": motion,
+        "scenario": env.scenario,
+        "layout": env.layout,
+        "motion": env.motion,
+        "env": env.to_dict(),
         "episodes": len(episodes),
         "seed": config.seed,
         "greedy": config.greedy,
@@ -130,15 +133,6 @@ def evaluate_policy(
         "optimality_gap": gap,
         "optimality_gap_instances": gap_count,
     }
-
-
-def default_planner_steps(
-    scenario: str | None, layout: Path | str | None, motion: str = "lattice"
-) -> PlannerSteps:
-    """The planners' episode lengths (:func:`sdrl.experts.planner_steps_for`)."""
-    from sdrl.experts import planner_steps_for
-
-    return planner_steps_for(scenario, layout, motion=motion)
 
 
 def format_summary(summary: dict[str, Any]) -> str:
@@ -158,55 +152,65 @@ def format_summary(summary: dict[str, Any]) -> str:
 
 @dataclass(frozen=True)
 class EvaluateArgs:
-    """Evaluate a checkpoint deterministically over fixed env seeds; print and save a summary."""
+    """Evaluate a checkpoint deterministically over fixed env seeds; print and save a summary.
+
+    Usage: ``python -m sdrl.evaluate CHECKPOINT [flags]``; the ``--eval.*`` defaults are the
+    ones the run was trained with.
+    """
 
     checkpoint: Annotated[Path, tyro.conf.Positional]
     """A checkpoint written by ``python -m sdrl.train`` (e.g. RUN/checkpoints/best.pt)."""
-    episodes: int | None = None
-    """Episodes (default: the run's ``--eval.episodes``)."""
-    seed: int | None = None
-    """First env seed (default: the run's ``--eval.seed``)."""
-    greedy: bool | None = None
-    """Greedy actions (default: the run's ``--eval.greedy``)."""
+    eval: EvalConfig = field(default_factory=EvalConfig)
+    """The evaluation (the same flags as ``python -m sdrl.train``'s)."""
     scenario: ScenarioName | None = None
     """Evaluate on this scenario instead of the run's."""
     layout: Path | None = None
     """Evaluate on this layout file instead of the run's."""
-    gap: bool | None = None
-    """Compute the optimality gap with the planners (default: the run's setting)."""
-    out: Path | None = None
+    summary: Path | None = None
     """Also write the summary to this JSON file."""
 
 
+def env_of(args: EvaluateArgs, trained_on: EnvSpec) -> EnvSpec:
+    """The env to evaluate on: the run's, or the scenario or layout given instead."""
+    if args.scenario is not None and args.layout is not None:
+        raise TrainConfigError("give --scenario or --layout, not both")
+    motion: Motion = trained_on.motion
+    if args.layout is not None:
+        return EnvSpec(scenario=None, layout=str(args.layout), motion=motion)
+    if args.scenario is not None:
+        return EnvSpec(scenario=args.scenario, motion=motion)
+    return trained_on
+
+
+def evaluate_checkpoint(args: EvaluateArgs, show_progress: bool = True) -> dict[str, Any]:
+    """The summary of ``args.checkpoint`` evaluated as ``args`` say."""
+    checkpoint = load_checkpoint(args.checkpoint)
+    config = checkpoint.config
+    env = env_of(args, config.env)
+    planner = planner_steps_for(env) if args.eval.optimality_gap else None
+    summary = evaluate_policy(checkpoint.actor(), env, args.eval, planner_steps=planner,
+                              show_progress=show_progress)
+    return {"checkpoint": str(args.checkpoint), "global_step": checkpoint.global_step,
+            "algo": config.algo, **summary}
+
+
 def main(argv: list[str] | None = None) -> int:
-    args = tyro.cli(EvaluateArgs, args=sys.argv[1:] if argv is None else argv,
-                    prog="python -m sdrl.evaluate")
-    try:
-        state = load_checkpoint(args.checkpoint)
-        config = from_dict(TrainConfig, state["config"])
-        scenario, layout = config.env_scenario, config.layout
-        if args.scenario is not None or args.layout is not None:
-            scenario, layout = args.scenario, args.layout
-        overrides = {k: v for k, v in
-                     {"episodes": args.episodes, "seed": args.seed, "greedy": args.greedy}.items()
-                     if v is not None}
-        eval_config = replace(config.eval, **overrides)
-        if eval_config.episodes < 1:
-            raise TrainConfigError(f"--episodes must be >= 1, got {eval_config.episodes}")
-        actor = Actor.from_payload(state["policy"])
-        gap = config.eval.optimality_gap if args.gap is None else args.gap
-        planner = default_planner_steps(scenario, layout, config.motion) if gap else None
-        summary = evaluate_policy(actor, scenario, layout, eval_config, planner,
-                                  motion=config.motion)
-    except (SdrlError, WarehouseError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    summary = {"checkpoint": str(args.checkpoint), "global_step": state["global_step"],
-               "algo": config.algo, **summary}
-    print(format_summary(summary))
-    if args.out is not None:
-        args.out.write_text(json.dumps(summary, indent=2))
-    return 0
+    """Parse the flags (defaults from the checkpoint's run), evaluate, print the summary."""
+    argv = sys.argv[1:] if argv is None else argv
+
+    def defaults(path: Path) -> EvaluateArgs:
+        return EvaluateArgs(checkpoint=path, eval=load_checkpoint(path).config.eval)
+
+    def body(args: EvaluateArgs) -> int:
+        if args.eval.episodes < 1:
+            raise TrainConfigError(f"--eval.episodes must be >= 1, got {args.eval.episodes}")
+        summary = evaluate_checkpoint(args)
+        print(format_summary(summary))
+        if args.summary is not None:
+            args.summary.write_text(json.dumps(summary, indent=2))
+        return 0
+
+    return run_cli(EvaluateArgs, argv, "python -m sdrl.evaluate", body, defaults)
 
 
 if __name__ == "__main__":

@@ -18,7 +18,6 @@ episodes one after another. When the checkpoint sits in a run directory
 
 from __future__ import annotations
 
-import argparse
 import csv
 import os
 import signal
@@ -27,21 +26,21 @@ import sys
 import urllib.parse
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any
 
 import numpy as np
 import torch
+import tyro
 
 from sdrl import viz
-from sdrl.config import TrainConfig, from_dict
-from sdrl.errors import CheckpointError, SdrlError, TrainConfigError
-from sdrl.expert_episode import plan_episode
-from sdrl.experts import default_planner
-from sdrl.nets import Actor, sample_actions
-from sdrl.run import load_checkpoint
+from sdrl.algos.nets import Actor, sample_actions
+from sdrl.checkpoint import load_checkpoint
+from sdrl.cli import run_cli
+from sdrl.errors import CheckpointError, TrainConfigError
+from sdrl.experts.episode import plan_episode
+from sdrl.experts.spec import default_planner
 from warehouse.collide import point_segment_distance
 from warehouse.env import WarehouseEnv
-from warehouse.errors import WarehouseError
 from warehouse.layout import Layout
 
 COLLISION_TERMS = ("obstacle", "wall", "agent")
@@ -195,15 +194,13 @@ def record_replay(
     """
     if episodes < 1:
         raise TrainConfigError(f"--episodes must be >= 1, got {episodes}")
-    state = load_checkpoint(checkpoint)
-    config = from_dict(TrainConfig, state["config"])
-    actor = Actor.from_payload(state["policy"])
-    env = WarehouseEnv(scenario=config.env_scenario, layout=config.layout, motion=config.motion)
+    saved = load_checkpoint(checkpoint)
+    config, actor, env = saved.config, saved.actor(), saved.config.env.make()
     first = config.eval.seed if seed is None else seed
     pairs = [(play_expert(env, s), play_policy(actor, env, s))
              for s in range(first, first + episodes)]
     metrics = read_metrics(checkpoint.parent.parent)
-    run = (config.task_name, config.algo, config.seed)
+    run = (config.env.name, config.algo, config.seed)
     recording = viz.open_recording(rrd_path, [run] if metrics else [])
     log_pairs(recording, pairs)
     viz.log_curves(recording, *run, metrics)
@@ -260,19 +257,24 @@ def grpc_url(grpc_port: int) -> str:
     return f"rerun+http://127.0.0.1:{grpc_port}/proxy"
 
 
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m sdrl.replay", description=__doc__.split(
-        "\n")[0])
-    parser.add_argument("checkpoint", type=Path, help="RUN/checkpoints/best.pt or latest.pt")
-    parser.add_argument("--episodes", type=int, default=3, help="episodes to play (default 3)")
-    parser.add_argument("--rrd", type=Path, default=Path("replay.rrd"), help="recording to write")
-    parser.add_argument("--seed", type=int, default=None,
-                        help="first env seed (default: the run's evaluation seed)")
-    parser.add_argument("--web", action="store_true",
-                        help="serve the recording in the web viewer on 127.0.0.1 until Ctrl-C")
-    parser.add_argument("--web-port", type=int, default=9090, help="web viewer port")
-    parser.add_argument("--grpc-port", type=int, default=9876, help="recording server port")
-    return parser
+@dataclass(frozen=True)
+class ReplayArgs:
+    """Replay a checkpoint beside the planners' expert into a Rerun recording."""
+
+    checkpoint: Annotated[Path, tyro.conf.Positional]
+    """RUN/checkpoints/best.pt or latest.pt."""
+    episodes: int = 3
+    """Episodes to play."""
+    rrd: Path = Path("replay.rrd")
+    """The recording to write."""
+    seed: int | None = None
+    """First env seed (default: the run's evaluation seed)."""
+    web: bool = False
+    """Serve the recording in the web viewer on 127.0.0.1 until Ctrl-C."""
+    web_port: int = 9090
+    """Web viewer port."""
+    grpc_port: int = 9876
+    """Recording server port."""
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -281,12 +283,13 @@ def _interrupt(signum: int, frame: object) -> None:
 
 def main(argv: list[str] | None = None) -> int:
     """Replay a checkpoint into an .rrd (and optionally serve it); 2 on bad input."""
-    args = _parser().parse_args(argv)
-    try:
-        pairs = record_replay(args.checkpoint, args.rrd, args.episodes, args.seed)
-    except (SdrlError, WarehouseError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
+    argv = sys.argv[1:] if argv is None else argv
+    return run_cli(ReplayArgs, argv, "python -m sdrl.replay", replay)
+
+
+def replay(args: ReplayArgs) -> int:
+    """The command: record, report the episodes, serve when ``--web``."""
+    pairs = record_replay(args.checkpoint, args.rrd, args.episodes, args.seed)
     for k, (expert, policy) in enumerate(pairs):
         planned = "no plan" if expert is None else f"{expert.steps} steps"
         print(f"episode {k}: policy {policy.steps} steps, completion "
@@ -305,7 +308,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         stop_server(server)
     return 0
-
 
 
 if __name__ == "__main__":

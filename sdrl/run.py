@@ -12,9 +12,8 @@ Layout of ``--out DIR``::
 Crash safety: a checkpoint is written to a temporary file and renamed into place
 (``os.replace`` is atomic), after the CSV files have been flushed and synced; it records
 how many rows each CSV had. ``--resume`` truncates both CSVs back to those counts, so a run
-killed at any moment (``kill -9``) continues with no duplicated and no lost rows.
-Checkpoints contain only tensors and JSON-able values and load with
-``torch.load(..., weights_only=True)``.
+killed at any moment (``kill -9``) continues with no duplicated and no lost rows. What a
+checkpoint holds is :mod:`sdrl.checkpoint`.
 """
 
 from __future__ import annotations
@@ -29,34 +28,20 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-import torch
 from tqdm import tqdm
 
+from sdrl.checkpoint import Checkpoint, RunProgress, load_checkpoint, save_checkpoint
 from sdrl.config import TrainConfig, from_dict, to_dict
 from sdrl.envs import EPISODE_KEYS
 from sdrl.errors import CheckpointError
 
 METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
-CHECKPOINT_FORMAT = 1
 
 
 def default_out(config: TrainConfig) -> Path:
     """``runs/<algo>-<task>-seed<seed>-<YYYYmmdd-HHMMSS>``."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{config.algo}-{config.task_name}-seed{config.seed}-{stamp}"
-
-
-def load_checkpoint(path: Path) -> dict[str, Any]:
-    """A checkpoint's contents (``weights_only``), or a :class:`CheckpointError`."""
-    if not path.is_file():
-        raise CheckpointError(f"no checkpoint at {path}")
-    try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as exc:  # torch raises several types for a damaged or foreign file
-        raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from None
-    if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
-        raise CheckpointError(f"{path} is not an sdrl checkpoint (format {CHECKPOINT_FORMAT})")
-    return state
+    return Path("runs") / f"{config.algo}-{config.env.name}-seed{config.seed}-{stamp}"
 
 
 def read_config(directory: Path) -> TrainConfig:
@@ -75,14 +60,6 @@ def _truncate_csv(path: Path, rows: int) -> None:
         raise CheckpointError(f"{path} has fewer rows than its checkpoint recorded")
     with path.open("wb") as handle:
         handle.write(b"\n".join(lines[: rows + 1]) + b"\n")
-
-
-def _atomic_save(state: dict[str, Any], path: Path) -> None:
-    temp = path.with_name(path.name + ".tmp")
-    torch.save(state, temp)
-    with temp.open("rb") as handle:
-        os.fsync(handle.fileno())
-    os.replace(temp, path)
 
 
 class Run:
@@ -107,11 +84,13 @@ class Run:
         self.directory, self.config, self.loss_keys = directory, config, tuple(loss_keys)
         self.checkpoint_dir = directory / "checkpoints"
         self.metrics_path, self.losses_path = directory / "metrics.csv", directory / "losses.csv"
-        self.state: dict[str, Any] | None = None
+        self.resumed: Checkpoint | None = None
         self.recent: deque[tuple[float, float]] = deque(maxlen=config.log_window)
         self.metrics_rows = self.losses_rows = 0
-        self.elapsed_before, self.best_score = 0.0, (-math.inf, -math.inf)
+        self.elapsed_before = 0.0
+        self.best_score: tuple[float, float] = (-math.inf, -math.inf)
         self.global_step = 0
+        self.closed_at: float | None = None
         if resume and (self.checkpoint_dir / "latest.pt").exists():
             self._resume()
         else:  # a run killed before its first checkpoint starts over
@@ -126,7 +105,7 @@ class Run:
         self.next_checkpoint = (self.global_step // every + 1) * every
         self.bar = tqdm(
             total=config.steps, initial=self.global_step, unit="step", unit_scale=True,
-            desc=f"{config.algo} {config.task_name}", disable=not show_progress,
+            desc=f"{config.algo} {config.env.name}", disable=not show_progress,
             dynamic_ncols=True,
         )
 
@@ -144,20 +123,22 @@ class Run:
             csv.writer(handle).writerow(["global_step", "wall_time", *self.loss_keys])
 
     def _resume(self) -> None:
-        state = load_checkpoint(self.checkpoint_dir / "latest.pt")
-        self.state = state
-        self.metrics_rows, self.losses_rows = state["metrics_rows"], state["losses_rows"]
+        checkpoint = load_checkpoint(self.checkpoint_dir / "latest.pt")
+        self.resumed, progress = checkpoint, checkpoint.progress
+        self.metrics_rows, self.losses_rows = progress.metrics_rows, progress.losses_rows
         _truncate_csv(self.metrics_path, self.metrics_rows)
         _truncate_csv(self.losses_path, self.losses_rows)
-        self.elapsed_before = state["elapsed"]
-        self.best_score = tuple(state["best_score"])  # type: ignore[assignment]
-        self.recent.extend(tuple(x) for x in state["recent"])  # type: ignore[misc]
-        self.global_step = state["global_step"]
+        self.elapsed_before = progress.elapsed
+        self.best_score = progress.best_score
+        self.recent.extend(progress.recent)
+        self.global_step = checkpoint.global_step
 
     # ------------------------------------------------------------------ logging
     @property
     def wall_time(self) -> float:
-        """Seconds of training so far, over every session of this run."""
+        """Seconds of training so far, over every session of this run (frozen at close)."""
+        if self.closed_at is not None:
+            return self.closed_at
         return self.elapsed_before + time.perf_counter() - self.started
 
     def log_episodes(self, episodes: list[dict[str, float]], global_step: int) -> None:
@@ -208,7 +189,8 @@ class Run:
             return True
         return False
 
-    def save(self, global_step: int, payload: dict[str, Any]) -> None:
+    def save(self, global_step: int, policy: dict[str, Any], learner: dict[str, Any],
+             env: dict[str, Any]) -> None:
         """Write ``latest.pt`` (everything a resume needs) after syncing the CSV files, and
         ``best.pt`` (the policy and config) when the recent completion, then return, is the
         best so far."""
@@ -219,24 +201,16 @@ class Run:
         improved = bool(self.recent) and score > self.best_score
         if improved:
             self.best_score = score
-        state = {
-            "format": CHECKPOINT_FORMAT,
-            "config": to_dict(self.config),
-            "global_step": global_step,
-            "metrics_rows": self.metrics_rows,
-            "losses_rows": self.losses_rows,
-            "elapsed": self.wall_time,
-            "recent": [list(x) for x in self.recent],
-            "best_score": list(self.best_score),
-            **payload,
-        }
-        _atomic_save(state, self.checkpoint_dir / "latest.pt")
+        progress = RunProgress(self.metrics_rows, self.losses_rows, self.wall_time,
+                               tuple(self.recent), self.best_score)
+        checkpoint = Checkpoint(self.config, global_step, policy, progress, learner, env)
+        save_checkpoint(checkpoint, self.checkpoint_dir / "latest.pt")
         best = self.checkpoint_dir / "best.pt"
         if improved or not best.exists():
-            # The best policy is for evaluation: no learner state, replay buffer or env.
-            _atomic_save({k: v for k, v in state.items() if k not in ("learner", "env")}, best)
+            save_checkpoint(checkpoint.for_evaluation(), best)
 
     def close(self) -> None:
+        self.closed_at = self.wall_time
         self.bar.close()
         self.metrics_file.close()
         self.losses_file.close()

@@ -1,24 +1,53 @@
-"""What every trainer starts from, resumes and checkpoints: device, seeded generators, envs."""
+"""What every learner trains in: device, seeded generators, the vector env and its step.
+
+A learner never steps the env directly: :meth:`Session.step` takes one action per agent,
+counts env steps, writes each finished episode to the run's metrics and collects the
+episodes' returns and completions for the next loss-log row.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Any
+import math
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
 
 import numpy as np
 import torch
 
-from sdrl.config import TrainConfig
-from sdrl.envs import (
-    env_state,
-    load_env_state,
-    make_train_env,
+from sdrl.checkpoint import (
+    Checkpoint,
+    env_snapshot,
     numpy_rng_state,
-    obs_dim_of,
+    restore_env,
     set_numpy_rng_state,
 )
+from sdrl.config import TrainConfig
+from sdrl.envs import finished_episodes, obs_dim_of, per_agent
+from sdrl.errors import CheckpointError
 from sdrl.run import Run
 from warehouse.vector import WarehouseVectorEnv
+
+
+class Transition(NamedTuple):
+    """One vector-env step seen per agent (``A = num_envs * n_vehicles`` rows, env-major).
+
+    Attributes:
+        obs: ``(A, obs_dim)`` observations after the step (of the next episode where one
+            ended).
+        rewards: ``(A,)`` each vehicle's external reward.
+        terminated: ``(A,)`` the agent's episode terminated.
+        truncated: ``(A,)`` the agent's episode was truncated.
+        final_obs: ``(A, obs_dim)`` the last observation of the episodes that ended (rows
+            of other agents are unspecified), or None when none ended.
+        ended: ``(A,)`` the agent's episode ended in this step.
+    """
+
+    obs: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    final_obs: np.ndarray | None
+    ended: np.ndarray
 
 
 @dataclass
@@ -26,50 +55,95 @@ class Session:
     """The seeded state a training loop shares with its checkpoints.
 
     Attributes:
+        config: the run's config.
+        run: the run directory's writer.
         device: the torch device.
         generator: torch randomness (initialisation, action sampling).
-        rng: numpy randomness (minibatches, expert samples).
-        envs: the training vector env; ``obs`` its current observations.
-        obs: ``(num_envs, n, obs_dim)``.
+        rng: numpy randomness (minibatches, expert samples, random actions).
+        envs: the training vector env.
+        obs: ``(num_envs * n, obs_dim)`` current per-agent observations.
+        global_step: env steps so far.
     """
 
+    config: TrainConfig
+    run: Run
     device: torch.device
     generator: torch.Generator
     rng: np.random.Generator
     envs: WarehouseVectorEnv
     obs: np.ndarray
+    global_step: int = 0
+    returns: list[float] = field(default_factory=list)
+    completions: list[float] = field(default_factory=list)
 
     @classmethod
-    def start(cls, config: TrainConfig) -> Session:
-        """Threads, device and generators seeded by ``config.seed``; the envs reset with it."""
-        torch.set_num_threads(config.torch_threads)
-        envs = make_train_env(config)
+    def start(
+        cls, config: TrainConfig, run: Run, envs: WarehouseVectorEnv, generator: torch.Generator
+    ) -> Session:
+        """The session of a run: ``generator`` (already seeded, it drew the learner's initial
+        weights), a numpy generator seeded by ``config.seed``, the envs reset with it."""
         obs, _ = envs.reset(seed=config.seed)
-        return cls(torch.device(config.device), torch.Generator().manual_seed(config.seed),
-                   np.random.default_rng(config.seed), envs, obs)
+        return cls(config, run, torch.device(config.device), generator,
+                   np.random.default_rng(config.seed), envs, obs.reshape(-1, obs.shape[-1]))
+
+    @property
+    def num_envs(self) -> int:
+        return int(self.envs.num_envs)
 
     @property
     def n_vehicles(self) -> int:
         return int(self.envs.n_vehicles)
 
     @property
+    def agents(self) -> int:
+        """Agents stepped per env step: ``num_envs * n_vehicles``."""
+        return self.num_envs * self.n_vehicles
+
+    @property
     def obs_dim(self) -> int:
         return obs_dim_of(self.envs)
 
-    def resume(self, run: Run) -> tuple[dict[str, Any], int] | None:
-        """Restore generators and envs from the run's checkpoint; its learner state and
-        global step, or None for a fresh run."""
-        if run.state is None:
-            return None
-        learner = run.state["learner"]
+    def step(self, actions: np.ndarray) -> Transition:
+        """Step every env with ``(A,)`` actions; log the episodes that ended."""
+        n = self.n_vehicles
+        obs, _, terminated, truncated, info = self.envs.step(actions.reshape(self.num_envs, n))
+        self.obs = obs.reshape(self.agents, -1)
+        self.global_step += self.num_envs
+        episodes = finished_episodes(info)
+        self.run.log_episodes(episodes, self.global_step)
+        self.returns += [ep["return"] for ep in episodes]
+        self.completions += [ep["completion_rate"] for ep in episodes]
+        final_obs = info["final_obs"].reshape(self.agents, -1) if "_final_obs" in info else None
+        ended = per_agent(info["_final_obs"], n) if "_final_obs" in info else np.zeros(
+            self.agents, dtype=bool)
+        return Transition(self.obs, info["vehicle_rewards"].reshape(self.agents),
+                          per_agent(terminated, n), per_agent(truncated, n), final_obs, ended)
+
+    def charts(self) -> dict[str, float]:
+        """Steps/s and the mean return and completion of the episodes since the last call."""
+        charts = {
+            "charts/SPS": self.run.sps(self.global_step),
+            "charts/episodic_return": float(np.mean(self.returns)) if self.returns else math.nan,
+            "charts/completion_rate": (float(np.mean(self.completions)) if self.completions
+                                       else math.nan),
+        }
+        self.returns, self.completions = [], []
+        return charts
+
+    def restore(self, checkpoint: Checkpoint) -> dict[str, Any]:
+        """Restore generators, envs and step count from ``checkpoint``; its learner state."""
+        learner = checkpoint.learner
+        if learner is None or checkpoint.env is None:
+            raise CheckpointError("this checkpoint holds no learner or env state (best.pt?); "
+                                  "resume from checkpoints/latest.pt")
         self.generator.set_state(learner["torch_rng"])
         set_numpy_rng_state(self.rng, learner["numpy_rng"])
-        self.obs = load_env_state(self.envs, run.state["env"])
-        return learner, int(run.state["global_step"])
+        self.obs = restore_env(self.envs, checkpoint.env).reshape(self.agents, -1)
+        self.global_step = checkpoint.global_step
+        return learner
 
-    def checkpoint(self, run: Run, global_step: int, policy: dict[str, Any],
-                   learner: dict[str, Any]) -> None:
+    def checkpoint(self, policy: dict[str, Any], learner: dict[str, Any]) -> None:
         """Save the policy, the learner state with both generators, and the envs."""
         learner = {**learner, "torch_rng": self.generator.get_state(),
                    "numpy_rng": numpy_rng_state(self.rng)}
-        run.save(global_step, {"policy": policy, "learner": learner, "env": env_state(self.envs)})
+        self.run.save(self.global_step, policy, learner, env_snapshot(self.envs))

@@ -6,7 +6,7 @@ generating the expert dataset with the planners first if none is cached, shows p
 are generated from :class:`sdrl.config.TrainConfig` (``--help`` lists them all)::
 
     python -m sdrl.train --algo ppo --scenario simple-fixed --total-steps 200000
-    python -m sdrl.train --algo sdrl --eta 0.3 --experts DATA_DIR/warehouse/dynamic-auto-v0
+    python -m sdrl.train --algo sdrl --eta 0.3 --experts DATA_DIR/warehouse/dynamic-cbs-v0
     python -m sdrl.train --out runs/mine --resume        # continue a killed run
 
 The run directory is described in :mod:`sdrl.run`; the evaluation in :mod:`sdrl.evaluate`.
@@ -19,29 +19,33 @@ import sys
 from dataclasses import replace
 from typing import Any
 
-import tyro
+import torch
 
-from sdrl import bc, onpolicy, sac
-from sdrl.config import TrainConfig, to_dict
-from sdrl.data import ExpertTransitions, load_expert_transitions
-from sdrl.envs import make_train_env, obs_dim_of
-from sdrl.errors import CheckpointError, DataError, SdrlError, TrainConfigError
-from sdrl.evaluate import default_planner_steps, evaluate_policy, format_summary
+from sdrl.algos.bc import BehaviourCloning
+from sdrl.algos.nets import Actor
+from sdrl.algos.onpolicy import OnPolicy
+from sdrl.algos.sac import SACLearner
+from sdrl.callbacks import EvalCallback, StopOnCompletion
+from sdrl.cli import run_cli
+from sdrl.config import Algo, TrainConfig, to_dict
+from sdrl.envs import obs_dim_of
+from sdrl.errors import CheckpointError, DataError, TrainConfigError
+from sdrl.evaluate import evaluate_policy, format_summary
+from sdrl.experts.cache import ensure_expert_dataset, planner_steps_for
+from sdrl.experts.data import ExpertTransitions, load_expert_transitions
+from sdrl.loop import Callback, Learner, loss_columns, train_loop
+from sdrl.replay import record_training_run
 from sdrl.run import Run, default_out, read_config
-from warehouse.errors import WarehouseError
+from sdrl.session import Session
+from warehouse.vector import WarehouseVectorEnv
 
-TRAINERS = {"sdrl": onpolicy, "ppo": onpolicy, "gail": onpolicy, "bc": bc, "sac": sac}
+LEARNERS: dict[Algo, type[OnPolicy] | type[BehaviourCloning] | type[SACLearner]] = {
+    "sdrl": OnPolicy, "ppo": OnPolicy, "gail": OnPolicy, "bc": BehaviourCloning,
+    "sac": SACLearner,
+}
+"""The learner class of each ``--algo``."""
 _RESUME_FREE = {"resume", "out", "device", "torch_threads"}
 """Flags that may differ between a run and its resumption."""
-
-
-def loss_keys(config: TrainConfig) -> tuple[str, ...]:
-    """The losses.csv columns of a run."""
-    if config.algo == "bc":
-        return bc.BC_LOG_KEYS
-    if config.algo == "sac":
-        return sac.SAC_LOG_KEYS
-    return onpolicy.log_keys(config)
 
 
 def _leaves(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -80,75 +84,91 @@ def load_experts(config: TrainConfig, obs_dim: int) -> tuple[ExpertTransitions |
         if not path.exists():
             raise DataError(
                 f"expert dataset {path} does not exist; generate it with "
-                f"'python tools/gen_experts.py --scenario {config.task_name} --out DATA_DIR' "
+                f"'python tools/gen_experts.py --scenario {config.env.name} --out DATA_DIR' "
                 "or drop --experts to generate it automatically"
             )
     else:
-        from sdrl.experts import ensure_expert_dataset
-
-        path = ensure_expert_dataset(
-            config.env_scenario, config.layout, episodes=config.expert_episodes,
-            motion=config.motion,
-        )
+        path = ensure_expert_dataset(config.env, episodes=config.expert_episodes)
     experts = load_expert_transitions(path)
     if experts.metadata["obs_dim"] != obs_dim:
         raise DataError(
             f"expert dataset {path} has observations of size {experts.metadata['obs_dim']}, "
-            f"but the {config.task_name} env's are {obs_dim}; use experts of this env"
+            f"but the {config.env.name} env's are {obs_dim}; use experts of this env"
         )
-    if config.layout is None and experts.metadata.get("scenario") not in (None,
-                                                                          config.env_scenario):
-        print(f"warning: experts {path} were planned on {experts.metadata['scenario']!r}, "
-              f"training on {config.env_scenario!r}", file=sys.stderr)
+    if experts.env is not None and experts.env != config.env:
+        print(f"warning: experts {path} were recorded in {experts.env.to_dict()}, training "
+              f"in {config.env.to_dict()}", file=sys.stderr)
     return experts, str(path)
+
+
+def callbacks_of(config: TrainConfig) -> list[Callback]:
+    """The callbacks the config asks for: periodic evaluation, early stopping."""
+    callbacks: list[Callback] = []
+    if config.eval.every > 0:
+        callbacks.append(EvalCallback(config.env, config.eval, config.device))
+    if config.stop_at_completion is not None:
+        callbacks.append(StopOnCompletion(config.stop_at_completion))
+    return callbacks
+
+
+def fit(config: TrainConfig, envs: WarehouseVectorEnv, experts: ExpertTransitions | None,
+        show_progress: bool = True) -> tuple[Actor, Run]:
+    """Train (or resume) the learner of ``config`` in ``envs``; the policy and its closed run.
+
+    ``config.out`` must be set: it is the run directory.
+    """
+    if config.out is None:
+        raise TrainConfigError("a run needs its directory: --out RUN_DIR")
+    torch.set_num_threads(config.torch_threads)
+    generator = torch.Generator().manual_seed(config.seed)
+    learner: Learner = LEARNERS[config.algo](config, envs, experts, generator,
+                                             torch.device(config.device))
+    callbacks = callbacks_of(config)
+    run = Run(config.out, config, loss_columns(learner.log_keys, callbacks),
+              resume=config.resume, show_progress=show_progress)
+    try:
+        if run.resumed is not None and run.resumed.policy["obs_dim"] != obs_dim_of(envs):
+            raise CheckpointError(f"the checkpoint in {config.out} expects observations of size "
+                                  f"{run.resumed.policy['obs_dim']}, this env gives "
+                                  f"{obs_dim_of(envs)}")
+        actor = train_loop(learner, Session.start(config, run, envs, generator), callbacks)
+    finally:
+        run.close()
+    return actor, run
 
 
 def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
     """Run (or resume) training and the final evaluation; returns the summary."""
-    out = config.out or default_out(config)
-    config = replace(config, out=out)
-    obs_dim = obs_dim_of(make_train_env(config))
-    experts, experts_path = load_experts(config, obs_dim)
-    run = Run(out, config, loss_keys(config), resume=config.resume, show_progress=show_progress)
-    if run.state is not None and run.state["policy"]["obs_dim"] != obs_dim:
-        raise CheckpointError(f"the checkpoint in {out} expects observations of size "
-                        f"{run.state['policy']['obs_dim']}, this env gives {obs_dim}")
-    try:
-        actor = TRAINERS[config.algo].train(config, run, experts)
-        wall_time, global_step = run.wall_time, run.global_step
-    finally:
-        run.close()
-    planner = None
-    if config.eval.optimality_gap:
-        planner = default_planner_steps(config.env_scenario, config.layout, config.motion)
-    summary = evaluate_policy(actor, config.env_scenario, config.layout, config.eval, planner,
-                              config.device, show_progress, config.motion)
-    summary = {"algo": config.algo, "run": str(out), "global_step": global_step,
-               "train_wall_time": round(wall_time, 3), "experts": experts_path, **summary}
-    (out / "summary.json").write_text(json.dumps(summary, indent=2))
+    config = replace(config, out=config.out or default_out(config))
+    envs = config.env.make_vec(config.num_envs)
+    experts, experts_path = load_experts(config, obs_dim_of(envs))
+    actor, run = fit(config, envs, experts, show_progress)
+    planner = planner_steps_for(config.env) if config.eval.optimality_gap else None
+    summary = evaluate_policy(actor, config.env, config.eval, planner_steps=planner,
+                              device=config.device, show_progress=show_progress)
+    summary = {"algo": config.algo, "run": str(run.directory), "global_step": run.global_step,
+               "train_wall_time": round(run.wall_time, 3), "experts": experts_path, **summary}
+    (run.directory / "summary.json").write_text(json.dumps(summary, indent=2))
     if config.rrd is not None:
-        from sdrl.replay import record_training_run
-
-        summary["rrd"] = str(record_training_run(out, config.rrd))
+        summary["rrd"] = str(record_training_run(run.directory, config.rrd))
     return summary
 
 
 def main(argv: list[str] | None = None) -> int:
     """Parse the flags, train, print the evaluation summary; 2 on a bad flag or input."""
-    try:
-        config = tyro.cli(TrainConfig, args=sys.argv[1:] if argv is None else argv,
-                          prog="python -m sdrl.train")
+
+    def body(config: TrainConfig) -> int:
         if config.resume:
             config = resume_config(config)
         summary = train(config)
-    except (SdrlError, WarehouseError) as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        return 2
-    print(f"\nrun directory: {summary['run']}")
-    print(format_summary(summary))
-    if "rrd" in summary:
-        print(f"recording: rerun {summary['rrd']}")
-    return 0
+        print(f"\nrun directory: {summary['run']}")
+        print(format_summary(summary))
+        if "rrd" in summary:
+            print(f"recording: rerun {summary['rrd']}")
+        return 0
+
+    return run_cli(TrainConfig, sys.argv[1:] if argv is None else argv, "python -m sdrl.train",
+                   body)
 
 
 if __name__ == "__main__":

@@ -1,3 +1,6 @@
+# Quick loop: `pytest -m "not slow"` skips the tests marked @pytest.mark.slow (over ~8 s of
+# call time each: training runs, Ray clusters, the browser, reproduce_paper --quick). CI and a
+# plain `pytest -q` still run everything; only deselect them by hand while iterating.
 """Shared test helpers: paths to the benchmark data and small hand-made layouts."""
 
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """Benchmarks: ``python tools/bench.py {env,planners,sampling,experts,train} [options]``.
 
-Each benchmark takes ``--help``.
+Each benchmark takes ``--help``; ``python tools/bench.py --help`` lists them.
 
 Every figure is printed beside a baseline measured in the same run, as a ratio, because
 these machines are noisy.
@@ -8,7 +8,9 @@ these machines are noisy.
 
 from __future__ import annotations
 
+import ast
 import importlib
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -21,12 +23,37 @@ BENCHMARKS = {
     "experts": "benchmarks.experts_bench",
     "train": "benchmarks.train_bench",
 }
+USAGE = f"usage: python tools/bench.py {{{','.join(BENCHMARKS)}}} [options]"
+
+
+def summary(name: str) -> str:
+    """The first paragraph of a benchmark's module docstring, on one line.
+
+    It is read from the source, not imported: the training benchmarks import torch and Ray.
+    """
+    spec = importlib.util.find_spec(BENCHMARKS[name])
+    assert spec is not None and spec.origin is not None
+    doc = ast.get_docstring(ast.parse(Path(spec.origin).read_text())) or ""
+    return " ".join(doc.split("\n\n")[0].split())
+
+
+def print_help() -> None:
+    """Print the usage and one line per benchmark."""
+    print(f"{USAGE}\n\nRun one benchmark; `python tools/bench.py NAME --help` lists its "
+          "options.\n\nbenchmarks:")
+    for name in BENCHMARKS:
+        print(f"  {name:<10}{summary(name)}")
 
 
 def main(argv: list[str]) -> int:
+    """Run the benchmark named by ``argv[0]`` with the rest of ``argv``; its exit status."""
+    if argv and argv[0] in ("-h", "--help"):
+        print_help()
+        return 0
     if not argv or argv[0] not in BENCHMARKS:
-        names = ", ".join(BENCHMARKS)
-        print(f"usage: bench.py {{{names}}} [options]", file=sys.stderr)
+        given = f"unknown benchmark {argv[0]!r}" if argv else "no benchmark named"
+        print(f"bench.py: error: {given}; choose one of {', '.join(BENCHMARKS)} (see --help)",
+              file=sys.stderr)
         return 2
     module = importlib.import_module(BENCHMARKS[argv[0]])
     return int(module.main(argv[1:]))

@@ -14,19 +14,15 @@ from warehouse.errors import (
     ConfigError,
     LayoutError,
     ResetNeededError,
+    StateError,
     WarehouseError,
 )
-from warehouse.layout import Box, Layout, load_layout, load_movingai_map
+from warehouse.layout import Box, Layout
+from warehouse.loaders import load_layout, load_movingai_map
 from warehouse.parallel import parallel_env
 from warehouse.rewards import RewardConfig
-from warehouse.scenarios import SCENARIOS, EnvConfig, get_scenario
-
-ENV_IDS = {
-    "dynamic": "warehouse/Dynamic-v0",
-    "simple-fixed": "warehouse/SimpleFixed-v0",
-    "complex-fixed": "warehouse/ComplexFixed-v0",
-}
-CUSTOM_ENV_ID = "warehouse/Custom-v0"
+from warehouse.scenarios import MOTIONS, SCENARIOS, EnvConfig, Motion, ScenarioName, get_scenario
+from warehouse.spec import CUSTOM_ENV_ID, ENV_IDS, EnvSpec
 
 for _scenario, _env_id in [*ENV_IDS.items(), (None, CUSTOM_ENV_ID)]:
     if _env_id not in registry:
@@ -45,10 +41,15 @@ __all__ = [
     "Box",
     "ConfigError",
     "EnvConfig",
+    "EnvSpec",
     "Layout",
     "LayoutError",
+    "MOTIONS",
+    "Motion",
     "ResetNeededError",
+    "ScenarioName",
     "RewardConfig",
+    "StateError",
     "WarehouseError",
     "get_scenario",
     "load_layout",

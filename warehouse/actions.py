@@ -31,15 +31,3 @@ CONTINUOUS_ACTION_NAMES = ("noop", "forward", "backward", "turn left", "turn rig
 MOVES = np.array([[0, 0], [0, -1], [1, 0], [0, 1], [-1, 0]], dtype=np.int64)
 """``MOVES[a]`` is the ``(dcol, drow)`` of action ``a``."""
 
-
-def action_between(a: tuple[int, int], b: tuple[int, int]) -> int:
-    """The action that moves a vehicle from cell ``a`` to the 4-neighbour or same cell ``b``.
-
-    Raises:
-        ValueError: if ``b`` is neither ``a`` nor one of its 4-neighbours.
-    """
-    delta = (b[0] - a[0], b[1] - a[1])
-    for action, move in enumerate(MOVES.tolist()):
-        if tuple(move) == delta:
-            return action
-    raise ValueError(f"cells {a} and {b} are not 4-neighbours; no single lattice action joins them")

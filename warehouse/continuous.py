@@ -27,6 +27,7 @@ the exact offsets to the nearest cargoes and the vehicle's own position, and the
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,36 +49,56 @@ from warehouse.collide import (
 from warehouse.core import WarehouseCore
 from warehouse.distances import FAR
 from warehouse.errors import ConfigError
-from warehouse.layout import Layout
-from warehouse.observe import Observer
+from warehouse.layout import Layout, Point
+from warehouse.observe import ObsArrays, Observer
 from warehouse.scenarios import EnvConfig
 
 
+@dataclass(frozen=True, slots=True)
+class PoseArrays(ObsArrays):
+    """The lattice engine's observed arrays and the continuous poses.
+
+    Attributes:
+        pose: ``(B, n, 3)`` vehicle poses ``(x, y, heading)`` in metres and radians.
+        cargo_xy: ``(B, k, 2)`` cargo positions in metres.
+    """
+
+    pose: np.ndarray
+    cargo_xy: np.ndarray
+
+
 class ContinuousObserver(Observer):
-    """The lattice observation with exact offsets and positions, plus ``(cos, sin)`` heading."""
+    """The lattice observation with exact offsets and positions, plus ``(cos, sin)`` heading.
+
+    Args:
+        world_size: the layout's ``(width, height)`` in metres, which normalises positions.
+        *args: the :class:`~warehouse.observe.Observer` arguments.
+    """
 
     extra = 2
 
+    def __init__(self, world_size: Point, *args: int):
+        super().__init__(*args)
+        self.world_size = world_size
+
     def offsets(
-        self, rows: slice | np.ndarray, cell: np.ndarray, near_idx: np.ndarray
+        self, state: ObsArrays, rows: slice | np.ndarray, cell: np.ndarray, near_idx: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        core = self.core
-        assert isinstance(core, ContinuousCore)
-        pose = core.pose[rows]
-        width, height = core.layout.size
+        assert isinstance(state, PoseArrays)
+        pose = state.pose[rows]
+        width, height = self.world_size
         target = np.take_along_axis(
-            core.cargo_xy[rows][:, None, :, :], near_idx[..., None], axis=2
+            state.cargo_xy[rows][:, None, :, :], near_idx[..., None], axis=2
         )
         return ((target[..., 0] - pose[:, :, None, 0]) / width,
                 (target[..., 1] - pose[:, :, None, 1]) / height,
                 pose[..., 0] / width, pose[..., 1] / height)
 
-    def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
-        core = self.core
-        assert isinstance(core, ContinuousCore)
-        out = super().observe(envs)
+    def observe(self, state: ObsArrays, envs: np.ndarray | None = None) -> np.ndarray:
+        assert isinstance(state, PoseArrays)
+        out = super().observe(state, envs)
         rows: slice | np.ndarray = slice(None) if envs is None else np.asarray(envs, np.int64)
-        heading = core.pose[rows][..., 2]
+        heading = state.pose[rows][..., 2]
         out[:, :, self.base_size] = np.cos(heading)
         out[:, :, self.base_size + 1] = np.sin(heading)
         return out
@@ -86,7 +107,10 @@ class ContinuousObserver(Observer):
 class ContinuousCore(WarehouseCore):
     """State and step of ``num_envs`` continuous-motion episodes on one layout."""
 
-    observer_class = ContinuousObserver
+    # ``start_xy`` is not state: each step sets it before reading it.
+    STATE_FIELDS = (*WarehouseCore.STATE_FIELDS, "pose", "cargo_xy")
+    # Fractional cells: an integer array would truncate the distances written at reset.
+    distance_dtype = np.float64
 
     def __init__(self, layout: Layout, config: EnvConfig, num_envs: int):
         super().__init__(layout, config, num_envs)
@@ -220,6 +244,18 @@ class ContinuousCore(WarehouseCore):
         return near.sum(axis=2), env_idx, cargo_idx
 
     # ------------------------------------------------------------------ reporting
+    def _make_observer(self) -> Observer:
+        return ContinuousObserver(
+            self.layout.size, self.num_envs, self.rows, self.cols, self.pad, self.n_cargo,
+            self.config.nearest_cargo,
+        )
+
+    def _observed(self) -> PoseArrays:
+        return PoseArrays(
+            self.layer, self.cell, self.cargo_cell, self.near_idx, self.near_dist, self.left,
+            self.pose, self.cargo_xy,
+        )
+
     def positions(self) -> np.ndarray:
         """``(B, n, 2)`` vehicle positions ``(x, y)`` in metres."""
         return self.pose[..., :2].copy()

@@ -16,10 +16,15 @@ repeats until no conflict is left (a vehicle bumped back can block another, at m
 rounds). A vehicle that ends on an uncollected cargo picks it.
 
 Resets draw positions with each env's own ``np.random.Generator`` (a short loop over the
-envs being reset); ``step`` itself has no Python loop over envs or vehicles.
+envs being reset); ``step`` itself has no Python loop over envs or vehicles. The arrays named
+in ``STATE_FIELDS`` and those generators are the episodes' whole state, which
+:meth:`WarehouseCore.snapshot` copies out and :meth:`WarehouseCore.restore` puts back.
 """
 
 from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -29,9 +34,17 @@ from warehouse.distances import FAR, UNREACHABLE, bfs_distances, reachable_from
 from warehouse.errors import ActionError, ConfigError, ResetNeededError
 from warehouse.geometry import FREE, OBSTACLE, WALL, occupancy_grid
 from warehouse.layout import Layout
-from warehouse.observe import BLOCKED_BIT, CARGO_BIT, VEHICLE_BIT, Observer, nearest_cargo
+from warehouse.observe import (
+    BLOCKED_BIT,
+    CARGO_BIT,
+    VEHICLE_BIT,
+    ObsArrays,
+    Observer,
+    nearest_cargo,
+)
 from warehouse.rewards import REWARD_TERMS
 from warehouse.scenarios import EnvConfig
+from warehouse.snapshot import check_snapshot, take_snapshot
 
 _MAX_TABLE = 40_000_000
 """Largest geodesic distance table (entries) built for randomised instances."""
@@ -47,8 +60,14 @@ class WarehouseCore:
         num_envs: batch size B.
     """
 
-    observer_class: type[Observer] = Observer
-    """Builds the observations (a motion model may extend them)."""
+    STATE_FIELDS: tuple[str, ...] = (
+        "cell", "cargo_cell", "cargo_row", "alive", "cargo_grid", "layer", "near_idx",
+        "near_dist", "left", "steps", "ep_return", "ep_collisions", "needs_reset",
+    )
+    """The per-env arrays (env axis first) that reset and step change: with the generators,
+    the whole state of the episodes (:meth:`snapshot`)."""
+    distance_dtype: type[np.generic] = np.int64
+    """Type of the distances to cargo (whole cells on the lattice)."""
 
     def __init__(self, layout: Layout, config: EnvConfig, num_envs: int):
         if num_envs < 1:
@@ -84,7 +103,7 @@ class WarehouseCore:
         self.paper_shaping = config.rewards.shaping == "paper"
         if self.geodesic:
             self._build_distance_table(free)
-        self.observer = self.observer_class(self)
+        self.observer = self._make_observer()
 
         b, n, k = num_envs, self.n_vehicles, self.n_cargo
         self.cell = np.zeros((b, n), dtype=np.int64)
@@ -94,10 +113,9 @@ class WarehouseCore:
         self.cargo_grid = np.full((b, self.cells_per_env), -1, dtype=np.int16)
         self.static_bits = np.where(self.static != FREE, BLOCKED_BIT, 0).astype(np.uint8)
         self.layer = np.zeros((b, self.cells_per_env), dtype=np.uint8)
-        self.dist_now = np.zeros((b, n, k), dtype=np.int64)
         self.nearest_count = min(config.nearest_cargo, k)
         self.near_idx = np.zeros((b, n, self.nearest_count), dtype=np.int64)
-        self.near_dist = np.zeros((b, n, self.nearest_count), dtype=np.int64)
+        self.near_dist = np.zeros((b, n, self.nearest_count), dtype=self.distance_dtype)
         self.left = np.zeros(b, dtype=np.int64)
         self.steps = np.zeros(b, dtype=np.int64)
         self.ep_return = np.zeros((b, n), dtype=np.float64)
@@ -177,9 +195,8 @@ class WarehouseCore:
         self.layer[envs[:, None], cargo] |= CARGO_BIT
         self.layer[envs[:, None], vehicles] |= VEHICLE_BIT
         self._place(envs)
-        self.dist_now[envs] = self.distances(envs)
         self.near_idx[envs], self.near_dist[envs] = nearest_cargo(
-            self.dist_now[envs], self.nearest_count
+            self.distances(envs), self.nearest_count
         )
         self.left[envs] = k
         self.steps[envs] = 0
@@ -290,8 +307,9 @@ class WarehouseCore:
             after = np.where(alive_mask, d_after_all, FAR).min(axis=2)
             after = np.where(after >= FAR, 0, after)
             closer = rewards_cfg.closer * (before - rewards_cfg.gamma * after)
-        self.dist_now = np.where(alive_mask, d_after_all, FAR)
-        self.near_idx, self.near_dist = nearest_cargo(self.dist_now, self.nearest_count)
+        self.near_idx, self.near_dist = nearest_cargo(
+            np.where(alive_mask, d_after_all, FAR), self.nearest_count
+        )
 
         all_done = self.left == 0
         terms = {
@@ -316,10 +334,49 @@ class WarehouseCore:
         self.needs_reset |= terminated | truncated
         return vehicle_rewards, terminated, truncated, terms
 
+    # ------------------------------------------------------------------ state
+    def snapshot(self) -> dict[str, Any]:
+        """The episodes' state: ``{"num_envs": B, "arrays": {name: copy}, "rngs": JSON}``.
+
+        ``arrays`` holds the :attr:`STATE_FIELDS`, ``rngs`` each env generator's
+        ``bit_generator.state``; :meth:`restore` puts it back, here or in a fresh engine of
+        the same layout, options and batch size.
+        """
+        return take_snapshot(self.num_envs, self._state_arrays(), self.rngs)
+
+    def restore(self, snapshot: Mapping[str, Any]) -> None:
+        """Continue from a :meth:`snapshot`: its arrays (cast to this engine's dtypes) and
+        generator states replace the current ones.
+
+        Raises:
+            StateError: naming the field that does not fit (missing, unknown, wrong shape or
+                env count); then nothing is changed.
+        """
+        arrays, states = check_snapshot(snapshot, self._state_arrays(), self.rngs)
+        for name, value in arrays.items():
+            setattr(self, name, value)
+        for rng, state in zip(self.rngs, states, strict=True):
+            rng.bit_generator.state = state
+
+    def _state_arrays(self) -> dict[str, np.ndarray]:
+        return {name: getattr(self, name) for name in self.STATE_FIELDS}
+
     # ------------------------------------------------------------------ reporting
+    def _make_observer(self) -> Observer:
+        """The observation builder of this motion model (a motion model may extend it)."""
+        return Observer(
+            self.num_envs, self.rows, self.cols, self.pad, self.n_cargo, self.config.nearest_cargo
+        )
+
+    def _observed(self) -> ObsArrays:
+        """The arrays the observer reads (a motion model may add its own)."""
+        return ObsArrays(
+            self.layer, self.cell, self.cargo_cell, self.near_idx, self.near_dist, self.left
+        )
+
     def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
         """``(B, n, obs_dim)`` float32 observations (of the given envs only, if any)."""
-        return self.observer.observe(envs)
+        return self.observer.observe(self._observed(), envs)
 
     def positions(self) -> np.ndarray:
         """``(B, n, 2)`` ``(col, row)`` cells of every vehicle."""

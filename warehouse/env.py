@@ -14,7 +14,7 @@ from warehouse.core import WarehouseCore
 from warehouse.errors import ActionError, ConfigError
 from warehouse.layout import Layout
 from warehouse.render import render_ansi, render_rgb
-from warehouse.scenarios import resolve
+from warehouse.scenarios import ScenarioName, resolve
 
 RENDER_MODES = ("rgb_array", "ansi")
 
@@ -47,7 +47,7 @@ def observation_space(core: WarehouseCore) -> gym.spaces.Box:
 
 
 def make_core(
-    scenario: str | None,
+    scenario: ScenarioName | None,
     layout: Layout | str | Path | None,
     render_mode: str | None,
     options: dict[str, Any],
@@ -105,7 +105,7 @@ class WarehouseEnv(gym.Env):
 
     def __init__(
         self,
-        scenario: str | None = "dynamic",
+        scenario: ScenarioName | None = "dynamic",
         layout: Layout | str | Path | None = None,
         render_mode: str | None = None,
         **options: Any,

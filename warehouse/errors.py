@@ -21,3 +21,8 @@ class ActionError(WarehouseError):
 
 class ResetNeededError(WarehouseError, RuntimeError):
     """``step`` was called before ``reset`` or after the episode ended."""
+
+
+class StateError(WarehouseError):
+    """An engine snapshot does not fit the engine it is restored into; the message names the
+    field."""

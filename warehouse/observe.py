@@ -24,14 +24,11 @@ one fancy-index per channel for the whole batch.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
 from warehouse.distances import FAR
-
-if TYPE_CHECKING:
-    from warehouse.core import WarehouseCore
 
 BLOCKED_BIT, VEHICLE_BIT, CARGO_BIT = np.uint8(1), np.uint8(2), np.uint8(4)
 """Bits of the engine's per-env ``layer`` grid, which an observation reads in one gather."""
@@ -43,70 +40,104 @@ def observation_size(obs_radius: int, nearest_cargo: int) -> int:
     return 3 * width * width + 4 * nearest_cargo + 3
 
 
+@dataclass(frozen=True, slots=True)
+class ObsArrays:
+    """The engine state an observation reads, env axis first (the engine's arrays, not copies).
+
+    Cells are flat indices into the padded grid (see :mod:`warehouse.core`).
+
+    Attributes:
+        layer: ``(B, cells)`` uint8 ``BLOCKED_BIT | VEHICLE_BIT | CARGO_BIT`` grid of each env.
+        cell: ``(B, n)`` cell of each vehicle.
+        cargo_cell: ``(B, k)`` cell of each cargo.
+        near_idx: ``(B, n, m)`` indices of each vehicle's nearest uncollected cargoes.
+        near_dist: ``(B, n, m)`` their distances, ``FAR`` where there is none.
+        cargo_left: ``(B,)`` number of uncollected cargoes.
+    """
+
+    layer: np.ndarray
+    cell: np.ndarray
+    cargo_cell: np.ndarray
+    near_idx: np.ndarray
+    near_dist: np.ndarray
+    cargo_left: np.ndarray
+
+
 class Observer:
-    """Builds ``(B, n, obs_dim)`` observations from a :class:`WarehouseCore`'s arrays."""
+    """Builds ``(B, n, obs_dim)`` observations from the engine's arrays.
+
+    Args:
+        num_envs: batch size B.
+        rows: lattice rows of the layout (unpadded).
+        cols: lattice columns of the layout (unpadded).
+        obs_radius: window radius, which is also the padding of the engine's grids.
+        n_cargo: cargoes per env.
+        nearest_cargo: nearest cargoes described per vehicle (the vector's length).
+    """
 
     extra = 0
     """Values a motion model appends after the lattice layout."""
 
-    def __init__(self, core: WarehouseCore):
-        self.core = core
-        radius = core.config.obs_radius
-        span = np.arange(-radius, radius + 1)
-        self.window = (span[:, None] * core.padded_cols + span[None, :]).ravel()
+    def __init__(
+        self, num_envs: int, rows: int, cols: int, obs_radius: int, n_cargo: int,
+        nearest_cargo: int,
+    ):
+        self.rows, self.cols, self.pad, self.n_cargo = rows, cols, obs_radius, n_cargo
+        self.padded_cols = cols + 2 * obs_radius
+        span = np.arange(-obs_radius, obs_radius + 1)
+        self.window = (span[:, None] * self.padded_cols + span[None, :]).ravel()
         self.area = self.window.size
         self.centre = self.area // 2
-        self.nearest = core.config.nearest_cargo
-        self.base_size = observation_size(radius, self.nearest)
+        self.nearest = nearest_cargo
+        self.base_size = observation_size(obs_radius, nearest_cargo)
         self.size = self.base_size + self.extra
-        env_start = np.arange(core.num_envs) * core.cells_per_env
+        cells_per_env = (rows + 2 * obs_radius) * self.padded_cols
+        env_start = np.arange(num_envs) * cells_per_env
         self.window_at = env_start[:, None, None] + self.window
 
-    def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
+    def observe(self, state: ObsArrays, envs: np.ndarray | None = None) -> np.ndarray:
         """Observations of all envs, or of the envs whose indices are given."""
-        core = self.core
         rows: slice | np.ndarray = slice(None) if envs is None else np.asarray(envs, np.int64)
-        cell = core.cell[rows]
+        cell = state.cell[rows]
         b, n = cell.shape
         out = np.empty((b, n, self.size), dtype=np.float32)
         a = self.area
         index = cell[:, :, None] + self.window_at[rows]
-        bits = np.take(core.layer, index)
+        bits = np.take(state.layer, index)
         out[:, :, :a] = bits & BLOCKED_BIT
         out[:, :, a : 2 * a] = (bits & VEHICLE_BIT) >> 1
         out[:, :, a + self.centre] = 0
         out[:, :, 2 * a : 3 * a] = (bits & CARGO_BIT) >> 2
 
-        m = core.near_idx.shape[2]
-        near_idx, near_dist = core.near_idx[rows], core.near_dist[rows]
+        m = state.near_idx.shape[2]
+        near_idx, near_dist = state.near_idx[rows], state.near_dist[rows]
         present = near_dist < FAR
-        dx, dy, own_x, own_y = self.offsets(rows, cell, near_idx)
+        dx, dy, own_x, own_y = self.offsets(state, rows, cell, near_idx)
         start = 3 * a
         vec = out[:, :, start : start + 4 * m].reshape(b, n, m, 4)
         vec[..., 0] = dx * present
         vec[..., 1] = dy * present
-        vec[..., 2] = np.minimum(near_dist * present / (core.rows + core.cols), 1.0)
+        vec[..., 2] = np.minimum(near_dist * present / (self.rows + self.cols), 1.0)
         vec[..., 3] = present
         end = self.base_size
         out[:, :, start + 4 * m : end - 3] = 0.0
         own = out[:, :, end - 3 : end]
         own[:, :, 0] = own_x
         own[:, :, 1] = own_y
-        own[:, :, 2] = (core.cargo_left()[rows] / core.n_cargo)[:, None]
+        own[:, :, 2] = (state.cargo_left[rows] / self.n_cargo)[:, None]
         return out
 
     def offsets(
-        self, rows: slice | np.ndarray, cell: np.ndarray, near_idx: np.ndarray
+        self, state: ObsArrays, rows: slice | np.ndarray, cell: np.ndarray, near_idx: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Normalised ``(dx, dy)`` to the nearest cargoes ``(b, n, m)`` and own ``(x, y)``
         ``(b, n)``; on the lattice, in cells."""
-        core = self.core
-        target_cell = np.take_along_axis(core.cargo_cell[rows][:, None, :], near_idx, axis=2)
-        t_row, t_col = np.divmod(target_cell, core.padded_cols)
-        v_row, v_col = np.divmod(cell, core.padded_cols)
-        return ((t_col - v_col[:, :, None]) / core.cols, (t_row - v_row[:, :, None]) / core.rows,
-                (v_col - core.pad) / max(core.cols - 1, 1),
-                (v_row - core.pad) / max(core.rows - 1, 1))
+        target_cell = np.take_along_axis(state.cargo_cell[rows][:, None, :], near_idx, axis=2)
+        t_row, t_col = np.divmod(target_cell, self.padded_cols)
+        v_row, v_col = np.divmod(cell, self.padded_cols)
+        return ((t_col - v_col[:, :, None]) / self.cols, (t_row - v_row[:, :, None]) / self.rows,
+                (v_col - self.pad) / max(self.cols - 1, 1),
+                (v_row - self.pad) / max(self.rows - 1, 1))
 
 
 def nearest_cargo(dist: np.ndarray, count: int) -> tuple[np.ndarray, np.ndarray]:

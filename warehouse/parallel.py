@@ -13,6 +13,7 @@ from pettingzoo import ParallelEnv
 from warehouse.actions import NUM_ACTIONS
 from warehouse.env import WarehouseEnv
 from warehouse.layout import Layout
+from warehouse.scenarios import ScenarioName
 
 
 class WarehouseParallelEnv(ParallelEnv):
@@ -32,7 +33,7 @@ class WarehouseParallelEnv(ParallelEnv):
 
     def __init__(
         self,
-        scenario: str | None = "dynamic",
+        scenario: ScenarioName | None = "dynamic",
         layout: Layout | str | Path | None = None,
         render_mode: str | None = None,
         **options: Any,
@@ -89,7 +90,9 @@ class WarehouseParallelEnv(ParallelEnv):
 
 
 def parallel_env(
-    scenario: str | None = "dynamic", layout: Layout | str | Path | None = None, **options: Any
+    scenario: ScenarioName | None = "dynamic",
+    layout: Layout | str | Path | None = None,
+    **options: Any,
 ) -> WarehouseParallelEnv:
     """A PettingZoo ``ParallelEnv`` of a scenario or layout (options as the gymnasium env)."""
     return WarehouseParallelEnv(scenario=scenario, layout=layout, **options)

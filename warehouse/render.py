@@ -2,14 +2,10 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
+from warehouse.core import WarehouseCore
 from warehouse.geometry import OBSTACLE, WALL
-
-if TYPE_CHECKING:
-    from warehouse.core import WarehouseCore
 
 CELL_PIXELS = 16
 _COLOURS = {

@@ -22,14 +22,19 @@ from dataclasses import dataclass, field, fields, replace
 from functools import cache
 from importlib import resources
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal, get_args
 
 from warehouse.errors import ConfigError
-from warehouse.layout import Layout, load_layout
+from warehouse.layout import Layout
+from warehouse.loaders import load_layout
 from warehouse.rewards import RewardConfig
+from warehouse.validate import validate_layout
 
-MOTIONS = ("lattice", "continuous")
+ScenarioName = Literal["dynamic", "simple-fixed", "complex-fixed"]
+"""The built-in scenarios (the paper's Section 3)."""
+Motion = Literal["lattice", "continuous"]
 """The motion models (DESIGN: planner outputs are executable in both)."""
+MOTIONS: tuple[Motion, ...] = get_args(Motion)
 CONTINUOUS_STEPS_FACTOR = 3
 """A continuous episode's default step limit is the scenario's times this: half-cell drives
 and turns need about three actions per lattice move."""
@@ -51,7 +56,7 @@ class EnvConfig:
     """Radius of the egocentric window: it spans (2 r + 1) x (2 r + 1) cells."""
     nearest_cargo: int = 3
     """Number of nearest uncollected cargoes described in the observation vector."""
-    motion: str = "lattice"
+    motion: Motion = "lattice"
     """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
     linear_step: float = 0.5
     """Continuous model: metres driven by one forward or backward action."""
@@ -97,22 +102,22 @@ class EnvConfig:
 class Scenario:
     """A named layout together with its environment options."""
 
-    name: str
+    name: ScenarioName
     layout: Layout
     config: EnvConfig
 
 
-_OPTIONS = {
+_OPTIONS: dict[ScenarioName, EnvConfig] = {
     "dynamic": EnvConfig(randomize=True, reset_on_collision=False, max_steps=200),
     "simple-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=100),
     "complex-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=200),
 }
-SCENARIOS = tuple(_OPTIONS)
+SCENARIOS: tuple[ScenarioName, ...] = get_args(ScenarioName)
 """Names of the built-in scenarios."""
 
 
 @cache
-def builtin_layout(name: str) -> Layout:
+def builtin_layout(name: ScenarioName) -> Layout:
     """The layout of a built-in scenario."""
     if name not in _OPTIONS:
         raise ConfigError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
@@ -120,13 +125,13 @@ def builtin_layout(name: str) -> Layout:
         return load_layout(Path(path))
 
 
-def get_scenario(name: str) -> Scenario:
+def get_scenario(name: ScenarioName) -> Scenario:
     """The built-in scenario ``name`` (``dynamic``, ``simple-fixed`` or ``complex-fixed``)."""
     return Scenario(name=name, layout=builtin_layout(name), config=_OPTIONS[name])
 
 
 def resolve(
-    scenario: str | None, layout: Layout | str | Path | None, options: dict[str, Any]
+    scenario: ScenarioName | None, layout: Layout | str | Path | None, options: dict[str, Any]
 ) -> tuple[Layout, EnvConfig]:
     """The layout and options of an env: a scenario, a layout, or a scenario's options on a layout.
 
@@ -141,8 +146,6 @@ def resolve(
     if layout is None:
         chosen = builtin_layout(scenario)  # type: ignore[arg-type]
     elif isinstance(layout, Layout):
-        from warehouse.validate import validate_layout
-
         validate_layout(layout)
         chosen = layout
     else:

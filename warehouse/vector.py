@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -15,6 +16,7 @@ from warehouse.env import RENDER_MODES, make_core, observation_space, step_info
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
 from warehouse.render import render_ansi, render_rgb
+from warehouse.scenarios import ScenarioName
 
 DEFAULT_NUM_ENVS = 10
 """The paper trained on ten replicas of the environment."""
@@ -42,7 +44,7 @@ class WarehouseVectorEnv(VectorEnv):
     def __init__(
         self,
         num_envs: int = DEFAULT_NUM_ENVS,
-        scenario: str | None = "dynamic",
+        scenario: ScenarioName | None = "dynamic",
         layout: Layout | str | Path | None = None,
         render_mode: str | None = None,
         **options: Any,
@@ -94,6 +96,19 @@ class WarehouseVectorEnv(VectorEnv):
             self.core.reset(finished)
             obs[finished] = self.core.observe(finished)
         return obs, rewards.mean(axis=1), terminated, truncated, info
+
+    def snapshot(self) -> dict[str, Any]:
+        """The state of every episode (:meth:`~warehouse.core.WarehouseCore.snapshot`)."""
+        return self.core.snapshot()
+
+    def restore(self, snapshot: Mapping[str, Any]) -> None:
+        """Continue every episode from a :meth:`snapshot` of an env of the same kind; then
+        ``self.core.observe()`` is the current observation.
+
+        Raises:
+            StateError: naming the field of the snapshot that does not fit this env.
+        """
+        self.core.restore(snapshot)
 
     def render(self) -> tuple[Any, ...] | None:
         """Pictures of every env (``rgb_array`` arrays or ``ansi`` strings)."""

@@ -58,10 +58,6 @@ class FreeSpace:
         self.boxes = BoxArrays(layout.obstacles)
         self.discs = np.array(discs, dtype=np.float64).reshape(-1, 3)
 
-    def with_discs(self, discs: tuple[Disc, ...]) -> FreeSpace:
-        """The same space with other extra discs."""
-        return FreeSpace(self.layout, self.radius, discs)
-
     def clear(self, start: np.ndarray, end: np.ndarray) -> np.ndarray:
         """Whether the footprint swept along each segment ``start -> end`` ``(..., 2)`` is free."""
         ok = ~(outside_world(start, self.layout.size, self.radius)

@@ -5,14 +5,22 @@ visibility-graph shortest path as their yardstick. See ``docs/planners.md``.
 from __future__ import annotations
 
 from planners.sampling.path import SampledPath, path_length
-from planners.sampling.planner import MOTIONS, SAMPLING_PLANNERS, plan_path
+from planners.sampling.planner import (
+    SAMPLING_PLANNERS,
+    STATE_SPACES,
+    SamplingPlannerName,
+    StateSpace,
+    plan_path,
+)
 from planners.sampling.roadmap import prm_roadmap
 from planners.sampling.visibility import visibility_shortest_path
 
 __all__ = [
-    "MOTIONS",
     "SAMPLING_PLANNERS",
+    "STATE_SPACES",
     "SampledPath",
+    "SamplingPlannerName",
+    "StateSpace",
     "path_length",
     "plan_path",
     "prm_roadmap",

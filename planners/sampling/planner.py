@@ -14,6 +14,7 @@ import math
 import time
 from collections.abc import Sequence
 from numbers import Real
+from typing import Literal, get_args
 
 import numpy as np
 
@@ -24,10 +25,15 @@ from planners.sampling.path import SampledPath
 from planners.sampling.validity import FootprintChecker, provably_disconnected
 from warehouse.layout import Layout
 
-SAMPLING_PLANNERS = ("rrtstar", "prmstar", "bitstar", "rrtconnect", "informed_rrtstar")
+SamplingPlannerName = Literal["rrtstar", "prmstar", "bitstar", "rrtconnect", "informed_rrtstar"]
+"""The OMPL planners of :func:`plan_path`."""
+SAMPLING_PLANNERS: tuple[SamplingPlannerName, ...] = get_args(SamplingPlannerName)
 """Names accepted by :func:`plan_path`'s ``planner``."""
-MOTIONS = ("disc", "reeds_shepp", "dubins")
-"""Motion models: a holonomic disc, or a car that can (Reeds-Shepp) or cannot reverse."""
+StateSpace = Literal["disc", "reeds_shepp", "dubins"]
+"""OMPL state space of the vehicle: a holonomic disc in ``RealVectorStateSpace(2)``, or a
+car in SE(2) that can (Reeds-Shepp) or cannot (Dubins) reverse."""
+STATE_SPACES: tuple[StateSpace, ...] = get_args(StateSpace)
+"""Values accepted by :func:`plan_path`'s ``motion``."""
 SYMMETRIC_ONLY = ("prmstar", "informed_rrtstar")
 """Planners that assume a motion reversed is a motion (PRM's undirected roadmap, Informed
 RRT*'s ellipse); they refuse ``dubins``."""
@@ -41,7 +47,7 @@ def plan_path(
     goal: Sequence[float],
     *,
     planner: str = "rrtstar",
-    motion: str = "disc",
+    motion: StateSpace = "disc",
     time_limit: float = 1.0,
     seed: int | None = None,
     simplify: bool = True,
@@ -56,7 +62,7 @@ def plan_path(
             +y) or ``(x, y)`` (heading 0) for ``reeds_shepp`` and ``dubins``.
         goal: as ``start``.
         planner: one of :data:`SAMPLING_PLANNERS`.
-        motion: one of :data:`MOTIONS`.
+        motion: one of :data:`STATE_SPACES`.
         time_limit: wall-clock budget in seconds for the whole call; a tenth of it is kept
             for simplification when ``simplify``.
         seed: seeds OMPL's RNG (``seed + 1``); runs of RRT-Connect repeat exactly, the
@@ -128,8 +134,8 @@ def _check_options(planner: str, motion: str, time_limit: float, seed: int | Non
     if planner not in SAMPLING_PLANNERS:
         raise InstanceError(f"planner must be one of {', '.join(SAMPLING_PLANNERS)}, "
                             f"got {planner!r}")
-    if motion not in MOTIONS:
-        raise InstanceError(f"motion must be one of {', '.join(MOTIONS)}, got {motion!r}")
+    if motion not in STATE_SPACES:
+        raise InstanceError(f"motion must be one of {', '.join(STATE_SPACES)}, got {motion!r}")
     if planner in SYMMETRIC_ONLY and motion == "dubins":
         raise InstanceError(f"planner {planner!r} needs motions that can be reversed, which "
                             "motion 'dubins' lacks; use rrtstar, bitstar or rrtconnect")

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from sdrl.data import ExpertTransitions
+from sdrl.experts.data import ExpertTransitions
 from warehouse.geometry import FREE
 from warehouse.vector import WarehouseVectorEnv
 

@@ -173,6 +173,7 @@ def _replay_cli(checkpoint: Path, rrd: Path) -> tuple[subprocess.Popen, str]:
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_replay_and_curves_are_drawn(browser: Chromium, tmp_path: Path, trained_run: Path) -> None:
     run = trained_run
     cli, url = _replay_cli(run / "checkpoints" / "best.pt", tmp_path / "replay.rrd")

@@ -80,6 +80,4 @@ def test_steps_to_completion_uses_a_rolling_mean() -> None:
 
 def test_bad_flags_exit_2(tmp_path: Path) -> None:
     assert main(["--seeds", "0", "--out", str(tmp_path)]) == 2
-    with pytest.raises(SystemExit) as exit_info:
-        main(["--algos", "dqn", "--out", str(tmp_path)])
-    assert exit_info.value.code == 2
+    assert main(["--algos", "dqn", "--out", str(tmp_path)]) == 2

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import torch
 
-from sdrl.buffers import ReplayBuffer, RunningMeanStd
+from sdrl.algos.buffers import ReplayBuffer, RunningMeanStd
+from sdrl.algos.nets import Actor, sample_actions
+from sdrl.checkpoint import env_snapshot, restore_env
 from sdrl.config import GAILConfig, TrainConfig, from_dict, to_dict
-from sdrl.envs import env_state, load_env_state
 from sdrl.errors import CheckpointError, TrainConfigError
-from sdrl.nets import Actor, sample_actions
 from warehouse.vector import WarehouseVectorEnv
 
 
@@ -48,9 +48,9 @@ def test_nested_config_errors_name_the_nested_flag():
 
 
 def test_defaults_per_algorithm():
-    assert TrainConfig().mix == 0.5 and TrainConfig().steps == 1_000_000
-    assert TrainConfig(algo="ppo").mix == 0.0 and not TrainConfig(algo="ppo").needs_experts
-    assert TrainConfig(algo="gail").mix == 1.0 and TrainConfig(algo="bc").needs_experts
+    assert TrainConfig().eta_value == 0.5 and TrainConfig().steps == 1_000_000
+    assert TrainConfig(algo="ppo").eta_value == 0.0 and not TrainConfig(algo="ppo").needs_experts
+    assert TrainConfig(algo="gail").eta_value == 1.0 and TrainConfig(algo="bc").needs_experts
     assert TrainConfig(scenario="simple-fixed").steps == 200_000
 
 
@@ -104,12 +104,12 @@ def test_env_snapshot_resumes_mid_episode_identically():
     envs.reset(seed=5)
     for _ in range(50):
         envs.step(rng.integers(0, 5, size=(3, 1)))
-    snapshot = env_state(envs)
+    snapshot = env_snapshot(envs)
     actions = rng.integers(0, 5, size=(300, 3, 1))
     expected = [envs.step(a)[:4] for a in actions]
     other = WarehouseVectorEnv(num_envs=3, scenario="dynamic")
     other.reset(seed=99)
-    load_env_state(other, snapshot)
+    restore_env(other, snapshot)
     for a, (obs, reward, term, trunc) in zip(actions, expected, strict=True):
         got = other.step(a)
         np.testing.assert_array_equal(got[0], obs)
@@ -120,17 +120,18 @@ def test_env_snapshot_resumes_mid_episode_identically():
 def test_env_snapshot_refuses_another_batch_size():
     envs = WarehouseVectorEnv(num_envs=2, scenario="dynamic")
     envs.reset(seed=0)
-    with pytest.raises(CheckpointError, match="2 envs"):
-        load_env_state(WarehouseVectorEnv(num_envs=3, scenario="dynamic"), env_state(envs))
+    with pytest.raises(CheckpointError, match="num_envs.* is 2, this engine has 3 envs"):
+        restore_env(WarehouseVectorEnv(num_envs=3, scenario="dynamic"), env_snapshot(envs))
 
 
 def test_a_policy_for_other_observations_is_refused_with_a_clear_error():
     from sdrl.config import EvalConfig
     from sdrl.evaluate import evaluate_policy
+    from warehouse.spec import EnvSpec
 
     actor = Actor(100, (8,), torch.Generator().manual_seed(0))
     with pytest.raises(CheckpointError, match="observations of size 100.*162"):
-        evaluate_policy(actor, "simple-fixed", None, EvalConfig(episodes=1), show_progress=False)
+        evaluate_policy(actor, EnvSpec("simple-fixed"), EvalConfig(episodes=1), show_progress=False)
 
 
 def test_optimality_gap_over_completed_instances():

@@ -14,9 +14,12 @@ import minari
 import numpy as np
 import pytest
 
-from sdrl.data import load_expert_transitions
-from sdrl.experts import ExpertSpec, generate, planner_steps_for
-from sdrl.minari_io import minari_root
+from sdrl.experts.cache import planner_steps_for
+from sdrl.experts.data import load_expert_transitions
+from sdrl.experts.generate import generate
+from sdrl.experts.minari_io import minari_root
+from sdrl.experts.spec import ExpertSpec
+from warehouse.spec import EnvSpec
 
 REPO = Path(__file__).resolve().parents[2]
 GEN = [sys.executable, str(REPO / "tools" / "gen_experts.py")]
@@ -30,10 +33,10 @@ def run_gen(*args: str, timeout: float = 300) -> subprocess.CompletedProcess:
 def datasets(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("experts")
     for scenario, episodes in (("dynamic", 6), ("simple-fixed", 2), ("complex-fixed", 1)):
-        generate(ExpertSpec(scenario=scenario, episodes=episodes), out, show_progress=False)
+        generate(ExpertSpec(env=EnvSpec(scenario), episodes=episodes), out, show_progress=False)
     for scenario, episodes in (("dynamic", 2), ("complex-fixed", 1)):
-        generate(ExpertSpec(scenario=scenario, episodes=episodes, planner="ompl",
-                            motion="continuous"), out, show_progress=False)
+        generate(ExpertSpec(env=EnvSpec(scenario, motion="continuous"), episodes=episodes,
+                            planner="ompl"), out, show_progress=False)
     return out
 
 
@@ -91,7 +94,7 @@ def test_loader_gives_per_vehicle_transitions(datasets):
 
 def test_planner_steps_match_the_dataset(datasets):
     data = load_expert_transitions(datasets / "warehouse" / "simple-fixed-cbs-v0")
-    steps = planner_steps_for("simple-fixed", None)
+    steps = planner_steps_for(EnvSpec("simple-fixed"))
     assert steps(0) == data.metadata["expert_steps"]
 
 

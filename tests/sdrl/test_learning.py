@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from sdrl import onpolicy
+from sdrl.algos.nets import Actor
 from sdrl.config import EvalConfig, PPOConfig, TrainConfig
 from sdrl.evaluate import evaluate_policy
-from sdrl.nets import Actor
-from sdrl.run import Run
-from sdrl.train import loss_keys
+from sdrl.train import fit
+from warehouse.spec import EnvSpec
+
+SIMPLE = EnvSpec("simple-fixed")
 
 
 def random_completion(episodes: int = 40) -> float:
@@ -34,16 +35,13 @@ def train_tiny(tmp_path, experts=None, **kwargs) -> Actor:
                 "checkpoint_every": 100_000, "out": tmp_path,
                 "ppo": PPOConfig(num_steps=128, hidden_sizes=(64, 64))}
     config = TrainConfig(**{**settings, **kwargs})
-    run = Run(tmp_path, config, loss_keys(config), show_progress=False)
-    try:
-        return onpolicy.train(config, run, experts)
-    finally:
-        run.close()
+    actor, _ = fit(config, config.env.make_vec(config.num_envs), experts, show_progress=False)
+    return actor
 
 
 def test_ppo_improves_completion_over_the_random_policy(tmp_path):
     actor = train_tiny(tmp_path, algo="ppo")
-    summary = evaluate_policy(actor, "simple-fixed", None, EvalConfig(episodes=40),
+    summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=40),
                               show_progress=False)
     baseline = random_completion()
     assert baseline < 0.1
@@ -52,7 +50,7 @@ def test_ppo_improves_completion_over_the_random_policy(tmp_path):
 
 def test_sdrl_imitates_the_expert_path(tmp_path, simple_experts):
     actor = train_tiny(tmp_path, algo="sdrl", experts=simple_experts, total_steps=10_240)
-    summary = evaluate_policy(actor, "simple-fixed", None, EvalConfig(episodes=20),
+    summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=20),
                               show_progress=False)
     assert summary["completion_rate"] > 0.9
     assert summary["steps"] < 40  # the scripted expert takes 29 steps

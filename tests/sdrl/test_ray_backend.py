@@ -14,12 +14,14 @@ import numpy as np
 import psutil
 import pytest
 
-from sdrl.data import load_expert_transitions
-from sdrl.experts import Backend, ExpertSpec, generate
+from sdrl.experts.data import load_expert_transitions
+from sdrl.experts.generate import Backend, generate
+from sdrl.experts.spec import ExpertSpec
+from warehouse.spec import EnvSpec
 
 REPO = Path(__file__).resolve().parents[2]
 GEN = [sys.executable, str(REPO / "tools" / "gen_experts.py")]
-SPEC = ExpertSpec(scenario="dynamic", episodes=120)
+SPEC = ExpertSpec(env=EnvSpec("dynamic"), episodes=120)
 ARGS = ["--scenario", "dynamic", "--episodes", "120", "--quiet"]
 DATASET = Path("warehouse") / "dynamic-cbs-v0"
 
@@ -69,6 +71,7 @@ def test_a_worker_killed_mid_task_is_retried_and_nothing_is_lost(tmp_path, refer
     assert_same_dataset(tmp_path / DATASET, reference)
 
 
+@pytest.mark.slow
 def test_an_interrupted_driver_resumes_from_what_was_written(tmp_path, reference):
     command = [*GEN, *ARGS, "--backend", "ray", "--batch-size", "4", "--out", str(tmp_path)]
     driver = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -98,6 +101,7 @@ def test_without_ray_the_backend_says_how_to_install_it(tmp_path):
     assert len(result.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_compare_on_ray_writes_the_local_summary_and_run_layout(tmp_path):
     flags = ["--scenario", "simple-fixed", "--algos", "ppo", "--seeds", "2", "--total-steps",
              "512", "--train-args", "--num-envs 4 --eval.episodes 2 --eval.no-optimality-gap"]

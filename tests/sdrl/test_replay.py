@@ -51,7 +51,7 @@ def test_bad_checkpoint_is_a_one_line_error(tmp_path: Path,
                                             capsys: pytest.CaptureFixture[str]) -> None:
     assert main([str(tmp_path / "none.pt"), "--rrd", str(tmp_path / "x.rrd")]) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and err.startswith("error: no checkpoint at")
+    assert err.count("\n") == 1 and err.startswith("python -m sdrl.replay: error: no checkpoint at")
     assert not (tmp_path / "x.rrd").exists()
 
 

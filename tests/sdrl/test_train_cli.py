@@ -15,9 +15,11 @@ import pytest
 import torch
 
 from sdrl.evaluate import main as evaluate_main
-from sdrl.experts import ExpertSpec, generate
+from sdrl.experts.generate import generate
+from sdrl.experts.spec import ExpertSpec
 from sdrl.run import METRIC_COLUMNS
 from sdrl.train import main as train_main
+from warehouse.spec import EnvSpec
 
 TINY = ["--scenario", "simple-fixed", "--num-envs", "4", "--ppo.num-steps", "64",
         "--checkpoint-every", "1000", "--eval.episodes", "3", "--torch-threads", "1"]
@@ -44,7 +46,7 @@ def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
 def experts(tmp_path_factory) -> Path:
     """A small planner-made simple-fixed dataset."""
     out = tmp_path_factory.mktemp("experts")
-    spec = ExpertSpec(scenario="simple-fixed", episodes=3)
+    spec = ExpertSpec(env=EnvSpec("simple-fixed"), episodes=3)
     generate(spec, out, show_progress=False)
     return out / spec.dataset_id
 
@@ -74,7 +76,7 @@ def test_each_algorithm_writes_the_documented_files(algo, experts, tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert set(summary) >= SUMMARY_KEYS and summary["episodes"] == 3
     assert 0.0 <= summary["completion_rate"] <= 1.0
-    code = evaluate_main([str(out / "checkpoints" / "latest.pt"), "--out",
+    code = evaluate_main([str(out / "checkpoints" / "latest.pt"), "--summary",
                           str(tmp_path / "eval.json")])
     assert code == 0
     again = json.loads((tmp_path / "eval.json").read_text())
@@ -92,6 +94,7 @@ def test_experts_are_generated_when_not_given(tmp_path):
     assert summary["experts"].startswith(str(tmp_path / "cache"))
 
 
+@pytest.mark.slow
 def test_killed_run_resumes_to_the_same_metrics(tmp_path):
     flags = ["--algo", "ppo", *TINY, "--total-steps", "20480", "--checkpoint-every", "2048",
              "--eval.no-optimality-gap"]
@@ -144,10 +147,10 @@ def test_bad_inputs_get_a_clear_error(args, message, capsys):
 
 
 def test_unknown_flag_values_are_refused_by_the_parser(capsys):
-    with pytest.raises(SystemExit) as exit_info:
-        train_main(["--algo", "dqn"])
-    assert exit_info.value.code == 2
-    assert "invalid choice" in capsys.readouterr().err
+    assert train_main(["--algo", "dqn"]) == 2
+    error = capsys.readouterr().err.strip()
+    assert len(error.splitlines()) == 1
+    assert "invalid choice 'dqn' for argument '--algo'" in error and "'sdrl'" in error
 
 
 def test_resume_refuses_contradicting_flags_and_fresh_runs_refuse_existing_dirs(tmp_path):

@@ -1,4 +1,13 @@
-"""Writing expert episodes as a Minari dataset, atomically."""
+"""Writing expert episodes as a Minari dataset, atomically.
+
+A dataset's layout (Minari 0.5, HDF5): episode ``k`` holds ``observations (T + 1, n, d)``
+float32, ``actions (T, n)`` int64 (one env action per vehicle), ``rewards (T,)`` (the env's
+reward, the mean over vehicles), ``terminations`` and ``truncations`` ``(T,)``; its
+metadata has ``seed`` (the env reset seed) and :data:`EPISODE_META_KEYS`. The dataset's
+metadata holds :data:`ENV_SPEC_KEY`, the JSON of the :class:`~warehouse.spec.EnvSpec` the
+episodes were recorded in (the trainer rebuilds and checks the env from it), the planner and
+its seeds; Minari's own ``env_spec`` lets ``recover_environment()`` make the same env.
+"""
 
 from __future__ import annotations
 
@@ -10,18 +19,18 @@ import time
 import warnings
 from collections.abc import Iterator, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import gymnasium as gym
 import minari
 from minari.data_collector.episode_buffer import EpisodeBuffer
 
 import warehouse  # noqa: F401 - registers the env ids the dataset records
+from sdrl.experts.episode import Attempt
+from sdrl.experts.spec import ExpertSpec
 
-if TYPE_CHECKING:
-    from sdrl.expert_episode import Attempt
-    from sdrl.experts import ExpertSpec
-
+ENV_SPEC_KEY = "warehouse_env_spec"
+"""The dataset metadata key of the recording env's spec (JSON)."""
 EPISODE_META_KEYS = ("planner", "solver", "status", "cost", "lower_bound", "planning_time_s")
 
 
@@ -39,11 +48,16 @@ def minari_root(path: Path) -> Iterator[None]:
             os.environ["MINARI_DATASETS_PATH"] = previous
 
 
-def make_env(spec: ExpertSpec) -> gym.Env:
+def recording_env(spec: ExpertSpec) -> gym.Env:
     """The registered env of a spec, so Minari records an env spec it can recover."""
-    kwargs = {key: value for key, value in spec.env_kwargs.items()
-              if key != "scenario" and value is not None}
-    return gym.make(spec.env_id, **kwargs)
+    return gym.make(spec.env.env_id, **spec.env.gym_make_kwargs())
+
+
+def planner_name(spec: ExpertSpec) -> str:
+    """The planner that made the episodes, as the dataset names it."""
+    if spec.planner == "ompl":
+        return f"planners.continuous.plan_ompl_tours (OMPL {spec.sampler})"
+    return f"planners.grid.tours.plan_cargo_tours ({spec.planner})"
 
 
 def write_dataset(
@@ -75,7 +89,7 @@ def write_dataset(
         )
         for i, e in enumerate(episodes)
     ]
-    env = make_env(spec)
+    env = recording_env(spec)
     try:
         with minari_root(build), warnings.catch_warnings():
             # Minari asks for a permalink and an e-mail address, which a local run has not.
@@ -86,8 +100,9 @@ def write_dataset(
                 env=env,
                 eval_env=env,
                 author="sdrl-warehouse tools/gen_experts.py",
-                algorithm_name=f"planners.grid.tours ({spec.planner})",
-                description=f"Planner-synthesised, replay-verified expert episodes of {spec.name}",
+                algorithm_name=planner_name(spec),
+                description="Planner-synthesised, replay-verified expert episodes of "
+                            f"{spec.env.name}",
             )
             dataset.storage.update_episode_metadata(
                 [

@@ -8,7 +8,7 @@ gradient-norm clipping.
 
 Bootstrapping distinguishes the two ways an episode ends. A *terminated* episode reached a
 terminal state: its last transition bootstraps with the terminal value (0, or the
-absorbing state's value under DAC, see :mod:`sdrl.gail`). A *truncated* episode was cut by
+absorbing state's value under DAC, see :mod:`sdrl.algos.gail`). A *truncated* episode was cut by
 the time limit: its last transition bootstraps with the critic's value of the true final
 observation, which the vector env returns in ``info["final_obs"]`` because its autoreset
 has already replaced the observation.
@@ -22,9 +22,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from sdrl.buffers import RolloutBuffer, rollout_minibatches
+from sdrl.algos.buffers import RolloutBuffer, rollout_minibatches
+from sdrl.algos.nets import ActorCritic, sample_with_log_prob
 from sdrl.config import PPOConfig
-from sdrl.nets import ActorCritic, sample_with_log_prob
 
 PPO_LOG_KEYS = (
     "charts/learning_rate",
@@ -208,7 +208,8 @@ class PPO:
             rng: shuffles the minibatches.
 
         Returns:
-            The ``PPO_LOG_KEYS`` statistics of the last epoch.
+            The ``PPO_LOG_KEYS`` statistics of the last epoch run (epochs stop early once
+            the epoch's mean approximate KL exceeds ``config.target_kl``).
         """
         cfg = self.config
         lr = cfg.learning_rate * (1.0 - progress) if cfg.anneal_lr else cfg.learning_rate
@@ -233,6 +234,9 @@ class PPO:
                 for key in ("policy_loss", "value_loss", "entropy", "old_approx_kl",
                             "approx_kl", "clipfrac"):
                     stats.setdefault(key, []).append(float(getattr(out, key).detach()))
+            # CleanRL's early stop: the policy moved far enough from the one that collected.
+            if cfg.target_kl is not None and np.mean(stats["approx_kl"]) > cfg.target_kl:
+                break
         result = {f"losses/{k}": float(np.mean(v)) for k, v in stats.items()}
         result["charts/learning_rate"] = lr
         result["losses/explained_variance"] = explained_variance(

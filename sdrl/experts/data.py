@@ -11,7 +11,8 @@ import minari
 import numpy as np
 
 from sdrl.errors import DataError
-from sdrl.minari_io import minari_root
+from sdrl.experts.minari_io import ENV_SPEC_KEY, minari_root
+from warehouse.spec import EnvSpec
 
 
 @dataclass(frozen=True)
@@ -20,13 +21,15 @@ class ExpertTransitions:
 
     Attributes:
         observations: ``(N, obs_dim)`` float32.
-        actions: ``(N,)`` int64 lattice actions.
+        actions: ``(N,)`` int64 env actions (of the motion model the dataset was recorded in).
         next_observations: ``(N, obs_dim)`` float32.
         dones: ``(N,)`` bool, True on the last step of an episode that terminated.
         episode_ids: ``(N,)`` int64, the Minari episode of each row.
         metadata: dataset facts: ``scenario``, ``layout``, ``layout_hash``, ``env_id``,
-            ``env_kwargs``, ``obs_dim``, ``n_vehicles``, ``planner``, ``expert_steps``
-            (mean env steps per episode), ``episodes``.
+            ``obs_dim``, ``n_vehicles``, ``planner``, ``expert_steps`` (mean env steps per
+            episode), ``episodes``.
+        env: the spec of the env the episodes were recorded in (None for a dataset that
+            does not record one).
     """
 
     observations: np.ndarray
@@ -35,6 +38,7 @@ class ExpertTransitions:
     dones: np.ndarray
     episode_ids: np.ndarray
     metadata: dict[str, Any]
+    env: EnvSpec | None = None
 
     def __post_init__(self) -> None:
         n = len(self.actions)
@@ -112,7 +116,6 @@ def load_expert_transitions(
         "layout_hash": raw.get("layout_hash"),
         "planner": raw.get("planner"),
         "env_id": raw["env_spec"] and json.loads(raw["env_spec"]).get("id"),
-        "env_kwargs": json.loads(raw.get("env_kwargs", "{}")),
         "obs_dim": int(first.shape[2]),
         "n_vehicles": int(first.shape[1]),
         "episodes": len(episodes),
@@ -125,4 +128,5 @@ def load_expert_transitions(
         dones=np.concatenate(done),
         episode_ids=np.concatenate(ids),
         metadata=metadata,
+        env=EnvSpec.from_dict(json.loads(raw[ENV_SPEC_KEY])) if ENV_SPEC_KEY in raw else None,
     )

@@ -51,15 +51,16 @@ def _linear(in_dim: int, out_dim: int, gain: float, generator: torch.Generator) 
     return layer
 
 
-def sample_actions(logits: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
-    """One action per row of ``logits`` (or log-probabilities), drawn with ``generator``.
+def _inverse_cdf(probs: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """One index per row of ``probs``: one uniform against the cumulative probabilities,
+    several times cheaper than ``torch.multinomial`` for the small batches of a rollout."""
+    u = torch.rand(len(probs), 1, generator=generator, device=probs.device)
+    return (probs.cumsum(-1) < u).sum(-1).clamp_(max=probs.shape[-1] - 1)
 
-    Inverse-CDF sampling: one uniform per row against the cumulative probabilities, several
-    times cheaper than ``torch.multinomial`` for the small batches of a rollout.
-    """
-    cdf = torch.softmax(logits, dim=-1).cumsum(-1)
-    u = torch.rand(len(logits), 1, generator=generator, device=logits.device)
-    return (cdf < u).sum(-1).clamp_(max=logits.shape[-1] - 1)
+
+def sample_actions(logits: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
+    """One action per row of ``logits`` (or log-probabilities), drawn with ``generator``."""
+    return _inverse_cdf(torch.softmax(logits, dim=-1), generator)
 
 
 def sample_with_log_prob(
@@ -67,14 +68,12 @@ def sample_with_log_prob(
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Sampled actions and their log-probabilities, from one ``log_softmax``."""
     log_probs = torch.log_softmax(logits, dim=-1)
-    cdf = log_probs.exp().cumsum(-1)
-    u = torch.rand(len(logits), 1, generator=generator, device=logits.device)
-    actions = (cdf < u).sum(-1).clamp_(max=logits.shape[-1] - 1)
+    actions = _inverse_cdf(log_probs.exp(), generator)
     return actions, log_probs.gather(1, actions[:, None]).squeeze(1)
 
 
 class Actor(nn.Module):
-    """The policy: per-vehicle observation to logits over the five lattice actions."""
+    """The policy: per-vehicle observation to logits over the env's five actions."""
 
     def __init__(self, obs_dim: int, hidden_sizes: tuple[int, ...], generator: torch.Generator):
         super().__init__()
@@ -138,7 +137,7 @@ class Discriminator(nn.Module):
     """D(s, a): the logit of the probability that a sample came from the expert.
 
     The input is the observation, an absorbing-state flag (Kostrikov et al. 2019) and,
-    unless ``state_only``, the one-hot action; see :mod:`sdrl.gail`.
+    unless ``state_only``, the one-hot action; see :mod:`sdrl.algos.gail`.
     """
 
     def __init__(
@@ -154,5 +153,5 @@ class Discriminator(nn.Module):
         self.net = mlp(self.in_dim, hidden_sizes, 1, generator, activation=nn.ReLU)
 
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        """``(N,)`` logits of already assembled inputs (:func:`sdrl.gail.disc_inputs`)."""
+        """``(N,)`` logits of already assembled inputs (:func:`sdrl.algos.gail.disc_inputs`)."""
         return self.net(inputs).squeeze(-1)

@@ -19,11 +19,13 @@ import warnings
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, Literal, get_args
 
 from sdrl.errors import SdrlError
 
-BACKENDS = ("local", "ray")
+BackendName = Literal["local", "ray"]
+"""Where jobs run: local processes or Ray tasks."""
+BACKENDS: tuple[BackendName, ...] = get_args(BackendName)
 RETRIES = 3
 """Times Ray re-runs a task whose worker process died."""
 

@@ -10,20 +10,21 @@ the reinforcement learners'. :func:`clone` is also the optional warm start of SD
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
+from sdrl.algos.nets import Actor, sample_actions
 from sdrl.config import BCConfig, TrainConfig
-from sdrl.data import ExpertTransitions
-from sdrl.envs import finished_episodes
+from sdrl.envs import obs_dim_of
 from sdrl.errors import DataError
-from sdrl.nets import Actor, sample_actions
-from sdrl.run import Run
+from sdrl.experts.data import ExpertTransitions
 from sdrl.session import Session
+from warehouse.vector import WarehouseVectorEnv
 
-BC_LOG_KEYS = ("losses/bc_loss", "losses/bc_accuracy", "charts/SPS", "charts/episodic_return")
+BC_LOG_KEYS = ("losses/bc_loss", "losses/bc_accuracy")
 
 
 def bc_epoch(
@@ -71,47 +72,44 @@ def clone(
     return stats
 
 
-def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> Actor:
-    """Behaviour cloning with in-env monitoring; returns the trained policy."""
-    if experts is None:
-        raise DataError("behaviour cloning needs an expert dataset (--experts PATH)")
-    session = Session.start(config)
-    device, generator, rng, envs = session.device, session.generator, session.rng, session.envs
-    n, num_envs = session.n_vehicles, config.num_envs
-    actor = Actor(session.obs_dim, config.ppo.hidden_sizes, generator).to(device)
-    optimizer = torch.optim.Adam(actor.parameters(), lr=config.bc.learning_rate)
-    epochs = config.bc.epochs
-    steps_per_epoch = math.ceil(config.steps / epochs / num_envs)
-    global_step, start_epoch = 0, 0
-    if (resumed := session.resume(run)) is not None:
-        learner, global_step = resumed
-        actor.load_state_dict(learner["actor"])
-        optimizer.load_state_dict(learner["optimizer"])
-        start_epoch = learner["epoch"]
-    obs = session.obs
-    run.start_clock()
+class BehaviourCloning:
+    """``--algo bc``: one epoch of cross-entropy per iteration, then the policy drives the
+    training envs (sampling) for an equal share of the env-step budget."""
 
-    for epoch in range(start_epoch, epochs):
-        stats = bc_epoch(actor, optimizer, experts, config.bc.batch_size, rng, device)
+    def __init__(self, config: TrainConfig, envs: WarehouseVectorEnv,
+                 experts: ExpertTransitions | None, generator: torch.Generator,
+                 device: torch.device):
+        if experts is None:
+            raise DataError("behaviour cloning needs an expert dataset (--experts PATH)")
+        self.config, self.experts, self.generator, self.device = config, experts, generator, device
+        self._actor = Actor(obs_dim_of(envs), config.ppo.hidden_sizes, generator).to(device)
+        self.optimizer = torch.optim.Adam(self._actor.parameters(), lr=config.bc.learning_rate)
+        self.log_keys: tuple[str, ...] = BC_LOG_KEYS
+        self.num_iterations = config.bc.epochs
+        self.steps_per_epoch = math.ceil(config.steps / config.bc.epochs / config.num_envs)
+
+    @property
+    def actor(self) -> Actor:
+        return self._actor
+
+    def start(self, session: Session) -> None:
+        """Nothing to prepare."""
+
+    def iterate(self, session: Session, iteration: int) -> dict[str, float]:
+        """One epoch over the experts, then ``steps_per_epoch`` monitored env steps."""
+        stats = bc_epoch(self.actor, self.optimizer, self.experts, self.config.bc.batch_size,
+                         session.rng, self.device)
         stats.pop("updates")
-        returns = []
-        for _ in range(steps_per_epoch):
+        for _ in range(self.steps_per_epoch):
             with torch.no_grad():
-                logits = actor(torch.as_tensor(obs.reshape(num_envs * n, -1), device=device))
-                actions = sample_actions(logits, generator).cpu().numpy()
-            obs, _, _, _, info = envs.step(actions.reshape(num_envs, n))
-            global_step += num_envs
-            episodes = finished_episodes(info)
-            run.log_episodes(episodes, global_step)
-            returns += [ep["return"] for ep in episodes]
-        stats["charts/SPS"] = run.sps(global_step)
-        stats["charts/episodic_return"] = float(np.mean(returns)) if returns else math.nan
-        run.log_losses(global_step, stats)
-        run.progress(global_step)
-        if run.checkpoint_due(global_step, last=epoch == epochs - 1):
-            session.obs = obs
-            session.checkpoint(run, global_step, actor.payload(), {
-                "actor": actor.state_dict(), "optimizer": optimizer.state_dict(),
-                "epoch": epoch + 1,
-            })
-    return actor
+                logits = self.actor(torch.as_tensor(session.obs, device=self.device))
+                actions = sample_actions(logits, self.generator).cpu().numpy()
+            session.step(actions)
+        return stats
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"actor": self.actor.state_dict(), "optimizer": self.optimizer.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.actor.load_state_dict(state["actor"])
+        self.optimizer.load_state_dict(state["optimizer"])

@@ -17,23 +17,22 @@ episode's last transition keeps its true final observation and is not terminal.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sdrl.buffers import ReplayBuffer, ReplaySamples
+from sdrl.algos.buffers import ReplayBuffer, ReplaySamples
+from sdrl.algos.nets import Actor, QNetwork, sample_actions
 from sdrl.config import SACConfig, TrainConfig
-from sdrl.data import ExpertTransitions
-from sdrl.envs import finished_episodes, per_agent
-from sdrl.nets import Actor, QNetwork, sample_actions
-from sdrl.run import Run
+from sdrl.envs import obs_dim_of
+from sdrl.experts.data import ExpertTransitions
 from sdrl.session import Session
 from warehouse.actions import NUM_ACTIONS
+from warehouse.vector import WarehouseVectorEnv
 
 SAC_LOG_KEYS = (
-    "charts/SPS",
-    "charts/episodic_return",
     "losses/qf1_loss",
     "losses/qf2_loss",
     "losses/actor_loss",
@@ -41,7 +40,7 @@ SAC_LOG_KEYS = (
     "losses/alpha_loss",
 )
 LOG_EVERY = 100
-"""Vector-env steps between loss-log rows."""
+"""Vector-env steps per iteration (one loss-log row; checkpoints fall on these rows)."""
 
 
 class SAC:
@@ -132,60 +131,51 @@ class SAC:
                 getattr(self, key).load_state_dict(value)
 
 
-def train(config: TrainConfig, run: Run, experts: ExpertTransitions | None) -> Actor:
-    """Discrete SAC on the training envs; returns the trained policy."""
-    cfg = config.sac
-    session = Session.start(config)
-    device, generator, rng, envs = session.device, session.generator, session.rng, session.envs
-    num_envs, n = config.num_envs, session.n_vehicles
-    agents, obs_dim = num_envs * n, session.obs_dim
-    sac = SAC(obs_dim, cfg, generator, device)
-    replay = ReplayBuffer(cfg.buffer_size, obs_dim)
-    num_updates_steps = math.ceil(config.steps / num_envs)
-    global_step, start = 0, 0
-    if (resumed := session.resume(run)) is not None:
-        learner, global_step = resumed
-        sac.load_state_dict(learner["sac"])
-        replay.load_state_dict(learner["replay"])
-        start = learner["step"]
-    obs = session.obs
-    run.start_clock()
-    stats: dict[str, float] = {}
-    returns: list[float] = []
+class SACLearner:
+    """``--algo sac``: each iteration is ``LOG_EVERY`` vector-env steps, a gradient step
+    every ``update_every`` of them once ``learning_starts`` env steps are collected."""
 
-    for step in range(start, num_updates_steps):
-        flat = obs.reshape(agents, obs_dim)
-        if global_step < cfg.learning_starts:
-            actions = rng.integers(0, NUM_ACTIONS, size=agents)
-        else:
-            actions = sac.act(flat)
-        obs, _, terminated, truncated, info = envs.step(actions.reshape(num_envs, n))
-        following = obs.reshape(agents, obs_dim)
-        if "_final_obs" in info:
-            following = np.where(
-                per_agent(info["_final_obs"], n)[:, None],
-                info["final_obs"].reshape(agents, obs_dim), following,
-            )
-        rewards = cfg.reward_scale * info["vehicle_rewards"].reshape(agents)
-        replay.add(flat, actions, rewards, following, per_agent(terminated, n))
-        global_step += num_envs
-        episodes = finished_episodes(info)
-        run.log_episodes(episodes, global_step)
-        returns += [ep["return"] for ep in episodes]
-        if global_step >= cfg.learning_starts and step % cfg.update_every == 0:
-            stats = sac.update(replay.sample(cfg.batch_size, rng, device))
-        last = step == num_updates_steps - 1
-        if (step + 1) % LOG_EVERY != 0 and not last:
-            continue
-        row = {**stats, "charts/SPS": run.sps(global_step),
-               "charts/episodic_return": float(np.mean(returns)) if returns else math.nan}
-        run.log_losses(global_step, row)
-        run.progress(global_step)
-        stats, returns = {}, []
-        # Checkpoints fall on log rows, so nothing accumulated is lost on resume.
-        if run.checkpoint_due(global_step, last):
-            session.obs = obs
-            session.checkpoint(run, global_step, sac.actor.payload(), {
-                "sac": sac.state_dict(), "replay": replay.state_dict(), "step": step + 1,
-            })
-    return sac.actor
+    def __init__(self, config: TrainConfig, envs: WarehouseVectorEnv,
+                 experts: ExpertTransitions | None, generator: torch.Generator,
+                 device: torch.device):
+        self.config, self.device = config, device
+        obs_dim = obs_dim_of(envs)
+        self.sac = SAC(obs_dim, config.sac, generator, device)
+        self.replay = ReplayBuffer(config.sac.buffer_size, obs_dim)
+        self.log_keys: tuple[str, ...] = SAC_LOG_KEYS
+        self.num_vector_steps = math.ceil(config.steps / config.num_envs)
+        self.num_iterations = math.ceil(self.num_vector_steps / LOG_EVERY)
+
+    @property
+    def actor(self) -> Actor:
+        return self.sac.actor
+
+    def start(self, session: Session) -> None:
+        """Nothing to prepare."""
+
+    def iterate(self, session: Session, iteration: int) -> dict[str, float]:
+        cfg, stats = self.config.sac, {}
+        first = iteration * LOG_EVERY
+        for step in range(first, min(first + LOG_EVERY, self.num_vector_steps)):
+            obs = session.obs
+            if session.global_step < cfg.learning_starts:
+                actions = session.rng.integers(0, NUM_ACTIONS, size=session.agents)
+            else:
+                actions = self.sac.act(obs)
+            out = session.step(actions)
+            following = out.obs
+            if out.final_obs is not None:
+                following = np.where(out.ended[:, None], out.final_obs, following)
+            self.replay.add(obs, actions, cfg.reward_scale * out.rewards, following,
+                            out.terminated)
+            if session.global_step >= cfg.learning_starts and step % cfg.update_every == 0:
+                stats = self.sac.update(self.replay.sample(cfg.batch_size, session.rng,
+                                                           self.device))
+        return stats
+
+    def state_dict(self) -> dict[str, Any]:
+        return {"sac": self.sac.state_dict(), "replay": self.replay.state_dict()}
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        self.sac.load_state_dict(state["sac"])
+        self.replay.load_state_dict(state["replay"])

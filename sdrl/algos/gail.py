@@ -32,10 +32,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sdrl.buffers import RunningMeanStd
+from sdrl.algos.buffers import RunningMeanStd
+from sdrl.algos.nets import Discriminator
 from sdrl.config import GAILConfig, RewardForm
-from sdrl.data import ExpertTransitions
-from sdrl.nets import Discriminator
+from sdrl.experts.data import ExpertTransitions
 from warehouse.actions import NUM_ACTIONS
 
 GAIL_LOG_KEYS = (

@@ -5,16 +5,15 @@ from __future__ import annotations
 import time
 import zlib
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
 from planners.actions import paths_to_actions
+from planners.continuous.fleet import plan_ompl_tours
 from planners.grid.tours import plan_cargo_tours
+from sdrl.experts.spec import ExpertSpec, Planner
 from warehouse.env import WarehouseEnv
-
-if TYPE_CHECKING:
-    from sdrl.experts import ExpertSpec
 
 
 @dataclass(frozen=True)
@@ -33,11 +32,9 @@ class Attempt:
 
 
 def _env(spec: ExpertSpec, state: dict[str, Any]) -> WarehouseEnv:
-    key = (spec.scenario, spec.layout, spec.motion)
-    if state.get("key") != key:
-        state["env"] = WarehouseEnv(scenario=spec.scenario, layout=spec.layout,
-                                    motion=spec.motion)
-        state["key"] = key
+    if state.get("spec") != spec.env:
+        state["env"] = spec.env.make()
+        state["spec"] = spec.env
     return state["env"]
 
 
@@ -56,7 +53,7 @@ class PlannedEpisode:
     paths: tuple[np.ndarray, ...] = ()
 
 
-def plan_episode(env: WarehouseEnv, planner: str, time_limit: float,
+def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
                  sampler: str = "bitstar") -> PlannedEpisode:
     """Plan the instance ``env`` was reset to, in the env's motion model.
 
@@ -65,8 +62,6 @@ def plan_episode(env: WarehouseEnv, planner: str, time_limit: float,
     """
     layout = env.current_layout()
     if planner == "ompl":
-        from planners.continuous.fleet import plan_ompl_tours
-
         # Seeded by the instance, not the reset seed: one instance, one expert (a fixed
         # scenario's episodes then all show the learner the same demonstration).
         instance_seed = zlib.crc32(repr((layout.vehicles, layout.cargo)).encode())
@@ -132,7 +127,7 @@ def plan_and_replay(
     if not record:
         return Attempt(index, meta)
     n = env.n_vehicles
-    arrays = {
+    arrays: dict[str, np.ndarray] = {
         "observations": np.asarray(observations, dtype=np.float32),
         "actions": np.asarray(actions[: len(rewards)], dtype=np.int64).reshape(-1, n),
         "rewards": np.asarray(rewards, dtype=np.float64),

@@ -1,0 +1,66 @@
+"""Expert datasets on demand: a content-keyed cache, and the planner's episode lengths."""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from sdrl.experts.episode import plan_and_replay
+from sdrl.experts.generate import generate
+from sdrl.experts.spec import ExpertSpec, default_planner
+from warehouse.spec import EnvSpec
+
+PlannerSteps = Callable[[int], "int | None"]
+"""Env reset seed to the planner's verified episode length (None where it failed)."""
+
+
+def default_cache_dir() -> Path:
+    """Where ``ensure_expert_dataset`` keeps datasets: ``$SDRL_CACHE`` or ``~/.cache``."""
+    root = os.environ.get("SDRL_CACHE") or Path.home() / ".cache" / "sdrl-warehouse"
+    return Path(root) / "experts"
+
+
+def ensure_expert_dataset(
+    env: EnvSpec,
+    *,
+    episodes: int = 200,
+    seed: int = 0,
+    cache_dir: Path | None = None,
+    workers: int = 1,
+    show_progress: bool = True,
+) -> Path:
+    """The path of the expert dataset of ``env``, generated on first use.
+
+    Datasets are cached under ``cache_dir / <key>`` where the key hashes the settings and
+    the layout's content, so a changed layout never reuses stale experts. The planner is
+    ``cbs`` on the lattice and ``ompl`` for the continuous model.
+    """
+    spec = ExpertSpec(env=env, planner=default_planner(env.motion), episodes=episodes,
+                      seed=seed)
+    out_dir = (cache_dir or default_cache_dir()) / spec.cache_key()
+    target = out_dir / spec.dataset_id
+    if not (target / "summary.json").exists():
+        generate(spec, out_dir, workers=workers, overwrite=target.exists(),
+                 show_progress=show_progress)
+    return target
+
+
+def planner_steps_for(env: EnvSpec, time_limit: float = 10.0) -> PlannerSteps:
+    """A function from an env reset seed to the planner's verified episode length (or None).
+
+    Used for the optimality gap: policy steps over planner steps on the same instance.
+    """
+    spec = ExpertSpec(env=env, planner=default_planner(env.motion), episodes=1,
+                      time_limit=time_limit)
+    state: dict[str, Any] = {}
+    cache: dict[int, int | None] = {}
+
+    def steps(seed: int) -> int | None:
+        if seed not in cache:
+            attempt = plan_and_replay(spec, 0, seed, state, record=False)
+            cache[seed] = int(attempt.meta["steps"]) if attempt.meta["kept"] else None
+        return cache[seed]
+
+    return steps

@@ -1,0 +1,199 @@
+"""Planner-synthesised expert datasets: plan, replay-verify, write Minari atomically.
+
+For each attempt ``i`` the env is reset with the recorded seed ``seed * 1_000_000 + i``, the
+planners solve the instance (cargo tours of all vehicles, conflict-free), the paths become
+env actions of its motion model, and the actions are stepped in the env while observations,
+actions, rewards, terminations and truncations are recorded. An attempt is kept only if its episode
+completes all cargo with zero collisions; planner failures and failed replays are counted,
+never written. The first ``episodes`` kept attempts, in attempt order, form the dataset.
+
+Safe writes: every finished attempt is written atomically (temp file + rename) under
+``DATA_DIR/.partial/``; a rerun of the same command skips them, so an interrupted run
+resumes and ends with the same dataset as an uninterrupted one. The Minari dataset is built
+in a temporary folder beside its destination and renamed into place, so a reader never sees
+half a dataset.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections import Counter
+from collections.abc import Iterator
+from dataclasses import asdict, dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from sdrl.errors import GenerationError
+from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
+from sdrl.experts.episode import Attempt, plan_and_replay
+from sdrl.experts.minari_io import ENV_SPEC_KEY, write_dataset
+from sdrl.experts.partial import PartialRun, check_writable
+from sdrl.experts.spec import GENERATOR_VERSION, ExpertSpec
+
+
+@dataclass(frozen=True)
+class GenerationSummary:
+    """What a generation run did; saved as ``summary.json`` inside the dataset."""
+
+    dataset_id: str
+    dataset_path: str
+    episodes_kept: int
+    attempts: int
+    failures: dict[str, int]
+    mean_steps: float
+    mean_cost_over_lower_bound: float | None
+    planning_time_total_s: float
+    planning_time_per_episode_s: float
+    wall_time_s: float
+    episodes_per_s: float
+
+
+_WORKER_STATE: dict[str, Any] = {}
+
+
+def _worker_attempt(job: tuple[ExpertSpec, int]) -> Attempt:
+    spec, index = job
+    return plan_and_replay(spec, index, spec.attempt_seed(index), _WORKER_STATE)
+
+
+def plan_batch(spec: ExpertSpec, indices: list[int]) -> list[Attempt]:
+    """The attempts of ``indices`` in order (one Ray task of ``--backend ray``)."""
+    state: dict[str, Any] = {}
+    return [plan_and_replay(spec, i, spec.attempt_seed(i), state) for i in indices]
+
+
+def _batches(indices: Iterator[int], size: int) -> Iterator[list[int]]:
+    batch: list[int] = []
+    for index in indices:
+        batch.append(index)
+        if len(batch) == size:
+            yield batch
+            batch = []
+    if batch:
+        yield batch
+
+
+@dataclass(frozen=True)
+class Backend:
+    """Where attempts run: ``local`` processes (``workers``) or Ray tasks of ``batch`` attempts."""
+
+    name: BackendName = "local"
+    workers: int = 1
+    ray_address: str | None = None
+    batch: int = 8
+
+    def __post_init__(self) -> None:
+        check_backend(self.name, self.ray_address)
+        if self.workers < 1 or self.batch < 1:
+            raise GenerationError("--workers and --batch-size must be >= 1")
+
+
+def _attempts(spec: ExpertSpec, pending: Iterator[int], backend: Backend) -> Iterator[Attempt]:
+    if backend.name == "ray":
+        with ray_session(backend.ray_address) as ray:
+            batches = ((spec, batch) for batch in _batches(pending, backend.batch))
+            for attempts in ordered(ray, plan_batch, batches):
+                yield from attempts
+        return
+    if backend.workers <= 1:
+        state: dict[str, Any] = {}
+        for index in pending:
+            yield plan_and_replay(spec, index, spec.attempt_seed(index), state)
+        return
+    with get_context("spawn").Pool(backend.workers) as pool:
+        yield from pool.imap(_worker_attempt, ((spec, i) for i in pending), chunksize=1)
+
+
+def generate(
+    spec: ExpertSpec,
+    out_dir: Path,
+    *,
+    workers: int = 1,
+    overwrite: bool = False,
+    show_progress: bool = True,
+    backend: Backend | None = None,
+) -> GenerationSummary:
+    """Generate (or resume generating) the verified expert dataset of ``spec`` in ``out_dir``.
+
+    ``backend`` chooses where attempts run (default: ``workers`` local processes); every
+    backend yields the attempts in order and only this process writes, so the dataset is
+    the same whatever runs them.
+
+    Raises:
+        GenerationError: bad settings, an unwritable ``out_dir``, an existing dataset without
+            ``overwrite``, or too many failed attempts to reach ``spec.episodes``.
+    """
+    began = time.perf_counter()
+    out_dir = Path(out_dir)
+    check_writable(out_dir)
+    target = out_dir / spec.dataset_id
+    if target.exists() and not overwrite:
+        raise GenerationError(f"{target} exists; pass --overwrite to replace it")
+    partial = PartialRun(out_dir, spec, overwrite)
+    metas = {i: partial.meta(i) for i in partial.done()}
+    max_attempts = 3 * spec.episodes + 20
+    kept = sum(m["kept"] for m in metas.values())
+    pending = (i for i in range(max_attempts) if i not in metas)
+    bar = tqdm(total=spec.episodes, initial=min(kept, spec.episodes), unit="ep",
+               desc=f"experts {spec.dataset_id}", disable=not show_progress)
+    with bar:
+        # Results arrive in attempt order, so the finished attempts are always a prefix of
+        # the attempt sequence: stopping here and resuming later picks the same episodes.
+        backend = backend or Backend(workers=workers)
+        for attempt in _attempts(spec, pending, backend) if kept < spec.episodes else ():
+            partial.save(attempt)
+            metas[attempt.index] = attempt.meta
+            kept += attempt.meta["kept"]
+            bar.update(attempt.meta["kept"])
+            bar.set_postfix(failed=sum(not m["kept"] for m in metas.values()))
+            if kept >= spec.episodes:
+                break
+    kept_indices = sorted(i for i, m in metas.items() if m["kept"])[: spec.episodes]
+    failures = Counter(
+        m["reason"] for i, m in metas.items()
+        if not m["kept"] and (not kept_indices or i < kept_indices[-1])
+    )
+    if len(kept_indices) < spec.episodes:
+        raise GenerationError(
+            f"only {len(kept_indices)} of {spec.episodes} episodes verified after "
+            f"{max_attempts} attempts; failures: {dict(failures)}"
+        )
+    episodes = [partial.load(i) for i in kept_indices]
+    planning = [e.meta["planning_time_s"] for e in episodes]
+    ratios = [
+        e.meta["cost"] / e.meta["lower_bound"] for e in episodes if e.meta.get("lower_bound")
+    ]
+    elapsed = time.perf_counter() - began
+    summary = GenerationSummary(
+        dataset_id=spec.dataset_id,
+        dataset_path=str(target),
+        episodes_kept=len(episodes),
+        attempts=kept_indices[-1] + 1,
+        failures=dict(failures),
+        mean_steps=float(np.mean([len(e.arrays["actions"]) for e in episodes])),
+        mean_cost_over_lower_bound=float(np.mean(ratios)) if ratios else None,
+        planning_time_total_s=float(np.sum(planning)),
+        planning_time_per_episode_s=float(np.mean(planning)),
+        wall_time_s=elapsed,
+        episodes_per_s=len(episodes) / max(elapsed, 1e-9),
+    )
+    env = spec.env
+    metadata = {
+        ENV_SPEC_KEY: json.dumps(env.to_dict()),
+        "scenario": env.scenario,
+        "layout": env.layout,
+        "layout_hash": env.layout_hash(),
+        "motion": env.motion,
+        "planner": spec.planner,
+        "sampler": spec.sampler if spec.planner == "ompl" else None,
+        "seed": spec.seed,
+        "generator_version": GENERATOR_VERSION,
+    }
+    write_dataset(spec, episodes, target, metadata=metadata, summary=asdict(summary))
+    partial.remove()
+    return summary

@@ -1,0 +1,98 @@
+"""``python tools/gen_experts.py`` (or ``sdrl-gen-experts``): planner-synthesised, replay-verified
+expert datasets in Minari format.
+
+Example: ``python tools/gen_experts.py --scenario dynamic --episodes 200 --out DATA_DIR``
+writes ``DATA_DIR/warehouse/dynamic-cbs-v0``; open it with
+``MINARI_DATASETS_PATH=DATA_DIR`` and ``minari.load_dataset("warehouse/dynamic-cbs-v0")``.
+An interrupted run resumes when the same command is run again. ``--backend ray`` runs the
+attempts as Ray tasks (a local instance, or ``--ray-address`` of a cluster); the dataset is
+the same as the local backend's.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from sdrl.cli import run_cli
+from sdrl.errors import GenerationError
+from sdrl.experts.backends import BackendName
+from sdrl.experts.generate import Backend, generate
+from sdrl.experts.spec import ExpertSpec, Planner, default_planner
+from warehouse.scenarios import Motion, ScenarioName
+from warehouse.spec import EnvSpec
+
+
+@dataclass(frozen=True)
+class GenExpertsArgs:
+    """Generate replay-verified expert datasets with the planners (Minari format)."""
+
+    out: Path
+    """Directory the dataset is written into (``OUT/warehouse/<name>-<planner>-v0``)."""
+    scenario: ScenarioName | None = None
+    """Built-in scenario (default: dynamic, unless ``--layout`` is given)."""
+    layout: Path | None = None
+    """A layout file (.yaml, .json, .map) instead of a scenario."""
+    motion: Motion = "lattice"
+    """Motion model of the env."""
+    planner: Planner | None = None
+    """Tour planner (default: cbs on the lattice, ompl for continuous)."""
+    sampler: str = "bitstar"
+    """OMPL planner of ``--planner ompl`` (rrtstar, prmstar, bitstar, rrtconnect,
+    informed_rrtstar)."""
+    episodes: int = 200
+    """Verified episodes to keep."""
+    seed: int = 0
+    """Base seed of the episode resets (attempt i resets with seed * 1,000,000 + i)."""
+    time_limit: float = 10.0
+    """Planning seconds per episode."""
+    workers: int = 1
+    """Planning processes (local backend)."""
+    backend: BackendName = "local"
+    """Local processes, or Ray tasks (``pip install '.[ray]'``)."""
+    ray_address: str | None = None
+    """Ray cluster: ``auto``, ``ray://HOST:10001``; default: a local instance."""
+    batch_size: int = 8
+    """Attempts per Ray task (``--backend ray``)."""
+    overwrite: bool = False
+    """Replace an existing dataset (or an unfinished run with other settings)."""
+    quiet: bool = False
+    """No progress bar."""
+
+    def spec(self) -> ExpertSpec:
+        """The dataset these flags describe."""
+        if self.scenario is not None and self.layout is not None:
+            raise GenerationError("give --scenario or --layout, not both")
+        if self.layout is not None:
+            env = EnvSpec(scenario=None, layout=str(self.layout), motion=self.motion)
+        else:
+            env = EnvSpec(scenario=self.scenario or "dynamic", motion=self.motion)
+        env.resolve()  # a bad layout file fails here, before any planning
+        return ExpertSpec(env=env, planner=self.planner or default_planner(self.motion),
+                          sampler=self.sampler, episodes=self.episodes, seed=self.seed,
+                          time_limit=self.time_limit)
+
+
+def generate_from(args: GenExpertsArgs) -> int:
+    """The command: generate, print the summary as JSON."""
+    backend = Backend(args.backend, args.workers, args.ray_address, args.batch_size)
+    try:
+        summary = generate(args.spec(), args.out, overwrite=args.overwrite,
+                           show_progress=not args.quiet, backend=backend)
+    except KeyboardInterrupt:
+        print("gen_experts: interrupted; run the same command again to resume", file=sys.stderr)
+        return 130
+    print(json.dumps(asdict(summary), indent=2))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the flags and generate; 2 on bad flags or input."""
+    return run_cli(GenExpertsArgs, sys.argv[1:] if argv is None else argv, "gen_experts.py",
+                   generate_from)
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

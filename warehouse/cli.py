@@ -1,0 +1,93 @@
+"""The project's command-line convention: a frozen dataclass parsed by tyro, one-line errors.
+
+Every command (``python -m planners``, ``python -m sdrl.train``, ``tools/gen_experts.py``,
+``tools/bench.py``, ...) generates its flags and ``--help`` from a dataclass whose field
+docstrings are the help texts. A bad flag or value is one line on stderr,
+``PROG: error: ...``, and exit status 2, as a script calling the command expects; tyro's
+boxed message is reduced to its sentence.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import re
+import sys
+from collections.abc import Sequence
+from typing import Any
+
+import tyro
+
+_VALUE_FLAGS = ("--train-args",)
+"""Flags whose value is itself a list of flags: ``--train-args "--num-envs 4"`` is joined
+into ``--train-args=--num-envs 4`` so that the value is not read as a flag."""
+
+
+class UsageError(Exception):
+    """A command line that does not parse; the message is one line."""
+
+
+def parse(cls: Any, argv: Sequence[str], prog: str, default: Any = None,
+          description: str | None = None) -> Any:
+    """``argv`` parsed into ``cls`` (a dataclass, or a union of them as subcommands), with
+    its fields' defaults or ``default``'s.
+
+    ``--help`` prints the help and exits 0 (``SystemExit``).
+
+    Raises:
+        UsageError: an unknown flag, a missing or bad value, or a value the dataclass's
+            ``__post_init__`` rejects.
+    """
+    captured = io.StringIO()  # tyro's multi-line error box, condensed below
+    kwargs: dict[str, Any] = {} if default is None else {"default": default}
+    try:
+        with contextlib.redirect_stderr(captured):
+            args = tyro.cli(cls, args=_join_value_flags(list(argv)), prog=prog,
+                            description=description, **kwargs)
+    except SystemExit as exc:
+        if exc.code in (0, None):
+            raise
+        raise UsageError(_one_line(captured.getvalue())) from None
+    sys.stderr.write(captured.getvalue())  # a parse that succeeded may still have warned
+    return args
+
+
+def _join_value_flags(argv: list[str]) -> list[str]:
+    out: list[str] = []
+    values = iter(argv)
+    for arg in values:
+        out.append(f"{arg}={next(values, '')}" if arg in _VALUE_FLAGS else arg)
+    return out
+
+
+_ANSI = re.compile(r"\x1b\[[0-9;]*m")
+_BOX = "╭╮╰╯│"
+
+
+def _one_line(report: str) -> str:
+    """The title and first paragraph of tyro's boxed error, without the indented help.
+
+    tyro draws its errors as a box (UTF-8 or ASCII): a title, then sections split by
+    rules. The first section says what is wrong and names the flag; lines indented by 8 or
+    more are the flags' help texts, which the one-line contract leaves to ``--help``.
+    """
+    lines = _ANSI.sub("", report).strip("\n").splitlines()
+    if not lines:
+        return "invalid arguments (see --help)"
+    title = lines[0].strip(_BOX + "─- ")
+    body: list[str] = []
+    for line in lines[1:]:
+        content = line.rstrip().rstrip(_BOX).rstrip()[2:]
+        if not content.strip(" ─-"):
+            if body:
+                break
+            continue
+        piece = content.strip()
+        if len(content) - len(piece) >= 8:
+            continue
+        if body and piece[0] in ".,;:)":  # the box wrapped a line before its punctuation
+            body[-1] += piece
+        else:
+            body.append(piece)
+    text = " ".join(body)
+    return text if text.lower().startswith(title.lower()) else f"{title}: {text}"
