@@ -23,7 +23,7 @@ from tqdm import tqdm
 from warehouse.collide import BoxArrays, outside_world, segment_box_distance
 from warehouse.env import WarehouseEnv
 from warehouse.geometry import CollisionWorld
-from warehouse.scenarios import MOTIONS, SCENARIOS, Motion, ScenarioName, get_scenario
+from warehouse.scenarios import MOTIONS, PAPER_SCENARIOS, Motion, PaperScenario, get_scenario
 from warehouse.vector import WarehouseVectorEnv
 
 TARGET = 1_000_000
@@ -34,8 +34,8 @@ TARGET = 1_000_000
 class EnvBenchArgs:
     """Flags of ``bench.py env``."""
 
-    scenarios: tuple[ScenarioName, ...] = SCENARIOS
-    """Built-in scenarios to time."""
+    scenarios: tuple[PaperScenario, ...] = PAPER_SCENARIOS
+    """The paper's scenarios to time (generated worlds: `bench.py worlds`)."""
     motions: tuple[Motion, ...] = MOTIONS
     """Motion models to time (the collision-check table needs continuous)."""
     batches: tuple[int, ...] = (10, 256, 1024)

@@ -34,7 +34,7 @@ from planners.sampling.backend import make_space
 from planners.sampling.validity import FootprintChecker
 from warehouse.geometry import FREE, CollisionWorld
 from warehouse.layout import Layout, Point
-from warehouse.scenarios import SCENARIOS, ScenarioName, builtin_layout
+from warehouse.scenarios import PAPER_SCENARIOS, PaperScenario, builtin_layout
 
 TARGET = (1.0, 1.0, 1.02)
 """Budget (s), success rate and worst length / shortest the best planner must reach."""
@@ -44,7 +44,7 @@ TARGET = (1.0, 1.0, 1.02)
 class SamplingBenchArgs:
     """Flags of ``bench.py sampling`` (defaults: the full protocol)."""
 
-    scenarios: tuple[ScenarioName, ...] = SCENARIOS
+    scenarios: tuple[PaperScenario, ...] = PAPER_SCENARIOS
     """Built-in layouts to plan on."""
     planners: tuple[SamplingPlannerName, ...] = SAMPLING_PLANNERS
     """OMPL planners to compare."""

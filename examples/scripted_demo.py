@@ -1,4 +1,4 @@
-"""Play every scenario with a simple scripted policy and print the paper's four metrics.
+"""Play the paper's scenarios with a simple scripted policy; print the four metrics.
 
 The policy reads only the observation: it steps towards the nearest cargo along the larger
 displacement axis, and sidesteps when the next cell is blocked. It is a sanity baseline, not
@@ -50,7 +50,8 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
     print(header)
     print("-" * len(header))
     results = {}
-    for scenario, env_id in warehouse.ENV_IDS.items():
+    for scenario in warehouse.PAPER_SCENARIOS:
+        env_id = warehouse.ENV_IDS[scenario]
         env = gym.make(env_id)
         radius = env.unwrapped.config.obs_radius
         metrics = []

@@ -19,7 +19,7 @@ import tyro
 from planners.sampling import SamplingPlannerName, StateSpace
 from planners.solvers import SolverName
 from warehouse.cli import UsageError, parse
-from warehouse.scenarios import ScenarioName
+from warehouse.scenarios import PaperScenario
 
 PROG = "python -m planners"
 
@@ -57,7 +57,7 @@ class SampleArgs:
 
     layout: Annotated[Path | None, _WORLD] = None
     """Layout file (.yaml, .yml, .json or .map); needs --start and --goal."""
-    scenario: Annotated[ScenarioName | None, _WORLD] = None
+    scenario: Annotated[PaperScenario | None, _WORLD] = None
     """Built-in scenario; start and goal default to its first vehicle and first cargo."""
     start: str | None = None
     """X,Y in metres (X,Y,HEADING in radians for the unicycle motions)."""

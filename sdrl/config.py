@@ -33,6 +33,7 @@ DEFAULT_TOTAL_STEPS = {
     "dynamic": 1_000_000,
     "simple-fixed": 200_000,
     "complex-fixed": 3_000_000,
+    "procedural": 1_000_000,
     None: 1_000_000,
 }
 """Env-step budget per scenario when ``--total-steps`` is not given (None: a custom layout)."""

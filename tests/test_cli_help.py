@@ -9,9 +9,11 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-BENCHMARKS = ("env", "planners", "sampling", "experts", "train")
+BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train")
 
 COMMANDS = [
+    (["-m", "warehouse"], "python -m warehouse"),
+    (["-m", "warehouse", "generate"], "python -m warehouse generate"),
     (["-m", "planners"], "python -m planners"),
     (["-m", "planners", "solve"], "python -m planners solve"),
     (["-m", "planners", "sample"], "python -m planners sample"),

@@ -28,7 +28,7 @@ import warehouse
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
-SCENARIOS = tuple(warehouse.ENV_IDS)
+SCENARIOS = warehouse.PAPER_SCENARIOS
 METRICS = ("return", "steps", "completion_rate", "collisions")
 """The paper's four metrics, as ``info["episode"]`` and ``metrics.csv`` name them."""
 

@@ -1,4 +1,4 @@
-"""Benchmarks: ``python tools/bench.py {env,planners,sampling,experts,train} [options]``.
+"""Benchmarks: ``python tools/bench.py {env,worlds,planners,sampling,experts,train} [options]``.
 
 Each benchmark takes ``--help``; ``python tools/bench.py --help`` lists them.
 
@@ -18,6 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 BENCHMARKS = {
     "env": "benchmarks.env_bench",
+    "worlds": "benchmarks.worlds_bench",
     "planners": "benchmarks.planners_bench",
     "sampling": "benchmarks.sampling_bench",
     "experts": "benchmarks.experts_bench",

@@ -1,8 +1,9 @@
 """The warehouse world of the SDRL paper: layouts, FCL geometry and fast RL environments.
 
 Importing the package registers the gymnasium ids ``warehouse/Dynamic-v0``,
-``warehouse/SimpleFixed-v0``, ``warehouse/ComplexFixed-v0`` and ``warehouse/Custom-v0``
-(``layout=<Layout or path>``), each with the batched engine as its vector entry point.
+``warehouse/SimpleFixed-v0``, ``warehouse/ComplexFixed-v0``, ``warehouse/Procedural-v0``
+(generated layouts) and ``warehouse/Custom-v0`` (``layout=<Layout or path>``), each with the
+batched engine as its vector entry point.
 """
 
 from __future__ import annotations
@@ -17,12 +18,23 @@ from warehouse.errors import (
     StateError,
     WarehouseError,
 )
+from warehouse.generate import RackParams, RandomParams, generate_layout, generate_world
 from warehouse.layout import Box, Layout
 from warehouse.loaders import load_layout, load_movingai_map
 from warehouse.parallel import parallel_env
 from warehouse.rewards import RewardConfig
-from warehouse.scenarios import MOTIONS, SCENARIOS, EnvConfig, Motion, ScenarioName, get_scenario
+from warehouse.scenarios import (
+    MOTIONS,
+    PAPER_SCENARIOS,
+    SCENARIOS,
+    EnvConfig,
+    Motion,
+    PaperScenario,
+    ScenarioName,
+    get_scenario,
+)
 from warehouse.spec import CUSTOM_ENV_ID, ENV_IDS, EnvSpec
+from warehouse.writers import save_layout
 
 for _scenario, _env_id in [*ENV_IDS.items(), (None, CUSTOM_ENV_ID)]:
     if _env_id not in registry:
@@ -46,13 +58,20 @@ __all__ = [
     "LayoutError",
     "MOTIONS",
     "Motion",
+    "PAPER_SCENARIOS",
+    "PaperScenario",
+    "RackParams",
+    "RandomParams",
     "ResetNeededError",
     "ScenarioName",
     "RewardConfig",
     "StateError",
     "WarehouseError",
+    "generate_layout",
+    "generate_world",
     "get_scenario",
     "load_layout",
     "load_movingai_map",
     "parallel_env",
+    "save_layout",
 ]

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from warehouse.errors import ActionError
+
 WAIT = 0
 NORTH = 1
 """Move to row - 1 (y decreases: up in the map files)."""
@@ -31,3 +33,29 @@ CONTINUOUS_ACTION_NAMES = ("noop", "forward", "backward", "turn left", "turn rig
 MOVES = np.array([[0, 0], [0, -1], [1, 0], [0, 1], [-1, 0]], dtype=np.int64)
 """``MOVES[a]`` is the ``(dcol, drow)`` of action ``a``."""
 
+
+def validate_actions(
+    actions: np.ndarray, shape: tuple[int, int], names: tuple[str, ...]
+) -> np.ndarray:
+    """A ``(B, n)`` integer action array as int64, or an :class:`ActionError` that names the
+    env and the vehicle whose action is out of range.
+
+    Args:
+        actions: the actions, one per env and vehicle.
+        shape: the expected ``(envs, vehicles)``.
+        names: the motion model's action names, for the message.
+    """
+    actions = np.asarray(actions)
+    if actions.shape != shape:
+        raise ActionError(f"actions must have shape {shape} (envs, vehicles), got {actions.shape}")
+    if not np.issubdtype(actions.dtype, np.integer) and not np.all(np.mod(actions, 1) == 0):
+        raise ActionError(f"actions must be integers in [0, {NUM_ACTIONS - 1}]")
+    actions = actions.astype(np.int64)
+    bad = (actions < 0) | (actions >= NUM_ACTIONS)
+    if bad.any():
+        env, vehicle = np.argwhere(bad)[0]
+        raise ActionError(
+            f"action {actions[env, vehicle]} of vehicle {vehicle} in env {env} is out of "
+            f"range; valid actions are 0..{NUM_ACTIONS - 1} ({', '.join(names)})"
+        )
+    return actions

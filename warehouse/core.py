@@ -29,9 +29,11 @@ from typing import Any
 import numpy as np
 from gymnasium.utils import seeding
 
-from warehouse.actions import ACTION_NAMES, MOVES, NUM_ACTIONS
-from warehouse.distances import FAR, UNREACHABLE, bfs_distances, reachable_from
-from warehouse.errors import ActionError, ConfigError, ResetNeededError
+from warehouse.actions import ACTION_NAMES, MOVES, validate_actions
+from warehouse.conflicts import resolve_conflicts
+from warehouse.distances import FAR, padded_distances
+from warehouse.draws import draw_cells, episode_counts
+from warehouse.errors import ConfigError, ResetNeededError
 from warehouse.geometry import FREE, OBSTACLE, WALL, occupancy_grid
 from warehouse.layout import Layout
 from warehouse.observe import (
@@ -45,6 +47,7 @@ from warehouse.observe import (
 from warehouse.rewards import REWARD_TERMS
 from warehouse.scenarios import EnvConfig
 from warehouse.snapshot import check_snapshot, take_snapshot
+from warehouse.zones import check_counts, drawable_cells
 
 _MAX_TABLE = 40_000_000
 """Largest geodesic distance table (entries) built for randomised instances."""
@@ -72,40 +75,52 @@ class WarehouseCore:
     def __init__(self, layout: Layout, config: EnvConfig, num_envs: int):
         if num_envs < 1:
             raise ConfigError(f"num_envs must be >= 1, got {num_envs}")
-        if not layout.vehicles or not layout.cargo:
-            raise ConfigError(
-                f"layout {layout.name!r} ({layout.source}) needs at least one vehicle and one "
-                "cargo to host an episode"
-            )
         self.layout, self.config, self.num_envs = layout, config, num_envs
-        self.n_vehicles, self.n_cargo = len(layout.vehicles), len(layout.cargo)
+        self.n_vehicles, self.n_cargo = episode_counts(layout, config)
         grid = occupancy_grid(layout)
         self.rows, self.cols = grid.shape
-        pad = self.pad = config.obs_radius
-        self.padded_cols = self.cols + 2 * pad
-        padded = np.full((self.rows + 2 * pad, self.padded_cols), WALL, dtype=np.int8)
-        padded[pad : pad + self.rows, pad : pad + self.cols] = grid
-        self.static = padded.ravel()
-        self.cells_per_env = self.static.size
-        self.moves = MOVES[:, 1] * self.padded_cols + MOVES[:, 0]
+        self._frame(self.rows, self.cols)
+        self.static = self.pad_grid(grid)
+        self.max_steps: int | np.ndarray = config.max_steps
 
         free = grid == FREE
-        component = reachable_from(free, layout.vehicle_cells())
-        self.candidates = self.to_flat(np.argwhere(component)[:, ::-1])
         self.fixed_vehicles = self.to_flat(layout.vehicle_cells())
         self.fixed_cargo = self.to_flat(layout.cargo_cells())
-        if config.randomize and len(self.candidates) < self.n_vehicles + self.n_cargo:
-            raise ConfigError(
-                f"layout {layout.name!r} has {len(self.candidates)} connected free cells, too "
-                f"few to place {self.n_vehicles} vehicles and {self.n_cargo} cargoes apart"
-            )
+        if config.randomize:
+            check_counts(layout, grid, self.n_vehicles, self.n_cargo)
+            starts, cargo = drawable_cells(layout, grid)
+            self.start_candidates, self.cargo_candidates = self.to_flat(starts), self.to_flat(cargo)
+        else:
+            self.start_candidates, self.cargo_candidates = self.fixed_vehicles, self.fixed_cargo
+        # One joint draw where both zones are the same cells (the paper's dynamic scenario).
+        self.joint_draw = np.array_equal(self.start_candidates, self.cargo_candidates)
         self.geodesic = config.rewards.distance == "geodesic"
         self.paper_shaping = config.rewards.shaping == "paper"
+        self.per_env_fields = False
         if self.geodesic:
             self._build_distance_table(free)
-        self.observer = self._make_observer()
+        self._allocate()
 
-        b, n, k = num_envs, self.n_vehicles, self.n_cargo
+    def _frame(self, rows: int, cols: int) -> None:
+        """The padded frame every env's grid sits in (``rows x cols`` cells inside)."""
+        pad = self.pad = self.config.obs_radius
+        self.padded_cols = cols + 2 * pad
+        self.cells_per_env = (rows + 2 * pad) * self.padded_cols
+        self.moves = MOVES[:, 1] * self.padded_cols + MOVES[:, 0]
+
+    def pad_grid(self, grid: np.ndarray) -> np.ndarray:
+        """A ``(rows, cols)`` occupancy grid in the padded frame, flat; outside it is wall."""
+        frame_rows = self.cells_per_env // self.padded_cols
+        padded = np.full((frame_rows, self.padded_cols), WALL, dtype=np.int8)
+        rows, cols = grid.shape
+        padded[self.pad : self.pad + rows, self.pad : self.pad + cols] = grid
+        return padded.ravel()
+
+    def _allocate(self) -> None:
+        """The per-env state arrays, the observer and the generators."""
+        self.observer = self._make_observer()
+        b, n, k = self.num_envs, self.n_vehicles, self.n_cargo
+        config = self.config
         self.cell = np.zeros((b, n), dtype=np.int64)
         self.cargo_cell = np.zeros((b, k), dtype=np.int64)
         self.cargo_row = np.zeros((b, k), dtype=np.int64)
@@ -138,21 +153,24 @@ class WarehouseCore:
 
     # ------------------------------------------------------------------ distances
     def _build_distance_table(self, free: np.ndarray) -> None:
-        sources = self.candidates if self.config.randomize else self.fixed_cargo
+        """Geodesic distances from every cell a cargo can occupy, shared by all envs; where
+        that table would pass ``_MAX_TABLE`` entries, per-env fields from each episode's own
+        cargo instead (built at reset: memory ``B * k * cells``, never cells squared)."""
+        sources = self.cargo_candidates
         if len(sources) * self.cells_per_env > _MAX_TABLE:
-            raise ConfigError(
-                f"layout {self.layout.name!r} is too large for geodesic shaping with randomised "
-                "positions; pass rewards={'distance': 'manhattan'}"
-            )
-        dist = bfs_distances(free, self.to_cells(sources))
-        dist[dist == UNREACHABLE] = FAR
-        table = np.full((len(sources), self.cells_per_env), FAR, dtype=np.int16)
-        table.reshape(len(sources), -1, self.padded_cols)[
-            :, self.pad : self.pad + self.rows, self.pad : self.pad + self.cols
-        ] = dist
-        self.table = table.ravel()
+            self.per_env_fields = True
+            self.free = free
+            self.table = np.full(self.num_envs * self.n_cargo * self.cells_per_env, FAR,
+                                 dtype=np.int16)
+            return
+        self.table = self.distance_rows(free, self.to_cells(sources)).ravel()
         self.table_row_of = np.full(self.cells_per_env, -1, dtype=np.int64)
         self.table_row_of[sources] = np.arange(len(sources))
+
+    def distance_rows(self, free: np.ndarray, sources: np.ndarray) -> np.ndarray:
+        """``(S, cells)`` int16 padded distance rows from ``(S, 2)`` cells (``FAR`` where a
+        cell is unreachable or outside ``free``)."""
+        return padded_distances(free, sources, self.pad, self.padded_cols, self.cells_per_env)
 
     def distances(self, rows: slice | np.ndarray) -> np.ndarray:
         """``(b, n, k)`` distances from the vehicles of the given envs to every cargo."""
@@ -174,24 +192,16 @@ class WarehouseCore:
         envs = np.asarray(envs, dtype=np.int64)
         if envs.size == 0:
             return
-        n, k = self.n_vehicles, self.n_cargo
-        if self.config.randomize:
-            picks = np.stack(
-                [self.rngs[i].choice(len(self.candidates), n + k, replace=False) for i in envs]
-            )
-            drawn = self.candidates[picks]
-            vehicles, cargo = drawn[:, :n], drawn[:, n:]
-        else:
-            vehicles = np.broadcast_to(self.fixed_vehicles, (len(envs), n))
-            cargo = np.broadcast_to(self.fixed_cargo, (len(envs), k))
+        k = self.n_cargo
+        vehicles, cargo = self._draw(envs)
         self.cell[envs] = vehicles
         self.cargo_cell[envs] = cargo
         if self.geodesic:
-            self.cargo_row[envs] = self.table_row_of[cargo]
+            self.cargo_row[envs] = self._cargo_rows(envs, cargo)
         self.alive[envs] = True
         self.cargo_grid[envs] = -1
         self.cargo_grid[envs[:, None], cargo] = np.arange(k, dtype=np.int16)
-        self.layer[envs] = self.static_bits
+        self.layer[envs] = self._static_bits(envs)
         self.layer[envs[:, None], cargo] |= CARGO_BIT
         self.layer[envs[:, None], vehicles] |= VEHICLE_BIT
         self._place(envs)
@@ -204,44 +214,34 @@ class WarehouseCore:
         self.ep_collisions[envs] = 0
         self.needs_reset[envs] = False
 
+    def _draw(self, envs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(b, n)`` vehicle and ``(b, k)`` cargo cells of new episodes in ``envs``."""
+        n, k = self.n_vehicles, self.n_cargo
+        if not self.config.randomize:
+            return (np.broadcast_to(self.fixed_vehicles, (len(envs), n)),
+                    np.broadcast_to(self.fixed_cargo, (len(envs), k)))
+        drawn = [draw_cells(self.rngs[i], self.start_candidates, self.cargo_candidates, n, k,
+                            self.joint_draw) for i in envs]
+        return np.stack([v for v, _ in drawn]), np.stack([c for _, c in drawn])
+
+    def _cargo_rows(self, envs: np.ndarray, cargo: np.ndarray) -> np.ndarray:
+        """Rows of the distance table for the new episodes' cargo (per-env fields: built)."""
+        if not self.per_env_fields:
+            return self.table_row_of[cargo]
+        k, cells = self.n_cargo, self.cells_per_env
+        table = self.table.reshape(self.num_envs, k * cells)
+        for i, row in zip(envs, cargo, strict=True):
+            table[i] = self.distance_rows(self.free, self.to_cells(row)).ravel()
+        return envs[:, None] * k + np.arange(k)
+
+    def _static_bits(self, envs: np.ndarray) -> np.ndarray:
+        """The blocked-cell bits a new episode's layer starts from."""
+        return self.static_bits
+
     # ------------------------------------------------------------------ step
     def check_actions(self, actions: np.ndarray) -> np.ndarray:
         """Validate a ``(B, n)`` integer action array and return it as int64."""
-        actions = np.asarray(actions)
-        if actions.shape != (self.num_envs, self.n_vehicles):
-            raise ActionError(
-                f"actions must have shape {(self.num_envs, self.n_vehicles)} (envs, vehicles), "
-                f"got {actions.shape}"
-            )
-        if not np.issubdtype(actions.dtype, np.integer) and not np.all(np.mod(actions, 1) == 0):
-            raise ActionError(f"actions must be integers in [0, {NUM_ACTIONS - 1}]")
-        actions = actions.astype(np.int64)
-        bad = (actions < 0) | (actions >= NUM_ACTIONS)
-        if bad.any():
-            env, vehicle = np.argwhere(bad)[0]
-            raise ActionError(
-                f"action {actions[env, vehicle]} of vehicle {vehicle} in env {env} is out of "
-                f"range; valid actions are 0..{NUM_ACTIONS - 1} ({', '.join(self.action_names)})"
-            )
-        return actions
-
-    def _resolve_vehicle_conflicts(
-        self, current: np.ndarray, target: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray]:
-        hit = np.zeros(target.shape, dtype=bool)
-        for _ in range(self.n_vehicles):
-            vertex = (target[:, :, None] == target[:, None, :]) & self._not_self
-            swap = (
-                (target[:, :, None] == current[:, None, :])
-                & (target[:, None, :] == current[:, :, None])
-                & self._not_self
-            )
-            conflict = (vertex | swap).any(axis=2)
-            if not conflict.any():
-                break
-            hit |= conflict
-            target = np.where(conflict, current, target)
-        return target, hit
+        return validate_actions(actions, (self.num_envs, self.n_vehicles), self.action_names)
 
     def _place(self, envs: np.ndarray) -> None:
         """Motion-model state of freshly reset envs (the lattice model has none)."""
@@ -250,15 +250,19 @@ class WarehouseCore:
         """Targets ``(B, n)`` cells and the obstacle, wall and agent hits of ``actions``."""
         current = self.cell
         proposed = current + self.moves[actions]
-        code = self.static[proposed]
+        code = self._codes(proposed)
         hit_obstacle = code == OBSTACLE
         hit_wall = code == WALL
         target = np.where(code == FREE, proposed, current)
         if self.n_vehicles > 1:
-            target, hit_agent = self._resolve_vehicle_conflicts(current, target)
+            target, hit_agent = resolve_conflicts(current, target, self._not_self)
         else:
             hit_agent = np.zeros_like(hit_obstacle)
         return target, hit_obstacle, hit_wall, hit_agent
+
+    def _codes(self, cells: np.ndarray) -> np.ndarray:
+        """``(B, n)`` occupancy codes of flat cells, one row per env."""
+        return self.static[cells]
 
     def _arrivals(self, target: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Cargo picked by moving to ``target``: per-vehicle counts ``(B, n)``, and the
@@ -330,7 +334,7 @@ class WarehouseCore:
         terminated: np.ndarray = all_done
         if self.config.reset_on_collision:
             terminated = terminated | (hit_obstacle | hit_wall | hit_agent).any(axis=1)
-        truncated = (self.steps >= self.config.max_steps) & ~terminated
+        truncated = (self.steps >= self.max_steps) & ~terminated
         self.needs_reset |= terminated | truncated
         return vehicle_rewards, terminated, truncated, terms
 
@@ -352,14 +356,18 @@ class WarehouseCore:
             StateError: naming the field that does not fit (missing, unknown, wrong shape or
                 env count); then nothing is changed.
         """
-        arrays, states = check_snapshot(snapshot, self._state_arrays(), self.rngs)
+        current = self._state_arrays()
+        arrays, states = check_snapshot(snapshot, current, self.rngs)
         for name, value in arrays.items():
-            setattr(self, name, value)
+            current[name][...] = value  # in place: views and observers keep their arrays
         for rng, state in zip(self.rngs, states, strict=True):
             rng.bit_generator.state = state
 
     def _state_arrays(self) -> dict[str, np.ndarray]:
-        return {name: getattr(self, name) for name in self.STATE_FIELDS}
+        arrays = {name: getattr(self, name) for name in self.STATE_FIELDS}
+        if self.per_env_fields:  # the episodes' own distance fields
+            arrays["table"] = self.table
+        return arrays
 
     # ------------------------------------------------------------------ reporting
     def _make_observer(self) -> Observer:
@@ -377,6 +385,18 @@ class WarehouseCore:
     def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
         """``(B, n, obs_dim)`` float32 observations (of the given envs only, if any)."""
         return self.observer.observe(self._observed(), envs)
+
+    def layout_of(self, env: int) -> Layout:
+        """The layout env ``env`` runs on (one for all envs here)."""
+        return self.layout
+
+    def shape_of(self, env: int) -> tuple[int, int]:
+        """``(rows, cols)`` of env ``env``'s layout."""
+        return self.rows, self.cols
+
+    def static_of(self, env: int) -> np.ndarray:
+        """Env ``env``'s flat padded occupancy codes."""
+        return self.static
 
     def positions(self) -> np.ndarray:
         """``(B, n, 2)`` ``(col, row)`` cells of every vehicle."""

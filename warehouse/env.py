@@ -13,8 +13,10 @@ from warehouse.continuous import ContinuousCore
 from warehouse.core import WarehouseCore
 from warehouse.errors import ActionError, ConfigError
 from warehouse.layout import Layout
+from warehouse.procedural import ProceduralCore
 from warehouse.render import render_ansi, render_rgb
-from warehouse.scenarios import ScenarioName, resolve
+from warehouse.scenarios import ScenarioName, resolve, scenario_options
+from warehouse.worlds import WORLD_KEYS, GeneratedSource, WorldParams
 
 RENDER_MODES = ("rgb_array", "ansi")
 
@@ -56,6 +58,14 @@ def make_core(
     """The engine of an env face: checks the render mode, resolves scenario and options."""
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ConfigError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
+    if scenario == "procedural":
+        if layout is not None:
+            raise ConfigError("procedural worlds generate their layouts; drop layout=")
+        world = WorldParams(**{k: v for k, v in options.items() if k in WORLD_KEYS})
+        env_options = {k: v for k, v in options.items() if k not in WORLD_KEYS}
+        config = scenario_options("procedural").with_options(**env_options)
+        source = GeneratedSource(world, env_options.get("max_steps"))
+        return ProceduralCore(source, config, num_envs)
     chosen, config = resolve(scenario, layout, options)
     engine = ContinuousCore if config.motion == "continuous" else WarehouseCore
     return engine(chosen, config, num_envs)
@@ -112,7 +122,7 @@ class WarehouseEnv(gym.Env):
     ):
         self.render_mode = render_mode
         self.core = make_core(scenario, layout, render_mode, options, num_envs=1)
-        self.layout, self.config = self.core.layout, self.core.config
+        self.config = self.core.config
         self.n_vehicles = self.core.n_vehicles
         self.observation_space = observation_space(self.core)
         self.action_space = gym.spaces.MultiDiscrete([NUM_ACTIONS] * self.n_vehicles)
@@ -140,6 +150,11 @@ class WarehouseEnv(gym.Env):
             info["episode"] = first_env(self.core.episode_metrics())
         obs = self.core.observe()[0]
         return obs, float(rewards[0].mean()), bool(terminated[0]), bool(truncated[0]), info
+
+    @property
+    def layout(self) -> Layout:
+        """The layout of the current episode (procedural worlds: it changes every reset)."""
+        return self.core.layout_of(0)
 
     def current_layout(self) -> Layout:
         """The episode's instance as a layout: vehicles where they stand, the uncollected cargo.

@@ -19,6 +19,8 @@ from typing import Any
 import numpy as np
 
 Point = tuple[float, float]
+Cell = tuple[int, int]
+"""A lattice cell ``(col, row)``."""
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,9 @@ class Layout:
         cargo: cargo positions in metres (each in its own free cell).
         vehicles: vehicle start positions in metres (each in its own free cell).
         wall_thickness: thickness of the enclosing walls (outside the world), metres.
+        start_zone: cells ``(col, row)`` that vehicle starts are drawn from when positions are
+            randomised, sorted; None: every free cell.
+        cargo_zone: cells that cargo is drawn from, sorted; None: every free cell.
         source: where the layout came from (a file path or ``"<builtin>"``), for messages.
     """
 
@@ -68,6 +73,8 @@ class Layout:
     cargo: tuple[Point, ...] = ()
     vehicles: tuple[Point, ...] = ()
     wall_thickness: float = 0.5
+    start_zone: tuple[Cell, ...] | None = None
+    cargo_zone: tuple[Cell, ...] | None = None
     source: str = field(default="<builtin>", compare=False)
 
     @property
@@ -109,5 +116,7 @@ class Layout:
             cargo=tuple((float(x), float(y)) for x, y in cargo),
             vehicles=tuple((float(x), float(y)) for x, y in vehicles),
             wall_thickness=self.wall_thickness,
+            start_zone=self.start_zone,
+            cargo_zone=self.cargo_zone,
             source=self.source,
         )

@@ -117,7 +117,7 @@ class Observer:
         vec = out[:, :, start : start + 4 * m].reshape(b, n, m, 4)
         vec[..., 0] = dx * present
         vec[..., 1] = dy * present
-        vec[..., 2] = np.minimum(near_dist * present / (self.rows + self.cols), 1.0)
+        vec[..., 2] = np.minimum(near_dist * present / self.distance_scale(rows), 1.0)
         vec[..., 3] = present
         end = self.base_size
         out[:, :, start + 4 * m : end - 3] = 0.0
@@ -126,6 +126,10 @@ class Observer:
         own[:, :, 1] = own_y
         own[:, :, 2] = (state.cargo_left[rows] / self.n_cargo)[:, None]
         return out
+
+    def distance_scale(self, rows: slice | np.ndarray) -> int | np.ndarray:
+        """What distances are divided by: ``rows + cols`` of the layout."""
+        return self.rows + self.cols
 
     def offsets(
         self, state: ObsArrays, rows: slice | np.ndarray, cell: np.ndarray, near_idx: np.ndarray

@@ -20,17 +20,17 @@ _VEHICLE_COLOURS = np.array(
 )
 
 
-def _interior(core: WarehouseCore, flat: np.ndarray) -> np.ndarray:
-    p = core.pad
-    return flat.reshape(-1, core.padded_cols)[p : p + core.rows, p : p + core.cols]
+def _interior(core: WarehouseCore, env: int) -> np.ndarray:
+    p, (rows, cols) = core.pad, core.shape_of(env)
+    return core.static_of(env).reshape(-1, core.padded_cols)[p : p + rows, p : p + cols]
 
 
 def render_rgb(core: WarehouseCore, env: int = 0, cell_pixels: int = CELL_PIXELS) -> np.ndarray:
     """An ``(rows * px, cols * px, 3)`` uint8 picture: obstacles dark, cargo white discs,
     vehicles coloured squares, or their footprint discs in the continuous model (the paper's
     Figure 2 palette)."""
-    static = _interior(core, core.static)
-    image = np.empty((core.rows, core.cols, 3), dtype=np.uint8)
+    static = _interior(core, env)
+    image = np.empty((*static.shape, 3), dtype=np.uint8)
     image[:] = _COLOURS["free"]
     image[static == OBSTACLE] = _COLOURS["obstacle"]
     image[static == WALL] = _COLOURS["wall"]
@@ -48,8 +48,9 @@ def render_rgb(core: WarehouseCore, env: int = 0, cell_pixels: int = CELL_PIXELS
     pose = getattr(core, "pose", None)
     if pose is not None:  # continuous model: discs at the exact positions
         rows, cols = np.mgrid[0 : image.shape[0], 0 : image.shape[1]] + 0.5
-        scale = cell_pixels / core.layout.cell_size
-        radius = core.layout.vehicle_radius * scale
+        layout = core.layout_of(env)
+        scale = cell_pixels / layout.cell_size
+        radius = layout.vehicle_radius * scale
         for i, (x, y, _) in enumerate(pose[env]):
             inside = np.hypot(cols - x * scale, rows - y * scale) <= radius
             image[inside] = _VEHICLE_COLOURS[i % len(_VEHICLE_COLOURS)]
@@ -64,7 +65,7 @@ def render_rgb(core: WarehouseCore, env: int = 0, cell_pixels: int = CELL_PIXELS
 
 def render_ansi(core: WarehouseCore, env: int = 0) -> str:
     """A text grid: ``#`` obstacle, ``%`` wall, ``c`` cargo, ``0-9`` vehicles, ``.`` free."""
-    static = _interior(core, core.static)
+    static = _interior(core, env)
     chars = np.full(static.shape, ".", dtype="<U1")
     chars[static == OBSTACLE] = "#"
     chars[static == WALL] = "%"

@@ -30,8 +30,11 @@ from warehouse.loaders import load_layout
 from warehouse.rewards import RewardConfig
 from warehouse.validate import validate_layout
 
-ScenarioName = Literal["dynamic", "simple-fixed", "complex-fixed"]
-"""The built-in scenarios (the paper's Section 3)."""
+PaperScenario = Literal["dynamic", "simple-fixed", "complex-fixed"]
+"""The paper's scenarios (Section 3), each a layout file with its options."""
+ScenarioName = Literal["dynamic", "simple-fixed", "complex-fixed", "procedural"]
+"""The built-in scenarios: the paper's three, and ``procedural`` (a fresh generated layout
+every episode, :mod:`warehouse.worlds`)."""
 Motion = Literal["lattice", "continuous"]
 """The motion models (DESIGN: planner outputs are executable in both)."""
 MOTIONS: tuple[Motion, ...] = get_args(Motion)
@@ -56,6 +59,12 @@ class EnvConfig:
     """Radius of the egocentric window: it spans (2 r + 1) x (2 r + 1) cells."""
     nearest_cargo: int = 3
     """Number of nearest uncollected cargoes described in the observation vector."""
+    n_vehicles: int | None = None
+    """Vehicles per episode, drawn from the layout's start zone (needs ``randomize``); None:
+    the layout's own vehicles."""
+    n_cargo: int | None = None
+    """Cargoes per episode, drawn from the layout's cargo zone (needs ``randomize``); None:
+    the layout's own cargo."""
     motion: Motion = "lattice"
     """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
     linear_step: float = 0.5
@@ -72,6 +81,10 @@ class EnvConfig:
             raise ConfigError(f"obs_radius must be >= 1, got {self.obs_radius}")
         if self.nearest_cargo < 1:
             raise ConfigError(f"nearest_cargo must be >= 1, got {self.nearest_cargo}")
+        for name in ("n_vehicles", "n_cargo"):
+            count = getattr(self, name)
+            if count is not None and count < 1:
+                raise ConfigError(f"{name} must be >= 1 (or None for the layout's), got {count}")
         if self.motion not in MOTIONS:
             raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
         if self.linear_step <= 0:
@@ -102,7 +115,7 @@ class EnvConfig:
 class Scenario:
     """A named layout together with its environment options."""
 
-    name: ScenarioName
+    name: PaperScenario
     layout: Layout
     config: EnvConfig
 
@@ -111,22 +124,34 @@ _OPTIONS: dict[ScenarioName, EnvConfig] = {
     "dynamic": EnvConfig(randomize=True, reset_on_collision=False, max_steps=200),
     "simple-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=100),
     "complex-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=200),
+    "procedural": EnvConfig(randomize=True, reset_on_collision=False, n_vehicles=8,
+                            n_cargo=24),
 }
 SCENARIOS: tuple[ScenarioName, ...] = get_args(ScenarioName)
 """Names of the built-in scenarios."""
+PAPER_SCENARIOS: tuple[PaperScenario, ...] = get_args(PaperScenario)
+"""The scenarios with a layout file of their own."""
+
+
+def scenario_options(name: ScenarioName) -> EnvConfig:
+    """The env options a built-in scenario sets."""
+    if name not in _OPTIONS:
+        raise ConfigError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
+    return _OPTIONS[name]
 
 
 @cache
-def builtin_layout(name: ScenarioName) -> Layout:
-    """The layout of a built-in scenario."""
-    if name not in _OPTIONS:
-        raise ConfigError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}")
+def builtin_layout(name: PaperScenario) -> Layout:
+    """The layout of one of the paper's scenarios."""
+    if name not in PAPER_SCENARIOS:
+        raise ConfigError(f"scenario {name!r} has no layout file; choose one of "
+                          f"{', '.join(PAPER_SCENARIOS)}")
     with resources.as_file(resources.files("warehouse") / "layouts" / f"{name}.yaml") as path:
         return load_layout(Path(path))
 
 
-def get_scenario(name: ScenarioName) -> Scenario:
-    """The built-in scenario ``name`` (``dynamic``, ``simple-fixed`` or ``complex-fixed``)."""
+def get_scenario(name: PaperScenario) -> Scenario:
+    """The paper's scenario ``name`` (``dynamic``, ``simple-fixed`` or ``complex-fixed``)."""
     return Scenario(name=name, layout=builtin_layout(name), config=_OPTIONS[name])
 
 
@@ -142,7 +167,10 @@ def resolve(
     """
     if layout is None and scenario is None:
         raise ConfigError("a custom warehouse needs layout=<Layout or path to a layout file>")
-    base = get_scenario(scenario).config if scenario is not None else EnvConfig()
+    if scenario == "procedural":
+        raise ConfigError("procedural worlds have no single layout: make the env with "
+                          "scenario='procedural' (warehouse/Procedural-v0) instead")
+    base = scenario_options(scenario) if scenario is not None else EnvConfig()
     if layout is None:
         chosen = builtin_layout(scenario)  # type: ignore[arg-type]
     elif isinstance(layout, Layout):

@@ -11,6 +11,7 @@ and :meth:`EnvSpec.gym_make_kwargs` gives the registered id's keywords, so
 from __future__ import annotations
 
 import hashlib
+import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -21,16 +22,19 @@ from warehouse.errors import ConfigError
 from warehouse.layout import Layout
 from warehouse.scenarios import MOTIONS, SCENARIOS, EnvConfig, Motion, ScenarioName, resolve
 from warehouse.vector import DEFAULT_NUM_ENVS, WarehouseVectorEnv
+from warehouse.worlds import GENERATOR_VERSION, WORLD_KEYS
 
 ENV_IDS: dict[ScenarioName, str] = {
     "dynamic": "warehouse/Dynamic-v0",
     "simple-fixed": "warehouse/SimpleFixed-v0",
     "complex-fixed": "warehouse/ComplexFixed-v0",
+    "procedural": "warehouse/Procedural-v0",
 }
 """The registered gymnasium id of each built-in scenario."""
 CUSTOM_ENV_ID = "warehouse/Custom-v0"
 """The registered id of a user's layout (``layout=<Layout or path>``)."""
 _OPTION_NAMES = frozenset(f.name for f in fields(EnvConfig)) - {"motion"}
+_PROCEDURAL_OPTION_NAMES = _OPTION_NAMES | WORLD_KEYS
 
 
 @dataclass(frozen=True)
@@ -42,7 +46,9 @@ class EnvSpec:
         layout: path to a layout file (YAML, JSON or MovingAI map); None for the scenario's.
         motion: the motion model.
         options: further :class:`~warehouse.scenarios.EnvConfig` fields (JSON values:
-            ``rewards`` as a dict), e.g. ``{"max_steps": 300}``.
+            ``rewards`` as a dict), e.g. ``{"max_steps": 300}`` or ``{"n_vehicles": 32,
+            "n_cargo": 64, "randomize": True}``; for ``procedural`` also the
+            :class:`~warehouse.worlds.WorldParams` fields (``min_size``, ``split``, ...).
     """
 
     scenario: ScenarioName | None = "dynamic"
@@ -61,11 +67,12 @@ class EnvSpec:
             raise ConfigError(f"unknown motion {self.motion!r}; choose one of {', '.join(MOTIONS)}")
         if isinstance(self.layout, Path):
             object.__setattr__(self, "layout", str(self.layout))
-        unknown = sorted(set(self.options) - _OPTION_NAMES)
+        allowed = _PROCEDURAL_OPTION_NAMES if self.scenario == "procedural" else _OPTION_NAMES
+        unknown = sorted(set(self.options) - allowed)
         if unknown:
             raise ConfigError(
                 f"unknown env option {unknown[0]!r} (motion is a field of its own); allowed: "
-                f"{', '.join(sorted(_OPTION_NAMES))}"
+                f"{', '.join(sorted(allowed))}"
             )
         object.__setattr__(self, "options", dict(self.options))
 
@@ -113,10 +120,16 @@ class EnvSpec:
         return resolve(self.scenario, self.layout, {"motion": self.motion, **self.options})
 
     def layout_hash(self) -> str:
-        """SHA-256 (16 hex digits) of the layout's content: sizes, obstacles, cargo, starts."""
+        """SHA-256 (16 hex digits) of the layout's content: sizes, obstacles, cargo, starts,
+        zones; for procedural worlds, of the generator's version and parameters."""
+        if self.scenario == "procedural":
+            world = {k: v for k, v in self.options.items() if k in WORLD_KEYS}
+            text = json.dumps({"generator": GENERATOR_VERSION, **world}, sort_keys=True)
+            return hashlib.sha256(text.encode()).hexdigest()[:16]
         layout, _ = self.resolve()
         content = (layout.size, layout.cell_size, layout.vehicle_radius, layout.obstacles,
-                   layout.cargo, layout.vehicles, layout.wall_thickness)
+                   layout.cargo, layout.vehicles, layout.wall_thickness, layout.start_zone,
+                   layout.cargo_zone)
         return hashlib.sha256(repr(content).encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:

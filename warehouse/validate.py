@@ -1,15 +1,21 @@
-"""Placement checks of a layout: everything that needs the occupancy grid."""
+"""Placement checks of a layout: the world's sizes, then everything on the occupancy grid."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
 
-from warehouse.distances import reachable_from
+import numpy as np
+
 from warehouse.errors import LayoutError
 from warehouse.geometry import FREE, occupancy_grid
-from warehouse.layout import Layout
+from warehouse.layout import Cell, Layout
+from warehouse.zones import ZONES, ZoneName, drawing_component, zone_mask
 
 Fail = Callable[[str, str], LayoutError]
+"""Builds the error for ``(field path, problem)``; a loader's adds the file and line."""
+Blame = Callable[[ZoneName, Cell | None], tuple[str, str]]
+"""``(zone, cell or None for the whole zone)`` to ``(field path, label in the message)``: a
+loader names the file item (``start_zone[2]``, a grid row and column) a zone cell came from."""
 
 _EPS = 1e-9
 
@@ -18,14 +24,18 @@ def _default_fail(layout: Layout) -> Fail:
     return lambda path, problem: LayoutError(f"{layout.source}: {problem}")
 
 
-def validate_layout(layout: Layout, fail: Fail | None = None) -> None:
-    """Raise :class:`LayoutError` if the layout cannot host an episode.
+def _default_blame(layout: Layout) -> Blame:
+    def blame(zone: ZoneName, cell: Cell | None) -> tuple[str, str]:
+        if cell is None:
+            return zone, zone
+        return zone, f"{zone}[{getattr(layout, zone).index(cell)}]"
 
-    Checks: sizes are whole numbers of cells; the footprint fits in a cell; obstacles,
-    cargo and starts lie inside the world; no cargo or start sits in a blocked cell; no two
-    starts, no two cargoes and no cargo and start share a cell; every cargo is reachable
-    from some start.
-    """
+    return blame
+
+
+def validate_world(layout: Layout, fail: Fail | None = None) -> None:
+    """Raise :class:`LayoutError` unless sizes are whole cells, the footprint fits in a cell
+    and every obstacle lies inside the world (the checks that need no occupancy grid)."""
     fail = fail or _default_fail(layout)
     cs = layout.cell_size
     for axis, extent in zip(("width", "height"), layout.size, strict=True):
@@ -49,9 +59,52 @@ def validate_layout(layout: Layout, fail: Fail | None = None) -> None:
             raise fail(
                 f"obstacles[{i}]", f"obstacles[{i}] extends outside the {width} x {height} m world"
             )
+
+
+def validate_layout(layout: Layout, fail: Fail | None = None, blame: Blame | None = None) -> None:
+    """Raise :class:`LayoutError` if the layout cannot host an episode.
+
+    Checks :func:`validate_world`, then: cargo and starts lie inside the world, in free
+    cells, none sharing a cell; each zone is a non-empty sorted tuple of distinct cells inside
+    the world, all free, some in the drawing component (:mod:`warehouse.zones`); every cargo
+    is reachable from the drawing component (from some start when starts are fixed).
+
+    Args:
+        layout: the layout to check.
+        fail: builds the error from a field path and a problem (default: the layout's source).
+        blame: names the file item a zone cell came from (default: its index in the zone).
+    """
+    fail = fail or _default_fail(layout)
+    blame = blame or _default_blame(layout)
+    validate_world(layout, fail)
     grid = occupancy_grid(layout)
+    _check_points(layout, grid, fail)
+    for zone in ZONES:
+        _check_zone(layout, grid, zone, fail, blame)
+    component = drawing_component(layout, grid)
+    source = "the vehicle starts" if layout.vehicles else "the start zone"
+    for zone in ZONES:
+        if not (zone_mask(layout, zone, grid == FREE) & component).any():
+            path, label = blame(zone, None)
+            every = " (every free cell)" if getattr(layout, zone) is None else ""
+            raise fail(
+                path,
+                f"no cell of {label}{every} is free and connected to {source}; "
+                "add reachable cells to the zone or open a way to them",
+            )
+    for i, (col, row) in enumerate(layout.cargo_cells()):
+        if not component[row, col]:
+            raise fail(
+                f"cargo[{i}]",
+                f"cargo[{i}] at {layout.cargo[i]} cannot be reached from "
+                + ("any vehicle start" if layout.vehicles else "the start zone"),
+            )
+
+
+def _check_points(layout: Layout, grid: np.ndarray, fail: Fail) -> None:
+    width, height = layout.size
     for kind, points in (("cargo", layout.cargo), ("vehicles", layout.vehicles)):
-        seen: dict[tuple[int, int], int] = {}
+        seen: dict[Cell, int] = {}
         for i, point in enumerate(points):
             path = f"{kind}[{i}]"
             if not (0 <= point[0] < width and 0 <= point[1] < height):
@@ -78,10 +131,51 @@ def validate_layout(layout: Layout, fail: Fail | None = None) -> None:
                 f"cargo[{i}] is on the start cell of vehicles[{start_cells[cell]}]; "
                 "move one of them",
             )
-    reach = reachable_from(grid == FREE, layout.vehicle_cells())
-    for i, (col, row) in enumerate(layout.cargo_cells()):
-        if not reach[row, col]:
-            raise fail(
-                f"cargo[{i}]",
-                f"cargo[{i}] at {layout.cargo[i]} cannot be reached from any vehicle start",
-            )
+
+
+def _check_zone(layout: Layout, grid: np.ndarray, zone: ZoneName, fail: Fail, blame: Blame) -> None:
+    cells = getattr(layout, zone)
+    if cells is None:
+        return
+    path, label = blame(zone, None)
+    if not cells:
+        raise fail(
+            path, f"{label} is empty; give it at least one cell or leave it out (every free cell)"
+        )
+    try:
+        index = np.asarray(cells)
+    except ValueError:
+        index = np.zeros(0)
+    if index.ndim != 2 or index.shape[1] != 2 or index.dtype.kind not in "iu":
+        raise fail(path, f"{label} must be a tuple of (col, row) integer cells")
+    rows, cols = grid.shape
+    outside = (index < 0).any(axis=1) | (index[:, 0] >= cols) | (index[:, 1] >= rows)
+    if outside.any():
+        cell = _cell(index, outside)
+        path, label = blame(zone, cell)
+        raise fail(
+            path,
+            f"{zone} cell {cell} ({label}) is outside the {cols} x {rows}-cell world "
+            f"(columns 0..{cols - 1}, rows 0..{rows - 1})",
+        )
+    key = index[:, 0] * rows + index[:, 1]
+    if (np.diff(key) <= 0).any():
+        raise fail(
+            path,
+            f"{label} must list distinct cells sorted by (col, row); build it with "
+            "tuple(sorted(set(cells)))",
+        )
+    blocked = grid[index[:, 1], index[:, 0]] != FREE
+    if blocked.any():
+        cell = _cell(index, blocked)
+        path, label = blame(zone, cell)
+        raise fail(
+            path,
+            f"{zone} cell {cell} ({label}) is blocked for the vehicle footprint (an obstacle "
+            f"or wall touches it); remove it from {zone} or move the obstacle",
+        )
+
+
+def _cell(index: np.ndarray, bad: np.ndarray) -> Cell:
+    col, row = index[int(np.argmax(bad))].tolist()
+    return col, row

@@ -51,7 +51,7 @@ class WarehouseVectorEnv(VectorEnv):
     ):
         self.render_mode = render_mode
         self.core = make_core(scenario, layout, render_mode, options, num_envs)
-        self.layout, self.config = self.core.layout, self.core.config
+        self.config = self.core.config
         self.num_envs = num_envs
         self.n_vehicles = self.core.n_vehicles
         self.single_observation_space = observation_space(self.core)
@@ -59,6 +59,11 @@ class WarehouseVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._all = np.arange(num_envs)
+
+    @property
+    def layout(self) -> Layout:
+        """Env 0's layout (all envs share it, but in procedural worlds)."""
+        return self.core.layout_of(0)
 
     def reset(
         self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None

@@ -14,7 +14,8 @@ from planners.result import PlanStatus
 from warehouse.actions import NOOP
 from warehouse.env import WarehouseEnv
 from warehouse.layout import Box, Layout
-from warehouse.scenarios import SCENARIOS, EnvConfig, builtin_layout
+from warehouse.scenarios import PAPER_SCENARIOS as SCENARIOS
+from warehouse.scenarios import EnvConfig, builtin_layout
 
 CONTINUOUS = EnvConfig(motion="continuous")
 

@@ -31,6 +31,9 @@ def cell_layout(
     )
 
 
+CASES = [(s, m) for s in warehouse.SCENARIOS for m in warehouse.MOTIONS
+         if (s, m) != ("procedural", "continuous")]
+"""Every scenario in every motion model it runs (procedural worlds are lattice-only)."""
 CORRIDOR = cell_layout((5, 3), vehicles=[(1, 1)], cargo=[(3, 1), (4, 2)], blocked=[(2, 0)])
 
 
@@ -39,10 +42,15 @@ def play(env: WarehouseEnv, actions: list) -> list[tuple]:
     return [env.step(np.atleast_1d(a)) for a in actions]
 
 
-@pytest.mark.parametrize("motion", ["lattice", "continuous"])
-@pytest.mark.parametrize("env_id", [*warehouse.ENV_IDS.values()])
-def test_check_env_on_every_scenario(env_id, motion):
-    check_env(gym.make(env_id, motion=motion).unwrapped, skip_render_check=False)
+@pytest.mark.parametrize(("scenario", "motion"), CASES)
+def test_check_env_on_every_scenario(scenario, motion):
+    env = gym.make(warehouse.ENV_IDS[scenario], motion=motion).unwrapped
+    check_env(env, skip_render_check=False)
+
+
+def test_procedural_worlds_refuse_the_continuous_model_clearly():
+    with pytest.raises(ConfigError, match="lattice motion model only"):
+        gym.make("warehouse/Procedural-v0", motion="continuous")
 
 
 @pytest.mark.parametrize("motion", ["lattice", "continuous"])

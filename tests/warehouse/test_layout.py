@@ -1,16 +1,22 @@
-"""Layout loading: the schema, every documented error, and the MovingAI maps."""
+"""Layout files: the schema, grids and zones, every documented error, the MovingAI maps, and
+writing layouts back."""
 
 from __future__ import annotations
 
 import json
 import textwrap
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from warehouse import LayoutError, load_layout, load_movingai_map
+from warehouse import Layout, LayoutError, load_layout, load_movingai_map
 from warehouse.geometry import FREE, occupancy_grid
+from warehouse.scenarios import builtin_layout
+from warehouse.writers import layout_to_dict, save_layout
 
 TINY = """\
 name: tiny
@@ -215,3 +221,185 @@ def test_every_movingai_map_rasterises_to_its_characters(mapf_data):
         grid = occupancy_grid(layout)
         assert grid.shape == expected.shape, path.name
         assert np.array_equal(grid != FREE, expected), path.name
+
+
+# --- grid: blocks in POGEMA notation, explicit zones, and writing layouts back -------------
+
+DEPOT = """\
+name: depot
+grid: |
+  @@!....
+  @@!.##$
+  @@!.##$
+obstacles:
+  - {center: [2.5, 2.5], size: [0.4, 0.4]}
+"""
+
+
+def chars_of(text: str) -> np.ndarray:
+    return np.array([list(row) for row in text.strip("\n").split("\n")])
+
+
+def expected_zone(chars: np.ndarray, marks: str, narrowing: str) -> tuple | None:
+    if not np.isin(chars, list(narrowing)).any():
+        return None
+    rows, cols = np.nonzero(np.isin(chars, list(marks)))
+    return tuple(sorted(zip(cols.tolist(), rows.tolist(), strict=True)))
+
+
+def test_grid_block_loads_blocked_cells_and_zones(tmp_path):
+    layout = load_layout(write(tmp_path, DEPOT))
+    chars = chars_of("@@!....\n@@!.##$\n@@!.##$")
+    assert layout.size == (7.0, 3.0) and layout.shape == (3, 7)
+    assert layout.vehicles == () and layout.cargo == ()
+    blocked = occupancy_grid(layout) != FREE
+    expected = chars == "#"
+    expected[2, 2] = True  # the extra pillar stands in the corridor
+    assert np.array_equal(blocked, expected)
+    assert layout.start_zone == expected_zone(chars, ".@", "$!")
+    assert layout.cargo_zone == expected_zone(chars, ".$", "@!")
+    assert {(1, 2), (3, 0)} <= set(layout.start_zone) and (2, 0) not in layout.start_zone
+    assert (6, 1) in layout.cargo_zone and (0, 0) not in layout.cargo_zone
+
+
+def test_plain_pogema_grid_has_no_zones_and_agrees_with_size(tmp_path):
+    text = "size: [3, 2]\ngrid: |\n\n  ..#   \n  #..\n\n"
+    layout = load_layout(write(tmp_path, text))
+    assert layout.start_zone is None and layout.cargo_zone is None
+    assert np.array_equal(occupancy_grid(layout) != FREE, chars_of("..#\n#..") == "#")
+    assert len(layout.obstacles) == 2
+
+
+grid_rows = st.integers(2, 6).flatmap(
+    lambda cols: (
+        st.lists(st.text("#.!$@", min_size=cols, max_size=cols), min_size=1, max_size=5)
+        .map(lambda rows: ["." * cols, *rows])  # a full '.' row keeps some start next to cargo
+        .filter(lambda rows: "@" not in "".join(rows) or "$" not in "".join(rows))
+    )
+)
+
+
+@settings(max_examples=40, deadline=None)
+@given(rows=grid_rows)
+def test_any_grid_loads_to_its_characters_and_round_trips(tmp_path_factory, rows):
+    tmp_path = tmp_path_factory.mktemp("grid")
+    text = "name: g\ngrid: |\n" + "".join(f"  {row}\n" for row in rows)
+    try:
+        layout = load_layout(write(tmp_path, text))
+    except LayoutError as error:  # '@' cells cut off from every cargo cell
+        assert "no cell of cargo_zone" in str(error)
+        return
+    chars = np.array([list(row) for row in rows])
+    assert np.array_equal(occupancy_grid(layout) != FREE, chars == "#")
+    assert layout.start_zone == expected_zone(chars, ".@", "$!")
+    assert layout.cargo_zone == expected_zone(chars, ".$", "@!")
+    assert_round_trip(layout, tmp_path / "back.yaml")
+
+
+def test_explicit_zones_replace_the_grids_and_need_no_agents(tmp_path):
+    text = DEPOT + "start_zone:\n  - [6, 0]\n  - {from: [1, 2], to: [0, 1]}\n  - [0, 1]\n"
+    layout = load_layout(write(tmp_path, text))
+    assert layout.start_zone == ((0, 1), (0, 2), (1, 1), (1, 2), (6, 0))
+    boxes = "size: [4, 2]\nobstacles: [{center: [1.5, 0.5], size: [0.3, 0.3], yaw: 45}]\n"
+    layout = load_layout(write(tmp_path, boxes + "cargo_zone: [{from: [3, 0], to: [3, 1]}]\n"))
+    assert layout.start_zone is None and layout.cargo_zone == ((3, 0), (3, 1))
+    assert layout.vehicles == () and layout.cargo == ()
+
+
+GRID = "name: g\ngrid: |\n  ..#\n  ...\n"
+BAD_GRIDS = {
+    "unknown grid character": (GRID.replace("  ...", "  .x."), ":4:4:", "character 'x'"),
+    "ragged row": (GRID.replace("  ...", "  ...."), ":4:6:", "row 1 has 4 cells"),
+    "short row after blank lines": (
+        GRID.replace("|\n", "|\n\n\n").replace("  ...", "  .."),
+        ":6:5:",
+        "row 1 has 2 cells but row 0 has 3",
+    ),
+    "empty grid": ("grid: |\n\n\n", ":2:1:", "has no rows"),
+    "grid not a string": ("grid: [1, 2]\n", ":1:", "must be a multi-line string"),
+    "grid in a quoted string": ('grid: "..#\\n.x."\n', ":1:", "character 'x' at row 1"),
+    "size disagrees": (GRID + "size: [3, 3]\n", ":5:", "disagrees with the grid"),
+    "radius too wide for a grid": (GRID + "vehicle_radius: 0.5\n", ":5:", "below half"),
+    "grid zone cell blocked": (
+        GRID.replace("..#\n  ...", "@.#\n  $..")
+        + "obstacles: [{center: [0.5, 0.5], size: [1, 1]}]\n",
+        ":3:3:",
+        "start_zone cell (0, 0) (grid row 0, column 0) is blocked",
+    ),
+    "zone cell blocked": (
+        GRID + "cargo_zone:\n  - [0, 0]\n  - {from: [1, 0], to: [2, 1]}\n",
+        ":7:",
+        "cargo_zone cell (2, 0) (item cargo_zone[1]) is blocked",
+    ),
+    "zone cell outside": (GRID + "start_zone: [[0, 0], [3, 1]]\n", ":5:", "(3, 1) is outside"),
+    "zone corner outside": (
+        GRID + "start_zone:\n  - from: [0, 0]\n    to: [0, 2]\n",
+        ":7:",
+        "start_zone[0].to cell (0, 2) is outside the 3 x 2-cell world",
+    ),
+    "empty zone": (GRID + "start_zone: []\n", ":5:", "field 'start_zone' is empty"),
+    "malformed cell": (GRID + "start_zone: [[0.5, 1]]\n", ":5:", "of integers"),
+    "malformed rectangle": (
+        GRID + "cargo_zone: [{from: [0, 0], upto: [1, 1]}]\n",
+        ":5:",
+        "exactly the keys 'from' and 'to'",
+    ),
+    "zone cut off from the starts": (
+        "grid: |\n  @!#\n  ##$\n",
+        ":1:",
+        "no cell of cargo_zone (the grid's cells marked '.' or '$') is free and connected",
+    ),
+    "empty vehicles with zones": (GRID + "vehicles: []\n", ":5:", "or leave it out"),
+    "missing size without a grid": ("start_zone: [[0, 0]]\n", ":1:", "key 'size'"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_GRIDS))
+def test_bad_grid_or_zone_names_file_line_column_and_problem(tmp_path, case):
+    text, where, problem = BAD_GRIDS[case]
+    path = write(tmp_path, text)
+    with pytest.raises(LayoutError) as error:
+        load_layout(path)
+    message = str(error.value)
+    assert message.startswith(f"{path}{where}"), message
+    assert problem in message, message
+
+
+def assert_round_trip(layout: Layout, path: Path) -> Layout:
+    back = load_layout(save_layout(layout, path))
+    assert np.array_equal(occupancy_grid(back), occupancy_grid(layout))
+    for name in ("start_zone", "cargo_zone", "vehicles", "cargo", "size", "cell_size"):
+        assert getattr(back, name) == getattr(layout, name), name
+    assert back.vehicle_radius == layout.vehicle_radius and back.name == layout.name
+    return back
+
+
+@pytest.mark.parametrize("name", ["dynamic", "simple-fixed", "complex-fixed"])
+def test_builtin_layouts_round_trip(tmp_path, name):
+    layout = builtin_layout(name)
+    assert_round_trip(layout, tmp_path / f"{name}.yaml")
+    assert ("grid" in layout_to_dict(layout)) == (name == "complex-fixed")
+
+
+def test_grid_and_zoned_layouts_round_trip(tmp_path, mapf_data):
+    depot = load_layout(write(tmp_path, DEPOT))  # the pillar is off the cell grid: boxes
+    assert_round_trip(depot, tmp_path / "depot.yaml")
+    assert "grid:" not in (tmp_path / "depot.yaml").read_text()
+    aligned = replace(depot, obstacles=depot.obstacles[:-1])
+    assert_round_trip(aligned, tmp_path / "aligned.yaml")
+    assert "grid: |" in (tmp_path / "aligned.yaml").read_text()
+    free = np.argwhere(occupancy_grid(aligned).T == FREE).tolist()
+    every = replace(aligned, start_zone=tuple(sorted(map(tuple, free))))
+    assert "start_zone" in layout_to_dict(every)  # every free cell, yet not None: spelled out
+    assert_round_trip(every, tmp_path / "every.yaml")
+    maze = load_movingai_map(mapf_data / "maze-32-32-2.map")
+    assert maze.start_zone is None and maze.cargo_zone is None
+    assert_round_trip(maze, tmp_path / "maze.yaml")
+
+
+def test_save_layout_refuses_other_suffixes_and_leaves_no_temporary(tmp_path):
+    layout = builtin_layout("simple-fixed")
+    with pytest.raises(LayoutError, match="writes YAML"):
+        save_layout(layout, tmp_path / "out.json")
+    save_layout(layout, tmp_path / "out.yaml")
+    assert [p.name for p in tmp_path.iterdir()] == ["out.yaml"]

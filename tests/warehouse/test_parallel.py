@@ -8,9 +8,11 @@ from pettingzoo.test import parallel_api_test
 
 import warehouse
 
+CASES = [(s, m) for s in warehouse.SCENARIOS for m in warehouse.MOTIONS
+         if (s, m) != ("procedural", "continuous")]
 
-@pytest.mark.parametrize("scenario", warehouse.SCENARIOS)
-@pytest.mark.parametrize("motion", ["lattice", "continuous"])
+
+@pytest.mark.parametrize(("scenario", "motion"), CASES)
 def test_parallel_api(scenario, motion):
     parallel_api_test(warehouse.parallel_env(scenario=scenario, motion=motion), num_cycles=200)
 

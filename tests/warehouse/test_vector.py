@@ -11,9 +11,11 @@ from warehouse import ResetNeededError
 from warehouse.env import WarehouseEnv
 from warehouse.vector import DEFAULT_NUM_ENVS, WarehouseVectorEnv
 
+CASES = [(s, m) for s in warehouse.SCENARIOS for m in warehouse.MOTIONS
+         if (s, m) != ("procedural", "continuous")]
 
-@pytest.mark.parametrize("motion", ["lattice", "continuous"])
-@pytest.mark.parametrize("scenario", warehouse.SCENARIOS)
+
+@pytest.mark.parametrize(("scenario", "motion"), CASES)
 def test_vector_env_equals_single_envs_step_by_step(scenario, motion):
     count, seed, steps = 3, 11, 250
     options = {"max_steps": 40, "reset_on_collision": False} if scenario == "complex-fixed" else {}

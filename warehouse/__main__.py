@@ -1,0 +1,114 @@
+"""Command line: ``python -m warehouse generate {racks,random} --out L.yaml [flags]``.
+
+``generate racks`` (or ``random``) builds a layout with :mod:`warehouse.generate`: the family
+is the subcommand (``--family racks`` is the same), its parameters are the flags after it
+(``--width``, ``--rack-length``, ...), and ``--seed``, ``--out`` and ``--preview`` may stand
+before or after it. The layout is
+written as YAML (atomically); ``--preview PNG`` also draws it (:mod:`warehouse.preview`).
+Each file written is reported on one line.
+
+Exit status: 0 written, 2 bad flags or values (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Annotated
+
+import tyro
+
+from warehouse.cli import UsageError, parse
+from warehouse.errors import ConfigError, WarehouseError
+from warehouse.generate import RackParams, RandomParams, generate_world
+from warehouse.preview import save_png, zone_image
+from warehouse.writers import save_layout
+
+PROG = "python -m warehouse"
+
+
+@dataclass(frozen=True)
+class GenerateArgs:
+    """Generate a warehouse layout with zones and write it as YAML (and a preview PNG)."""
+
+    params: tyro.conf.OmitArgPrefixes[
+        Annotated[RackParams, tyro.conf.subcommand("racks")]
+        | Annotated[RandomParams, tyro.conf.subcommand("random")]
+    ]
+    """The generator family (subcommand) and its parameters."""
+    out: Path
+    """Layout file to write (.yaml)."""
+    seed: int = 0
+    """Generator seed (>= 0): the same seed and flags give the same layout."""
+    preview: Path | None = None
+    """Also draw the layout to this PNG (blocked dark, start blue, cargo orange, both green)."""
+    cell_pixels: int = 8
+    """Pixels per cell edge in the preview."""
+
+    def __post_init__(self) -> None:
+        if self.cell_pixels < 1:
+            raise ConfigError(f"--cell-pixels is {self.cell_pixels}; use at least 1")
+
+
+Command = tyro.conf.OmitSubcommandPrefixes[
+    tyro.conf.CascadeSubcommandArgs[
+        Annotated[GenerateArgs, tyro.conf.subcommand("generate")]
+        # A union needs two members; the hidden None leaves "generate" the only command.
+        | Annotated[None, tyro.conf.Suppress]
+    ]
+]
+"""The commands, by name."""
+
+
+def _generate(args: GenerateArgs) -> int:
+    world = generate_world(args.seed, args.params)
+    layout = world.layout
+    _write("--out", args.out, lambda: save_layout(layout, args.out))
+    rows, cols = layout.shape
+    print(f"wrote {args.out}: {layout.name}, {cols} x {rows} cells, {len(layout.obstacles)} "
+          f"boxes, start zone {world.start_mask.sum()} cells, cargo zone "
+          f"{world.cargo_mask.sum()} cells")
+    preview = args.preview
+    if preview is not None:
+        image = zone_image(world.grid, world.start_mask, world.cargo_mask, args.cell_pixels)
+        _write("--preview", preview, lambda: save_png(image, preview))
+        print(f"wrote {preview}: {image.shape[1]} x {image.shape[0]} pixels")
+    return 0
+
+
+def _write(flag: str, path: Path, write: Callable[[], object]) -> None:
+    try:
+        write()
+    except OSError as exc:
+        raise UsageError(f"cannot write {flag} {path}: {exc.strerror}") from None
+
+
+def family_as_subcommand(argv: Sequence[str]) -> list[str]:
+    """``--family NAME`` (the flag form) as the subcommand ``NAME``, in place."""
+    out, words = [], iter(argv)
+    for word in words:
+        if word == "--family":
+            out.append(next(words, "--family"))
+        elif word.startswith("--family="):
+            out.append(word.split("=", 1)[1])
+        else:
+            out.append(word)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the CLI; returns the exit status (bad arguments: 2 with one line on stderr)."""
+    try:
+        args: GenerateArgs = parse(
+            Command, family_as_subcommand(sys.argv[1:] if argv is None else argv), PROG,
+            description="Tools of the warehouse package: generate layouts.")
+        return _generate(args)
+    except (UsageError, WarehouseError) as exc:
+        print(f"{PROG}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
