@@ -6,31 +6,39 @@ one-worker run of the same scenario is the baseline of the speed-up column. With
 ``--backends local ray`` the Ray backend runs on a local Ray instance (all cores; started
 once, its start-up timed apart) and the benchmark also times Ray's scheduling overhead: a
 round trip of empty tasks, per task and per episode at the batch size.
+
+``--fleet`` times fleet-scale experts instead: procedural warehouses of :data:`FLEETS`
+(vehicles x cargo on n x n layouts), per planner and worker count, with the solver that
+ran, the plan's makespan and sum of costs over their lower bounds, and the failures; the
+first planner's one-worker run is the baseline of the speed-up column.
 """
 
 from __future__ import annotations
 
+import sys
 import tempfile
 import time
 from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
 
-import tyro
-
 from sdrl.experts.backends import BackendName, ray_session
 from sdrl.experts.generate import Backend, GenerationSummary, generate
-from sdrl.experts.spec import ExpertSpec
+from sdrl.experts.spec import ExpertSpec, Planner
+from warehouse.cli import parse
 from warehouse.scenarios import ScenarioName
 from warehouse.spec import EnvSpec
 
 TARGETS = {"dynamic": 20.0, "complex-fixed": 2.0}
 """Verified episodes/s to reach on this 2-core machine (lattice)."""
+FLEETS = {"k8-c24-s32": (8, 24, 32, 5.0), "k64-c128-s64": (64, 128, 64, 0.5)}
+"""Fleet cases: vehicles, cargo, layout side, and the verified episodes/s to reach."""
 
 
 @dataclass(frozen=True)
 class ExpertsBenchArgs:
-    """Expert generation throughput: verified episodes/s per backend and worker count."""
+    """Expert generation throughput: verified episodes/s per backend and worker count
+    (``--fleet``: fleet-scale procedural warehouses, per planner)."""
 
     scenarios: tuple[ScenarioName, ...] = ("dynamic", "complex-fixed")
     """Scenarios to generate."""
@@ -42,10 +50,20 @@ class ExpertsBenchArgs:
     """Backends to time."""
     batch_size: int = 8
     """Attempts per Ray task."""
+    fleet: bool = False
+    """Time the fleet cases (:data:`FLEETS`, local backend) instead of the scenarios."""
+    fleet_cases: tuple[str, ...] = tuple(FLEETS)
+    """Fleet cases to time."""
+    fleet_episodes: tuple[int, ...] = (40, 6)
+    """Episodes per fleet case (one value per case)."""
+    planners: tuple[Planner, ...] = ("cbs",)
+    """Lattice planners of the fleet cases (``cbs`` is the auto chain)."""
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = tyro.cli(ExpertsBenchArgs, args=argv, prog="bench.py experts")
+    args = parse(ExpertsBenchArgs, sys.argv[1:] if argv is None else argv, "bench.py experts")
+    if args.fleet:
+        return _fleet(args)
     counts = dict(zip(args.scenarios, args.episodes * len(args.scenarios), strict=False))
     rows: list[tuple[str, str, GenerationSummary, float]] = []
     with ExitStack() as stack:
@@ -81,6 +99,43 @@ def main(argv: list[str] | None = None) -> int:
             verdict = "met" if best >= target else "NOT met"
             print(f"target >= {target} verified episodes/s on {scenario}: {verdict} ({best:.1f})")
     return 0
+
+
+def _fleet(args: ExpertsBenchArgs) -> int:
+    """The fleet section: one row per case, planner and worker count."""
+    counts = dict(zip(args.fleet_cases, args.fleet_episodes * len(args.fleet_cases),
+                      strict=False))
+    print(f"{'case':<14}{'planner':>12}{'workers':>8}{'episodes/s':>12}{'speed-up':>10}"
+          f"{'plan s/ep':>11}{'makespan/LB':>12}{'SoC/LB':>8}{'failed':>8}  solvers")
+    best: dict[str, float] = {}
+    for case in args.fleet_cases:
+        vehicles, cargo, side, _ = FLEETS[case]
+        env = EnvSpec("procedural", options={"n_vehicles": vehicles, "n_cargo": cargo,
+                                             "min_size": side, "max_size": side})
+        baseline = None
+        for planner in args.planners:
+            for workers in args.workers:
+                spec = ExpertSpec(env=env, planner=planner, episodes=counts[case])
+                with tempfile.TemporaryDirectory() as out:
+                    s = generate(spec, Path(out), backend=Backend(workers=workers),
+                                 show_progress=False)
+                baseline = baseline or s.episodes_per_s
+                best[case] = max(best.get(case, 0.0), s.episodes_per_s)
+                solvers = ", ".join(f"{k} x{n}" for k, n in sorted(s.solvers.items()))
+                print(f"{case:<14}{planner:>12}{workers:>8}{s.episodes_per_s:>12.2f}"
+                      f"{s.episodes_per_s / baseline:>9.2f}x{s.planning_time_per_episode_s:>11.3f}"
+                      f"{_ratio(s.mean_makespan_over_lower_bound):>12}"
+                      f"{_ratio(s.mean_cost_over_lower_bound):>8}"
+                      f"{sum(s.failures.values()):>8}  {solvers}", flush=True)
+    for case, rate in best.items():
+        target = FLEETS[case][3]
+        verdict = "met" if rate >= target else f"NOT met (at {rate / target:.0%} of it)"
+        print(f"target >= {target} verified episodes/s on {case}: {verdict} ({rate:.2f})")
+    return 0
+
+
+def _ratio(value: float | None) -> str:
+    return f"{value:.3f}" if value else "-"
 
 
 def _backends(args: ExpertsBenchArgs) -> list[tuple[str, Backend]]:

@@ -35,6 +35,9 @@ import numpy as np
 import tyro
 from tqdm import tqdm
 
+from sdrl.sb3 import WarehouseSB3VecEnv
+from warehouse.vector import WarehouseVectorEnv
+
 TARGETS = {
     "simple-fixed": {"budget": 200_000, "completion": 0.95, "collisions": None},
     "dynamic": {"budget": 1_000_000, "completion": 0.9, "collisions": None},
@@ -217,56 +220,11 @@ def report(results: dict[str, Any], args: TrainBenchArgs) -> list[str]:
 
 def sb3_ppo(seed: int, steps: int, window: int, num_envs: int) -> dict[str, Any]:
     """SB3 PPO on ``dynamic`` with our hyperparameters; steps and seconds to 0.9."""
-    import gymnasium as gym
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.vec_env import VecEnv
-
-    from warehouse.vector import WarehouseVectorEnv
 
     torch.set_num_threads(1)
-
-    class Adapter(VecEnv):
-        """SB3's VecEnv over the batched engine (one vehicle, rewards scaled by 0.1)."""
-
-        def __init__(self, num_envs: int):
-            self.inner = WarehouseVectorEnv(num_envs=num_envs, scenario="dynamic")
-            dim = self.inner.single_observation_space.shape[-1]
-            super().__init__(num_envs, gym.spaces.Box(-1, 1, (dim,), np.float32),
-                             gym.spaces.Discrete(5))
-
-        def reset(self):
-            obs, _ = self.inner.reset(seed=self._seeds[0])
-            self._reset_seeds()
-            return obs[:, 0]
-
-        def step_async(self, actions):
-            self.actions = np.asarray(actions).reshape(self.num_envs, 1)
-
-        def step_wait(self):
-            obs, reward, term, trunc, info = self.inner.step(self.actions)
-            infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
-            for i in np.flatnonzero(term | trunc):
-                infos[i] = {"terminal_observation": info["final_obs"][i, 0],
-                            "TimeLimit.truncated": bool(trunc[i] and not term[i]),
-                            "completion": float(info["episode"]["completion_rate"][i])}
-            return obs[:, 0], (0.1 * reward).astype(np.float32), term | trunc, infos
-
-        def close(self):
-            return None
-
-        def get_attr(self, name, indices=None):
-            return [getattr(self.inner, name, None)] * self.num_envs
-
-        def set_attr(self, name, value, indices=None):
-            return None
-
-        def env_method(self, name, *args, indices=None, **kwargs):
-            return [None] * self.num_envs
-
-        def env_is_wrapped(self, wrapper_class, indices=None):
-            return [False] * self.num_envs
 
     class Target(BaseCallback):
         def __init__(self):
@@ -277,14 +235,15 @@ def sb3_ppo(seed: int, steps: int, window: int, num_envs: int) -> dict[str, Any]
 
         def _on_step(self) -> bool:
             for info in self.locals["infos"]:
-                if "completion" in info:
-                    self.recent.append(info["completion"])
+                if "metrics" in info:
+                    self.recent.append(info["metrics"]["completion_rate"])
             if len(self.recent) == window and np.mean(self.recent) >= 0.9:
                 self.reached = (self.num_timesteps, time.perf_counter() - self.started)
                 return False
             return True
 
-    env = Adapter(num_envs)
+    env = WarehouseSB3VecEnv(WarehouseVectorEnv(num_envs=num_envs, scenario="dynamic"),
+                             reward_scale=0.1)
     env.seed(seed)
     model = PPO("MlpPolicy", env, n_steps=128, batch_size=128 * num_envs // 4, n_epochs=4,
                 learning_rate=lambda f: 3e-4 * f, gamma=0.99, gae_lambda=0.95, clip_range=0.2,

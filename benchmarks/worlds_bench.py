@@ -73,7 +73,7 @@ def rate(envs: WarehouseVectorEnv, seconds: float) -> tuple[float, int]:
     count, ended, start = 0, 0, time.perf_counter()
     while (elapsed := time.perf_counter() - start) < seconds or count < 5:
         *_, info = envs.step(actions[count % 32])
-        ended += int(np.count_nonzero(info.get("_episode", ())))
+        ended += int(np.count_nonzero(info.get("_metrics", ())))
         count += 1
     return count * envs.num_envs * n / elapsed, ended
 

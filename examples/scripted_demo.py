@@ -60,7 +60,7 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, float]]:
             while True:
                 obs, _, terminated, truncated, info = env.step(scripted_actions(obs, radius, rng))
                 if terminated or truncated:
-                    metrics.append(info["episode"])
+                    metrics.append(info["metrics"])
                     break
         mean = {k: float(np.mean([m[k] for m in metrics])) for k in metrics[0]}
         results[scenario] = mean

@@ -22,8 +22,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from planners.checks import check_seed, check_time_limit, check_weight
 from planners.cli import SampleArgs, SolveArgs, fail, parse_args
-from planners.errors import PlannerError
+from planners.errors import InstanceError, PlannerError
 from planners.sampling import plan_path
 from planners.scen import load_problem
 from planners.solvers import solve
@@ -98,8 +99,14 @@ def _solve(args: SolveArgs) -> int:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (bad arguments exit 2 with one line)."""
     args = parse_args(sys.argv[1:] if argv is None else argv)
-    if args.time_limit <= 0:
-        fail(f"--time-limit must be positive, got {args.time_limit}")
+    try:
+        check_time_limit(args.time_limit, "--time-limit")
+        if args.seed is not None:
+            check_seed(args.seed, "--seed")
+        if isinstance(args, SolveArgs):
+            check_weight(args.weight, "--weight")
+    except InstanceError as exc:
+        fail(str(exc))
     if isinstance(args, SampleArgs):
         return _sample(args)
     return _solve(args)

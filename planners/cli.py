@@ -40,13 +40,13 @@ class SolveArgs:
     solver: SolverName = "cbs"
     """cbs (optimal), ecbs (bounded), pp, lacam, pibt (large fleets), astar (K = 1)."""
     weight: float = 1.5
-    """ECBS suboptimality bound w >= 1."""
+    """ECBS suboptimality bound w, in [1, 1000]."""
     time_limit: float = 60.0
-    """Wall-clock budget in seconds."""
+    """Wall-clock budget of the search in seconds, in (0, 1e6]."""
     connectivity: Literal[4, 8] = 4
     """8 = single-agent octile A* (needs --agents 1)."""
     seed: int = 0
-    """Seed of the randomised solvers."""
+    """Seed of the randomised solvers, in [0, 2**64 - 2]."""
     json: bool = False
     """Print one JSON object instead of key: value lines."""
 
@@ -68,9 +68,9 @@ class SampleArgs:
     motion: StateSpace = "disc"
     """disc (holonomic), reeds_shepp or dubins (car-like)."""
     time_limit: float = 1.0
-    """Wall-clock budget in seconds."""
+    """Wall-clock budget in seconds, in (0, 1e6]."""
     seed: int | None = None
-    """OMPL seed (>= 0); unseeded by default."""
+    """OMPL seed, in [0, 2**64 - 2]; unseeded by default."""
     turning_radius: float | None = None
     """Metres, for reeds_shepp and dubins (default: the cell size)."""
     simplify: bool = True

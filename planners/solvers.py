@@ -19,6 +19,7 @@ from typing import Literal, get_args
 
 import numpy as np
 
+from planners.checks import check_time_limit, check_weight
 from planners.errors import InstanceError
 from planners.grid.astar import astar
 from planners.grid.cbs import CBSConfig, solve_cbs
@@ -61,12 +62,13 @@ def solve(
         weight: the ECBS suboptimality bound ``w``.
 
     Raises:
-        InstanceError: unknown solver, bad cells, or A* / 8-connectivity with several agents.
+        InstanceError: unknown solver, a time limit or weight out of range (see
+            :mod:`planners.checks`), bad cells, or A* / 8-connectivity with several agents.
     """
     if solver not in SOLVERS:
         raise InstanceError(f"unknown solver {solver!r}; choose one of {', '.join(SOLVERS)}")
-    if time_limit <= 0:
-        raise InstanceError(f"time_limit must be positive, got {time_limit}")
+    check_time_limit(time_limit)
+    check_weight(weight)
     start_arr = np.asarray(starts, dtype=np.int64).reshape(-1, 2)
     goal_arr = np.asarray(goals, dtype=np.int64).reshape(-1, 2)
     if solver == "astar" or connectivity != 4:

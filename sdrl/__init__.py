@@ -3,6 +3,24 @@
 SDRL follows the paper's Algorithm 1: a GAIL discriminator (Ho & Ermon 2016) gives an
 internal reward that is mixed with the environment's reward (equation 4) and optimised by
 PPO (Schulman et al. 2017). Baselines: PPO, GAIL, behaviour cloning and discrete SAC
-(Christodoulou 2019). ``python -m sdrl.train`` trains, ``python -m sdrl.evaluate`` evaluates;
-this package is the only one that imports torch.
+(Christodoulou 2019). ``python -m sdrl.train`` trains, ``python -m sdrl.evaluate`` evaluates,
+``sdrl.load_policy(CHECKPOINT)`` gives the trained policy for inference
+(:mod:`sdrl.policy`) and ``python -m sdrl.export`` writes it as ONNX; this package is the only
+one that imports torch.
 """
+
+from __future__ import annotations
+
+from typing import Any
+
+__all__ = ["Policy", "load_policy"]
+
+
+def __getattr__(name: str) -> Any:
+    """``sdrl.load_policy`` and ``sdrl.Policy``, imported on first use (PEP 562): importing the
+    torch-free :mod:`sdrl.experts` must not load torch."""
+    if name in __all__:
+        from sdrl import policy
+
+        return getattr(policy, name)
+    raise AttributeError(f"module 'sdrl' has no attribute {name!r}")

@@ -11,16 +11,24 @@ A checkpoint is a dict of tensors and JSON-able values, so it loads with
 ``progress``    the run directory's bookkeeping (:class:`RunProgress`)
 ``learner``     the learner's state, its iteration and both generators (latest only)
 ``env``         the vector env's engine snapshot, arrays as tensors (latest only)
+``digest``      SHA-256 of everything above (:func:`state_digest`)
 =============== ===============================================================
 
-``best.pt`` is the policy for evaluation: no learner or env state.
+``best.pt`` is the policy for evaluation: no learner or env state. ``torch.load`` checks no
+CRC, so a flipped byte in a tensor would load as a silently wrong weight; the digest finds
+it. A loaded checkpoint is checked before anything uses it: the keys above
+(:func:`load_checkpoint`), the policy's shapes and finite weights (:meth:`Checkpoint.actor`)
+and, for a resume, everything the run restores (:func:`check_resumable`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import math
 import os
-from dataclasses import asdict, dataclass, replace
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +43,10 @@ from warehouse.vector import WarehouseVectorEnv
 
 CHECKPOINT_FORMAT = 2
 """Version of the schema (2: the run's bookkeeping under ``progress``)."""
+REQUIRED_KEYS = ("config", "global_step", "policy", "progress")
+"""Keys of every checkpoint."""
+LEARNER_KEYS = ("algorithm", "iteration", "torch_rng", "numpy_rng")
+"""Keys of ``learner``: the algorithm's state, the next iteration and both generators."""
 
 
 @dataclass(frozen=True)
@@ -66,10 +78,30 @@ class Checkpoint:
     progress: RunProgress
     learner: dict[str, Any] | None = None
     env: dict[str, Any] | None = None
+    source: Path | None = field(default=None, compare=False)
+    """The file it was loaded from (for messages)."""
+
+    @property
+    def where(self) -> str:
+        return str(self.source) if self.source is not None else "the checkpoint"
 
     def actor(self) -> Actor:
-        """The trained policy."""
-        return Actor.from_payload(self.policy)
+        """The trained policy.
+
+        Raises:
+            CheckpointError: the weights do not fit the network the payload describes, or
+                are not finite.
+        """
+        bad = non_finite(self.policy.get("state"))
+        if bad is not None:
+            raise CheckpointError(f"{self.where} has non-finite policy weights ({bad}): the run "
+                                  "diverged or the file is damaged; use another checkpoint")
+        try:
+            return Actor.from_payload(self.policy)
+        except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
+            raise CheckpointError(f"{self.where}: the policy does not fit its network "
+                                  f"({one_line(exc)}); the file is damaged or not sdrl's"
+                                  ) from None
 
     def for_evaluation(self) -> Checkpoint:
         """The checkpoint without the learner and env state (``best.pt``)."""
@@ -91,20 +123,25 @@ class Checkpoint:
     def from_state(cls, state: dict[str, Any], path: Path) -> Checkpoint:
         try:
             progress = dict(state["progress"])
-            progress["recent"] = tuple(tuple(x) for x in progress["recent"])
-            progress["best_score"] = tuple(progress["best_score"])
-            return cls(config=from_dict(TrainConfig, state["config"]),
-                       global_step=int(state["global_step"]), policy=state["policy"],
-                       progress=RunProgress(**progress), learner=state.get("learner"),
-                       env=state.get("env"))
-        except (KeyError, TypeError) as exc:
-            raise CheckpointError(f"{path} is a damaged checkpoint ({exc})") from None
+            progress["recent"] = tuple((float(c), float(r)) for c, r in progress["recent"])
+            progress["best_score"] = tuple(float(x) for x in progress["best_score"])
+            counts = {key: int(progress[key]) for key in ("metrics_rows", "losses_rows")}
+            checkpoint = cls(config=from_dict(TrainConfig, state["config"]),
+                             global_step=int(state["global_step"]), policy=state["policy"],
+                             progress=RunProgress(**{**progress, **counts}),
+                             learner=state.get("learner"), env=state.get("env"), source=path)
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise CheckpointError(f"{path} is a damaged checkpoint ({one_line(exc)})") from None
+        if min(checkpoint.global_step, *counts.values()) < 0:
+            raise CheckpointError(f"{path} is a damaged checkpoint (negative step or row count)")
+        return checkpoint
 
 
 def save_checkpoint(checkpoint: Checkpoint, path: Path) -> None:
     """Write ``checkpoint`` to ``path`` atomically (temporary file, fsync, rename)."""
     temp = path.with_name(path.name + ".tmp")
-    torch.save(checkpoint.to_state(), temp)
+    state = checkpoint.to_state()
+    torch.save({**state, "digest": state_digest(state)}, temp)
     with temp.open("rb") as handle:
         os.fsync(handle.fileno())
     os.replace(temp, path)
@@ -120,7 +157,101 @@ def load_checkpoint(path: Path) -> Checkpoint:
         raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path} is not an sdrl checkpoint (format {CHECKPOINT_FORMAT})")
+    missing = [key for key in REQUIRED_KEYS if key not in state]
+    if missing:
+        raise CheckpointError(f"{path} is a damaged checkpoint (no {', '.join(missing)}); "
+                              "use another checkpoint of the run")
+    wrong = [key for key in ("config", "policy", "progress", "learner", "env")
+             if key in state and not isinstance(state[key], dict)]
+    if wrong:
+        raise CheckpointError(f"{path} is a damaged checkpoint ({wrong[0]} is not a dict); "
+                              "use another checkpoint of the run")
+    digest = state.pop("digest", None)  # checkpoints from before the digest have none
+    if digest is not None and digest != state_digest(state):
+        raise CheckpointError(f"{path} is damaged (its contents do not match their SHA-256 "
+                              "digest); use another checkpoint of the run")
     return Checkpoint.from_state(state, path)
+
+
+def check_resumable(checkpoint: Checkpoint, load_learner: Callable[[dict[str, Any]], None],
+                    envs: WarehouseVectorEnv) -> None:
+    """Restore everything a resume restores from ``checkpoint`` (policy, learner, generators,
+    envs), so that a checkpoint that does not fit fails before the run's files are touched.
+
+    ``load_learner`` (the learner's ``load_state_dict``) and ``envs`` receive the state; the
+    loop restores the same state again when it starts.
+
+    Raises:
+        CheckpointError: naming what is missing or does not fit.
+    """
+    where, learner = checkpoint.where, checkpoint.learner or {}
+    checkpoint.actor()
+    missing = [key for key in LEARNER_KEYS if key not in learner]
+    if missing:
+        raise CheckpointError(f"{where} is a damaged checkpoint (no learner "
+                              f"{', '.join(missing)}); resume from the run's own latest.pt")
+    bad = non_finite(learner["algorithm"])
+    if bad is not None:
+        raise CheckpointError(f"{where} has non-finite learner state ({bad}): the run diverged "
+                              "or the file is damaged; start a new run")
+    try:
+        load_learner(learner["algorithm"])
+        torch.Generator().set_state(learner["torch_rng"])
+        set_numpy_rng_state(np.random.default_rng(), learner["numpy_rng"])
+        int(learner["iteration"])
+    except (KeyError, TypeError, ValueError, RuntimeError, IndexError, AttributeError) as exc:
+        raise CheckpointError(f"{where} does not fit this {checkpoint.config.algo} run "
+                              f"({one_line(exc)}); resume from the run's own latest.pt"
+                              ) from None
+    restore_env(envs, checkpoint.env or {}, where)
+
+
+def state_digest(state: Any) -> str:
+    """SHA-256 of a checkpoint's values, tensors by dtype, shape and bytes, in stored order."""
+    digest = hashlib.sha256()
+
+    def feed(value: Any) -> None:
+        if isinstance(value, torch.Tensor):
+            tensor = value.detach().cpu().contiguous()
+            digest.update(f"tensor {tensor.dtype} {tuple(tensor.shape)}:".encode())
+            digest.update(tensor.reshape(-1).view(torch.uint8).numpy().tobytes())
+        elif isinstance(value, dict):
+            digest.update(f"dict {len(value)}:".encode())
+            for key, item in value.items():
+                feed(key)
+                feed(item)
+        elif isinstance(value, list | tuple):
+            digest.update(f"{type(value).__name__} {len(value)}:".encode())
+            for item in value:
+                feed(item)
+        else:
+            digest.update(f"{type(value).__name__} {value!r};".encode())
+
+    feed(state)
+    return digest.hexdigest()
+
+
+def non_finite(tree: Any, prefix: str = "") -> str | None:
+    """The name of the first floating-point tensor or float in ``tree`` with a NaN or an
+    infinity (None if all are finite)."""
+    if isinstance(tree, torch.Tensor):
+        finite = not tree.is_floating_point() or bool(torch.isfinite(tree).all())
+        return None if finite else prefix or "tensor"
+    if isinstance(tree, float):
+        return None if math.isfinite(tree) else prefix or "value"
+    items = tree.items() if isinstance(tree, dict) else (
+        enumerate(tree) if isinstance(tree, list | tuple) else ())
+    for key, value in items:
+        bad = non_finite(value, f"{prefix}.{key}" if prefix else str(key))
+        if bad is not None:
+            return bad
+    return None
+
+
+def one_line(exc: BaseException) -> str:
+    """An exception's message on one line (torch's load errors span several)."""
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 300 else text[:297] + "..."
 
 
 def env_snapshot(envs: WarehouseVectorEnv) -> dict[str, Any]:
@@ -130,13 +261,15 @@ def env_snapshot(envs: WarehouseVectorEnv) -> dict[str, Any]:
                                    for name, value in snapshot["arrays"].items()}}
 
 
-def restore_env(envs: WarehouseVectorEnv, state: dict[str, Any]) -> np.ndarray:
+def restore_env(envs: WarehouseVectorEnv, state: dict[str, Any],
+                where: str = "the checkpoint") -> np.ndarray:
     """Restore a snapshot taken by :func:`env_snapshot`; returns the current observations."""
-    arrays = {name: tensor.numpy() for name, tensor in state["arrays"].items()}
     try:
+        arrays = {name: tensor.numpy() for name, tensor in state["arrays"].items()}
         envs.restore({**state, "arrays": arrays})
-    except WarehouseError as exc:
-        raise CheckpointError(f"the checkpoint's env does not fit this run: {exc}") from None
+    except (WarehouseError, KeyError, TypeError, AttributeError) as exc:
+        raise CheckpointError(f"{where}: its env does not fit this run ({one_line(exc)})"
+                              ) from None
     return envs.core.observe()
 
 

@@ -8,12 +8,13 @@ flag or a project error (:class:`~sdrl.errors.SdrlError`,
 
 from __future__ import annotations
 
+import os
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import TypeVar
 
-from sdrl.errors import SdrlError
+from sdrl.errors import SdrlError, TrainConfigError
 from warehouse.cli import UsageError, parse
 from warehouse.errors import WarehouseError
 
@@ -48,3 +49,23 @@ def run_cli(
     except KeyboardInterrupt:
         print(f"{prog}: interrupted", file=sys.stderr)
         return 130
+
+
+def check_output_file(path: Path, flag: str) -> None:
+    """Refuse an output file the command could not write at its end: a directory, a path
+    under a file or a folder it cannot create, a read-only folder or file. A missing folder
+    is fine (the writers create it), if its nearest existing ancestor is a writable folder.
+
+    Raises:
+        TrainConfigError: naming ``flag`` and what to give instead.
+    """
+    if path.is_dir():
+        raise TrainConfigError(f"{flag} {path} is a directory; give the path of a file to write")
+    folder = path.parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    if not folder.is_dir():
+        raise TrainConfigError(f"{flag} {path}: {folder} is a file, not a folder; give another "
+                               "path")
+    if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise TrainConfigError(f"{flag} {path} is not writable; give another path")

@@ -44,7 +44,8 @@ from sdrl.config import ALGOS, Algo
 from sdrl.errors import SdrlError, TrainConfigError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.figures import write_figures
-from sdrl.replay import read_metrics
+from sdrl.progress import bar_disabled
+from sdrl.runfiles import read_losses, read_metrics
 from warehouse.scenarios import SCENARIOS, ScenarioName
 
 
@@ -89,6 +90,11 @@ class CompareConfig:
                 raise TrainConfigError(f"--{name} must be >= 1, got {getattr(self, name)}")
         if self.total_steps is not None and self.total_steps < 1:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
+        try:
+            shlex.split(self.train_args)
+        except ValueError as exc:  # an unbalanced quote
+            raise TrainConfigError(f"--train-args {self.train_args!r} does not split into "
+                                   f"flags ({exc}); balance its quotes") from None
         check_backend(self.backend, self.ray_address)
 
     def run_dir(self, algo: str, seed: int) -> Path:
@@ -195,7 +201,7 @@ def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
     todo = [(a, s) for a, s in config.grid() if not is_finished(config.run_dir(a, s))]
     failed: list[str] = []
     with tqdm(total=len(todo), desc=f"compare {config.scenario}", unit="run",
-              disable=not config.show_progress or not todo) as bar:
+              disable=bar_disabled(config.show_progress) or not todo) as bar:
         for algo, seed, code in _finished_runs(config, todo):
             if code != 0:
                 failed.append(f"{algo}-seed{seed} (exit {code}, see "
@@ -270,11 +276,17 @@ def compare(config: CompareConfig) -> dict[str, Path]:
     written = {"summary": write_summary(config)}
     figures = write_figures(curves, config.out / "figures", config.scenario)
     written.update({f"figure_{k}": v for k, v in figures.items()})
+    losses = {(algo, seed): read_losses(config.run_dir(algo, seed))
+              for algo, seed in config.grid()}
+    loss_keys = tuple(dict.fromkeys(key for keys, _ in losses.values() for key in keys))
     recording = viz.open_recording(config.out / "compare.rrd", [
-        (config.scenario, algo, seed) for algo, seed in config.grid()], timeline="global_step")
+        (config.scenario, algo, seed) for algo, seed in config.grid()], timeline="global_step",
+        loss_keys=loss_keys)
     for algo, runs in curves.items():
         for seed, rows in enumerate(runs, start=1):
             viz.log_curves(recording, config.scenario, algo, seed, rows)
+            keys, loss_rows = losses[algo, seed]
+            viz.log_curves(recording, config.scenario, algo, seed, loss_rows, keys)
     viz.close_recording(recording)
     written["rrd"] = config.out / "compare.rrd"
     return written

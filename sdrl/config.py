@@ -13,6 +13,7 @@ vehicles move at once (agent steps are env steps times the number of vehicles).
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
 from dataclasses import dataclass, field
@@ -168,6 +169,10 @@ class EvalConfig:
     """Also evaluate every this many env steps during training, logging ``eval/*`` columns
     in losses.csv (0: only the final evaluation)."""
 
+    def __post_init__(self) -> None:
+        _positive(self, "episodes", prefix="eval.")
+        _at_least_zero(self, "seed", "every", prefix="eval.")
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -210,6 +215,10 @@ class TrainConfig:
     rrd: Path | None = None
     """Record the finished run to this Rerun file: its curves and its best policy replayed
     beside the planner's expert (view with ``rerun FILE``); nothing is written without it."""
+    tensorboard: Path | None = None
+    """Also write TensorBoard event files to this directory: CleanRL's tags
+    (``charts/episodic_return``, ``charts/SPS``, ``losses/...``) against ``global_step``; a
+    resumed run appends to it."""
     torch_threads: int = 1
     """Torch intra-op threads (1 is fastest for these small networks, measured)."""
     checkpoint_every: int = 20_000
@@ -233,6 +242,10 @@ class TrainConfig:
     def __post_init__(self) -> None:
         _positive(self, "num_envs", "checkpoint_every", "log_window", "torch_threads")
         _positive(self, "expert_episodes")
+        _at_least_zero(self, "seed")
+        for name in ("ppo", "gail", "sac", "bc"):
+            _finite(getattr(self, name), prefix=f"{name}.")
+        _finite(self)
         if self.total_steps is not None and self.total_steps < 1:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
         if self.scenario is not None and self.layout is not None:
@@ -243,8 +256,6 @@ class TrainConfig:
             )
         if self.ppo.target_kl is not None and self.ppo.target_kl <= 0:
             raise TrainConfigError(f"--ppo.target-kl must be > 0, got {self.ppo.target_kl}")
-        if self.eval.every < 0:
-            raise TrainConfigError(f"--eval.every must be >= 0, got {self.eval.every}")
         if self.eta is not None:
             if self.algo != "sdrl":
                 raise TrainConfigError(
@@ -256,11 +267,18 @@ class TrainConfig:
             raise TrainConfigError(f"--bc-warm-start is for sdrl, gail and ppo, not {self.algo}")
         _positive(self.ppo, "num_steps", "num_minibatches", "update_epochs", prefix="ppo.")
         _unit(self.ppo, "gamma", "gae_lambda", prefix="ppo.")
+        _above_zero(self.ppo, "learning_rate", "clip_coef", "vf_coef", "max_grad_norm",
+                    "reward_scale", prefix="ppo.")
+        _at_least_zero(self.ppo, "ent_coef", prefix="ppo.")
         _positive(self.gail, "epochs", "minibatch_size", prefix="gail.")
+        _above_zero(self.gail, "learning_rate", "reward_clip", prefix="gail.")
+        _at_least_zero(self.gail, "grad_penalty", prefix="gail.")
         _positive(self.sac, "buffer_size", "batch_size", "update_every", prefix="sac.")
-        _unit(self.sac, "gamma", "tau", prefix="sac.")
+        _at_least_zero(self.sac, "learning_starts", prefix="sac.")
+        _unit(self.sac, "gamma", "tau", "target_entropy_scale", prefix="sac.")
+        _above_zero(self.sac, "policy_lr", "q_lr", "reward_scale", prefix="sac.")
         _positive(self.bc, "epochs", "batch_size", "warm_start_updates", prefix="bc.")
-        _positive(self.eval, "episodes", prefix="eval.")
+        _above_zero(self.bc, "learning_rate", prefix="bc.")
         for name in ("ppo", "gail", "sac"):
             sizes = getattr(self, name).hidden_sizes
             if not sizes or min(sizes) < 1:
@@ -307,6 +325,29 @@ def _positive(config: object, *names: str, prefix: str = "") -> None:
         value = getattr(config, name)
         if value < 1:
             raise TrainConfigError(f"{_flag(prefix, name)} must be >= 1, got {value}")
+
+
+def _at_least_zero(config: object, *names: str, prefix: str = "") -> None:
+    for name in names:
+        value = getattr(config, name)
+        if value < 0:
+            raise TrainConfigError(f"{_flag(prefix, name)} must be >= 0, got {value}")
+
+
+def _above_zero(config: object, *names: str, prefix: str = "") -> None:
+    for name in names:
+        value = getattr(config, name)
+        if not value > 0:
+            raise TrainConfigError(f"{_flag(prefix, name)} must be > 0, got {value}")
+
+
+def _finite(config: Any, prefix: str = "") -> None:
+    """Every float field of ``config`` is a number (NaN and infinities are typos here)."""
+    for f in dataclasses.fields(config):
+        value = getattr(config, f.name)
+        if isinstance(value, float) and not math.isfinite(value):
+            raise TrainConfigError(f"{_flag(prefix, f.name)} must be a finite number, got "
+                                   f"{value}")
 
 
 def _unit(config: object, *names: str, prefix: str = "") -> None:

@@ -23,7 +23,7 @@ EPISODE_KEYS = (
     "collisions_wall",
     "collisions_agent",
 )
-"""The metrics the vector env reports in ``info["episode"]`` (the paper's four, and more)."""
+"""The metrics the vector env reports in ``info["metrics"]`` (the paper's four, and more)."""
 
 
 def obs_dim_of(envs: WarehouseVectorEnv) -> int:
@@ -38,12 +38,12 @@ def per_agent(flags: np.ndarray, n_vehicles: int) -> np.ndarray:
 
 def finished_episodes(info: dict[str, Any]) -> list[dict[str, float]]:
     """The metrics of the episodes that ended in this step, in env order."""
-    if "_episode" not in info:
+    if "_metrics" not in info:
         return []
-    episode = info["episode"]
+    episode = info["metrics"]
     return [
         {key: float(episode[key][i]) for key in EPISODE_KEYS}
-        for i in np.flatnonzero(info["_episode"])
+        for i in np.flatnonzero(info["_metrics"])
     ]
 
 

@@ -15,6 +15,10 @@ class GenerationError(SdrlError):
     """Expert generation cannot start or continue (bad settings, unwritable output, ...)."""
 
 
+class PartialLocked(GenerationError):
+    """Another live generator holds the partial folder of the dataset."""
+
+
 class TrainConfigError(SdrlError):
     """A training or evaluation setting is invalid; the message names the flag to change."""
 

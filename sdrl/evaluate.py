@@ -33,11 +33,12 @@ from tqdm import tqdm
 
 from sdrl.algos.nets import Actor, sample_actions
 from sdrl.checkpoint import load_checkpoint
-from sdrl.cli import run_cli
+from sdrl.cli import check_output_file, run_cli
 from sdrl.config import EvalConfig
 from sdrl.envs import EPISODE_KEYS, check_obs_dim
 from sdrl.errors import TrainConfigError
 from sdrl.experts.cache import PlannerSteps, planner_steps_for
+from sdrl.progress import bar_disabled
 from warehouse.scenarios import Motion, ScenarioName
 from warehouse.spec import EnvSpec
 from warehouse.vector import WarehouseVectorEnv
@@ -57,10 +58,10 @@ def run_episodes(
             logits = actor(torch.as_tensor(obs.reshape(num_envs * n, -1), device=device))
             actions = logits.argmax(-1) if config.greedy else sample_actions(logits, generator)
         obs, _, _, _, info = envs.step(actions.cpu().numpy().reshape(num_envs, n))
-        if "_episode" in info:
-            for i in np.flatnonzero(info["_episode"]):
+        if "_metrics" in info:
+            for i in np.flatnonzero(info["_metrics"]):
                 if results[i] is None:
-                    results[i] = {key: float(info["episode"][key][i]) for key in EPISODE_KEYS}
+                    results[i] = {key: float(info["metrics"][key][i]) for key in EPISODE_KEYS}
     return [r for r in results if r is not None]
 
 
@@ -83,7 +84,8 @@ def optimality_gap(
     ratios = []
     completed = [i for i, ep in enumerate(episodes) if ep["completion_rate"] >= 1.0]
     planned: dict[int, int | None] = {}
-    for i in tqdm(completed, desc="planner steps", unit="inst", disable=not show_progress):
+    bar = tqdm(completed, desc="planner steps", unit="inst", disable=bar_disabled(show_progress))
+    for i in bar:
         key = seeds[0] if fixed_instance else seeds[i]
         if key not in planned:
             planned[key] = planner_steps(key)
@@ -202,11 +204,12 @@ def main(argv: list[str] | None = None) -> int:
         return EvaluateArgs(checkpoint=path, eval=load_checkpoint(path).config.eval)
 
     def body(args: EvaluateArgs) -> int:
-        if args.eval.episodes < 1:
-            raise TrainConfigError(f"--eval.episodes must be >= 1, got {args.eval.episodes}")
+        if args.summary is not None:
+            check_output_file(args.summary, "--summary")
         summary = evaluate_checkpoint(args)
         print(format_summary(summary))
         if args.summary is not None:
+            args.summary.parent.mkdir(parents=True, exist_ok=True)
             args.summary.write_text(json.dumps(summary, indent=2))
         return 0
 

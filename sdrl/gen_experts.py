@@ -4,6 +4,9 @@ expert datasets in Minari format.
 Example: ``python tools/gen_experts.py --scenario dynamic --episodes 200 --out DATA_DIR``
 writes ``DATA_DIR/warehouse/dynamic-cbs-v0``; open it with
 ``MINARI_DATASETS_PATH=DATA_DIR`` and ``minari.load_dataset("warehouse/dynamic-cbs-v0")``.
+Fleets: ``--scenario procedural --n-vehicles 64 --n-cargo 128 --min-size 64 --max-size 64``
+(a fresh generated warehouse every episode) or ``--layout MAP --n-vehicles K --n-cargo C``
+(vehicles and cargo drawn from the layout's zones at every reset).
 An interrupted run resumes when the same command is run again. ``--backend ray`` runs the
 attempts as Ray tasks (a local instance, or ``--ray-address`` of a cluster); the dataset is
 the same as the local backend's.
@@ -15,6 +18,7 @@ import json
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
+from typing import Any
 
 from sdrl.cli import run_cli
 from sdrl.errors import GenerationError
@@ -35,6 +39,19 @@ class GenExpertsArgs:
     """Built-in scenario (default: dynamic, unless ``--layout`` is given)."""
     layout: Path | None = None
     """A layout file (.yaml, .json, .map) instead of a scenario."""
+    n_vehicles: int | None = None
+    """Vehicles per episode, drawn from the start zone at every reset (default: the
+    scenario's or the layout's own)."""
+    n_cargo: int | None = None
+    """Cargoes per episode, drawn from the cargo zone at every reset (default: the
+    scenario's or the layout's own)."""
+    min_size: int | None = None
+    """``--scenario procedural``: smallest side of a generated layout, cells (default 16)."""
+    max_size: int | None = None
+    """``--scenario procedural``: largest side of a generated layout, cells (default 32)."""
+    max_steps: int | None = None
+    """Step limit of an episode (default: the scenario's; procedural: 4 x (rows + cols) of
+    each layout); a plan longer than it is counted as a failure."""
     motion: Motion = "lattice"
     """Motion model of the env."""
     planner: Planner | None = None
@@ -61,15 +78,36 @@ class GenExpertsArgs:
     quiet: bool = False
     """No progress bar."""
 
+    def env_options(self) -> dict[str, Any]:
+        """The :class:`EnvSpec` options the flags set: counts (which imply ``randomize``
+        outside procedural worlds), world sizes and the step limit."""
+        procedural = self.scenario == "procedural"
+        sizes = {k: v for k, v in (("min_size", self.min_size), ("max_size", self.max_size))
+                 if v is not None}
+        if sizes and not procedural:
+            raise GenerationError("--min-size and --max-size need --scenario procedural")
+        options: dict[str, Any] = {
+            k: v for k, v in (("n_vehicles", self.n_vehicles), ("n_cargo", self.n_cargo))
+            if v is not None
+        }
+        if options and not procedural:
+            options["randomize"] = True  # counts are drawn at every reset
+        if self.max_steps is not None:
+            options["max_steps"] = self.max_steps
+        return {**options, **sizes}
+
     def spec(self) -> ExpertSpec:
         """The dataset these flags describe."""
         if self.scenario is not None and self.layout is not None:
             raise GenerationError("give --scenario or --layout, not both")
+        options = self.env_options()
         if self.layout is not None:
-            env = EnvSpec(scenario=None, layout=str(self.layout), motion=self.motion)
+            env = EnvSpec(scenario=None, layout=str(self.layout), motion=self.motion,
+                          options=options)
         else:
-            env = EnvSpec(scenario=self.scenario or "dynamic", motion=self.motion)
-        env.resolve()  # a bad layout file fails here, before any planning
+            env = EnvSpec(scenario=self.scenario or "dynamic", motion=self.motion,
+                          options=options)
+        env.make().reset(seed=0)  # bad layouts, options and counts fail here, before planning
         return ExpertSpec(env=env, planner=self.planner or default_planner(self.motion),
                           sampler=self.sampler, episodes=self.episodes, seed=self.seed,
                           time_limit=self.time_limit)

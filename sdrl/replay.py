@@ -8,7 +8,8 @@ Both are recorded by :class:`TraceRecorder`, an observer fed the env's ``info`` 
 step, and logged afterwards by :mod:`sdrl.viz` (in metres) under
 ``world/expert/episode<k>`` and ``world/policy/episode<k>`` on one ``step`` timeline, the
 episodes one after another. When the checkpoint sits in a run directory
-(``RUN/checkpoints/*.pt``), the run's training curves are logged too::
+(``RUN/checkpoints/*.pt``), the run's training curves (``metrics.csv`` and ``losses.csv``)
+are logged too::
 
     python -m sdrl.replay runs/x/checkpoints/best.pt --episodes 3 --rrd replay.rrd
     python -m sdrl.replay runs/x/checkpoints/best.pt --rrd replay.rrd --web   # loopback only
@@ -18,12 +19,8 @@ episodes one after another. When the checkpoint sits in a run directory
 
 from __future__ import annotations
 
-import csv
-import os
 import signal
-import subprocess
 import sys
-import urllib.parse
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated, Any
@@ -35,10 +32,19 @@ import tyro
 from sdrl import viz
 from sdrl.algos.nets import Actor, sample_actions
 from sdrl.checkpoint import load_checkpoint
-from sdrl.cli import run_cli
-from sdrl.errors import CheckpointError, TrainConfigError
+from sdrl.cli import check_output_file, run_cli
+from sdrl.errors import CheckpointError, SdrlError, TrainConfigError
 from sdrl.experts.episode import plan_episode
 from sdrl.experts.spec import default_planner
+from sdrl.runfiles import read_losses, read_metrics
+from sdrl.webview import (
+    check_ports,
+    grpc_url,
+    serve_web,
+    stop_server,
+    viewer_url,
+    wait_until_serving,
+)
 from warehouse.collide import point_segment_distance
 from warehouse.env import WarehouseEnv
 from warehouse.layout import Layout
@@ -55,7 +61,7 @@ class EpisodeTrace:
         positions: ``(T + 1, n, 2)`` vehicle centres in metres.
         cargo: ``(T + 1, k, 2)`` cargo positions in metres, ``nan`` rows once collected.
         events: ``(step, text)`` pickups and collisions.
-        metrics: the env's ``info["episode"]`` at the end (empty if the plan ran out first).
+        metrics: the env's ``info["metrics"]`` at the end (empty if the plan ran out first).
         planned: the planner's paths in metres (expert episodes only).
     """
 
@@ -104,8 +110,8 @@ class TraceRecorder:
                 self._events.append((step, f"vehicle {vehicle} collided ({kind})"))
         self._positions.append(positions)
         self._cargo_frames.append(self._cargo.copy())
-        if "episode" in info:
-            self.metrics = {key: float(value) for key, value in info["episode"].items()}
+        if "metrics" in info:
+            self.metrics = {key: float(value) for key, value in info["metrics"].items()}
 
     def trace(self, planned: tuple[np.ndarray, ...] | None = None) -> EpisodeTrace:
         """The recorded episode."""
@@ -165,19 +171,11 @@ def log_pairs(recording: Any, pairs: list[tuple[EpisodeTrace | None, EpisodeTrac
         start = end
 
 
-def read_metrics(run_dir: Path) -> list[dict[str, float]]:
-    """The rows of ``RUN/metrics.csv`` as floats ([] when the file is missing)."""
-    path = run_dir / "metrics.csv"
-    if not path.is_file():
-        return []
-    with path.open(newline="") as handle:
-        return [{key: float(value) for key, value in row.items()} for row in csv.DictReader(handle)]
-
-
 def record_replay(
     checkpoint: Path, rrd_path: Path, episodes: int = 3, seed: int | None = None
 ) -> list[tuple[EpisodeTrace | None, EpisodeTrace]]:
-    """Write ``rrd_path``: the checkpoint's run curves (if any) and the replayed episodes.
+    """Write ``rrd_path``: the replayed episodes and the curves of the checkpoint's run (its
+    metrics and losses, when the checkpoint sits in a run directory).
 
     Args:
         checkpoint: a checkpoint written by ``python -m sdrl.train``.
@@ -194,16 +192,21 @@ def record_replay(
     """
     if episodes < 1:
         raise TrainConfigError(f"--episodes must be >= 1, got {episodes}")
+    if seed is not None and seed < 0:
+        raise TrainConfigError(f"--seed must be >= 0 (env reset seeds are), got {seed}")
     saved = load_checkpoint(checkpoint)
     config, actor, env = saved.config, saved.actor(), saved.config.env.make()
     first = config.eval.seed if seed is None else seed
     pairs = [(play_expert(env, s), play_policy(actor, env, s))
              for s in range(first, first + episodes)]
-    metrics = read_metrics(checkpoint.parent.parent)
+    run_dir = checkpoint.parent.parent
+    metrics, (loss_keys, losses) = read_metrics(run_dir), read_losses(run_dir)
     run = (config.env.name, config.algo, config.seed)
-    recording = viz.open_recording(rrd_path, [run] if metrics else [])
+    recording = viz.open_recording(rrd_path, [run] if metrics or losses else [],
+                                   loss_keys=loss_keys)
     log_pairs(recording, pairs)
     viz.log_curves(recording, *run, metrics)
+    viz.log_curves(recording, *run, losses, loss_keys)
     viz.close_recording(recording)
     return pairs
 
@@ -227,36 +230,6 @@ def record_training_run(run_dir: str | Path, rrd_path: str | Path, episodes: int
     return rrd_path
 
 
-def viewer_url(web_port: int, rrd_url: str) -> str:
-    """The web viewer's address with a recording to open in its ``url=`` parameter."""
-    return f"http://127.0.0.1:{web_port}/?url={urllib.parse.quote(rrd_url, safe='')}"
-
-
-def serve_web(rrd_path: Path, web_port: int = 9090, grpc_port: int = 9876) -> subprocess.Popen:
-    """Serve ``rrd_path`` in the Rerun web viewer on 127.0.0.1 (a ``rerun`` child process).
-
-    The child leads its own process group (``rerun`` in a venv is a launcher with the viewer
-    server as its child), so :func:`stop_server` ends both.
-    """
-    rerun = Path(sys.executable).with_name("rerun")
-    return subprocess.Popen(
-        [str(rerun) if rerun.exists() else "rerun", "--serve-web", "--bind", "127.0.0.1",
-         "--port", str(grpc_port), "--web-viewer-port", str(web_port), str(rrd_path)],
-        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-
-
-def stop_server(server: subprocess.Popen) -> None:
-    """End a :func:`serve_web` server and its children."""
-    if server.poll() is None:
-        os.killpg(server.pid, signal.SIGTERM)
-    server.wait(timeout=10)
-
-
-def grpc_url(grpc_port: int) -> str:
-    """The proxy address the web viewer reads the served recording from."""
-    return f"rerun+http://127.0.0.1:{grpc_port}/proxy"
-
-
 @dataclass(frozen=True)
 class ReplayArgs:
     """Replay a checkpoint beside the planners' expert into a Rerun recording."""
@@ -270,11 +243,12 @@ class ReplayArgs:
     seed: int | None = None
     """First env seed (default: the run's evaluation seed)."""
     web: bool = False
-    """Serve the recording in the web viewer on 127.0.0.1 until Ctrl-C."""
+    """Serve the recording in the web viewer on 127.0.0.1 until Ctrl-C (the server ends with
+    this command, even when it is killed)."""
     web_port: int = 9090
-    """Web viewer port."""
+    """Web viewer port (1..65535, free on 127.0.0.1)."""
     grpc_port: int = 9876
-    """Recording server port."""
+    """Recording server port (1..65535, free on 127.0.0.1, not the web port)."""
 
 
 def _interrupt(signum: int, frame: object) -> None:
@@ -289,6 +263,9 @@ def main(argv: list[str] | None = None) -> int:
 
 def replay(args: ReplayArgs) -> int:
     """The command: record, report the episodes, serve when ``--web``."""
+    check_output_file(args.rrd, "--rrd")
+    if args.web:  # before the recording, which takes a while
+        check_ports(args.web_port, args.grpc_port)
     pairs = record_replay(args.checkpoint, args.rrd, args.episodes, args.seed)
     for k, (expert, policy) in enumerate(pairs):
         planned = "no plan" if expert is None else f"{expert.steps} steps"
@@ -301,12 +278,17 @@ def replay(args: ReplayArgs) -> int:
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, _interrupt)
     server = serve_web(args.rrd, args.web_port, args.grpc_port)
-    print(f"serving at {viewer_url(args.web_port, grpc_url(args.grpc_port))} (Ctrl-C to stop)",
-          flush=True)
     try:
-        server.wait()
+        wait_until_serving(server, (args.web_port, args.grpc_port))
+        print(f"serving at {viewer_url(args.web_port, grpc_url(args.grpc_port))} "
+              "(Ctrl-C to stop)", flush=True)
+        code = server.wait()
     except KeyboardInterrupt:
+        code = 0
+    finally:
         stop_server(server)
+    if code != 0:
+        raise SdrlError(f"the Rerun viewer server exited with code {code}")
     return 0
 
 

@@ -9,11 +9,18 @@ Layout of ``--out DIR``::
     checkpoints/best.pt   the policy with the best recent completion (for evaluation)
     summary.json         the final deterministic evaluation
 
+With ``--tensorboard DIR`` the same scalars also go to TensorBoard (:mod:`sdrl.tensorboard`).
+
 Crash safety: a checkpoint is written to a temporary file and renamed into place
 (``os.replace`` is atomic), after the CSV files have been flushed and synced; it records
 how many rows each CSV had. ``--resume`` truncates both CSVs back to those counts, so a run
-killed at any moment (``kill -9``) continues with no duplicated and no lost rows. What a
+killed at any moment (``kill -9``) continues with no duplicated and no lost rows. It checks
+everything first (the checkpoint's keys, the caller's check of what the run restores, both
+CSVs' row counts), so a checkpoint that does not fit leaves every file as it was. What a
 checkpoint holds is :mod:`sdrl.checkpoint`.
+
+A fresh run refuses a directory that holds a run with a checkpoint, or files that are not a
+run's (no ``config.json`` of ours): it never writes over someone's own files.
 """
 
 from __future__ import annotations
@@ -24,7 +31,7 @@ import math
 import os
 import time
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +41,8 @@ from sdrl.checkpoint import Checkpoint, RunProgress, load_checkpoint, save_check
 from sdrl.config import TrainConfig, from_dict, to_dict
 from sdrl.envs import EPISODE_KEYS
 from sdrl.errors import CheckpointError
+from sdrl.progress import bar_disabled
+from sdrl.tensorboard import TensorBoardLog
 
 METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
 
@@ -49,17 +58,45 @@ def read_config(directory: Path) -> TrainConfig:
     path = directory / "config.json"
     if not path.is_file():
         raise CheckpointError(f"{directory} is not a run directory (no config.json)")
-    return from_dict(TrainConfig, json.loads(path.read_text()))
+    try:
+        return from_dict(TrainConfig, json.loads(path.read_text()))
+    except (ValueError, TypeError, AttributeError) as exc:  # JSON, or keys of another tool
+        raise CheckpointError(f"{path} is not the config.json of an sdrl run ({exc}); choose "
+                              "the run's own directory, or another --out") from None
 
 
-def _truncate_csv(path: Path, rows: int) -> None:
-    """Keep the header and the first ``rows`` complete data rows of a CSV file."""
-    with path.open("rb") as handle:
-        lines = handle.read().split(b"\n")
+def check_new_run_dir(directory: Path) -> None:
+    """Refuse to start a run in ``directory`` when it holds a run with a checkpoint, or files
+    that are not a run's (a run killed before its first checkpoint starts over).
+
+    Raises:
+        CheckpointError: naming the fix (``--resume``, or another ``--out``).
+    """
+    if (directory / "checkpoints" / "latest.pt").exists():
+        raise CheckpointError(f"{directory} already holds a run; pass --resume to continue it "
+                              "or choose another --out")
+    if directory.exists() and not directory.is_dir():
+        raise CheckpointError(f"--out {directory} is a file; choose a directory")
+    if directory.is_dir() and any(directory.iterdir()):
+        try:
+            read_config(directory)
+        except CheckpointError:
+            raise CheckpointError(f"--out {directory} holds files that are not an sdrl run (no "
+                                  "config.json of ours); choose an empty or new directory"
+                                  ) from None
+
+
+def _kept_lines(path: Path, rows: int) -> bytes:
+    """The header and the first ``rows`` complete data rows of a CSV file."""
+    try:
+        lines = path.read_bytes().split(b"\n")
+    except OSError as exc:
+        raise CheckpointError(f"cannot read {path} ({exc.strerror}); the run cannot be resumed, "
+                              "start a new one with another --out") from None
     if len(lines) - 1 < rows + 1:
-        raise CheckpointError(f"{path} has fewer rows than its checkpoint recorded")
-    with path.open("wb") as handle:
-        handle.write(b"\n".join(lines[: rows + 1]) + b"\n")
+        raise CheckpointError(f"{path} has fewer rows than its checkpoint recorded; the run "
+                              "cannot be resumed, start a new one with another --out")
+    return b"\n".join(lines[: rows + 1]) + b"\n"
 
 
 class Run:
@@ -70,7 +107,12 @@ class Run:
         config: the run's config.
         loss_keys: the algorithm's fixed loss-log columns.
         resume: continue from ``checkpoints/latest.pt`` (if there is none yet, start over).
-        show_progress: draw a progress bar (steps/s and recent completion).
+        check: called with the checkpoint of a resume before any file is touched; raises
+            :class:`CheckpointError` when it does not fit the run
+            (:func:`sdrl.checkpoint.check_resumable`).
+        show_progress: draw a progress bar (steps/s and recent completion), unless the
+            ``TQDM_DISABLE`` environment variable is set (tqdm's convention: any non-empty
+            value).
     """
 
     def __init__(
@@ -80,6 +122,7 @@ class Run:
         loss_keys: Sequence[str],
         resume: bool = False,
         show_progress: bool = True,
+        check: Callable[[Checkpoint], None] | None = None,
     ):
         self.directory, self.config, self.loss_keys = directory, config, tuple(loss_keys)
         self.checkpoint_dir = directory / "checkpoints"
@@ -92,29 +135,31 @@ class Run:
         self.global_step = 0
         self.closed_at: float | None = None
         if resume and (self.checkpoint_dir / "latest.pt").exists():
-            self._resume()
+            self._resume(check)
         else:  # a run killed before its first checkpoint starts over
             self._start()
         self.metrics_file = self.metrics_path.open("a", newline="")
         self.losses_file = self.losses_path.open("a", newline="")
         self.metrics_writer = csv.writer(self.metrics_file)
         self.losses_writer = csv.writer(self.losses_file)
+        # Rows past the checkpoint (or of a run that never reached one) are written again.
+        first_step = 0 if self.resumed is None else self.global_step + 1
+        self.tensorboard = None if config.tensorboard is None else TensorBoardLog(
+            config.tensorboard, first_step)
         self.started = self.loop_started = time.perf_counter()
         self.session_start_step = self.global_step
         every = config.checkpoint_every
         self.next_checkpoint = (self.global_step // every + 1) * every
+        # An explicit ``disable`` overrides tqdm's own reading of TQDM_DISABLE.
         self.bar = tqdm(
-            total=config.steps, initial=self.global_step, unit="step", unit_scale=True,
-            desc=f"{config.algo} {config.env.name}", disable=not show_progress,
+            total=max(config.steps, self.global_step), initial=self.global_step, unit="step",
+            unit_scale=True, desc=f"{config.algo} {config.env.name}",
+            disable=bar_disabled(show_progress),
             dynamic_ncols=True,
         )
 
     def _start(self) -> None:
-        if (self.checkpoint_dir / "latest.pt").exists():
-            raise CheckpointError(
-                f"{self.directory} already holds a run; pass --resume to continue it or choose "
-                "another --out"
-            )
+        check_new_run_dir(self.directory)
         self.checkpoint_dir.mkdir(parents=True, exist_ok=True)
         (self.directory / "config.json").write_text(json.dumps(to_dict(self.config), indent=2))
         with self.metrics_path.open("w", newline="") as handle:
@@ -122,12 +167,23 @@ class Run:
         with self.losses_path.open("w", newline="") as handle:
             csv.writer(handle).writerow(["global_step", "wall_time", *self.loss_keys])
 
-    def _resume(self) -> None:
+    def _resume(self, check: Callable[[Checkpoint], None] | None) -> None:
         checkpoint = load_checkpoint(self.checkpoint_dir / "latest.pt")
-        self.resumed, progress = checkpoint, checkpoint.progress
+        if checkpoint.learner is None or checkpoint.env is None:
+            raise CheckpointError(f"{checkpoint.where} holds no learner or env state (best.pt "
+                                  "copied over it?); put the run's own latest.pt back, or "
+                                  "start a new run with another --out")
+        if check is not None:
+            check(checkpoint)
+        progress = checkpoint.progress
+        kept = {path: _kept_lines(path, rows) for path, rows in (
+            (self.metrics_path, progress.metrics_rows), (self.losses_path, progress.losses_rows))}
+        for path, data in kept.items():  # only now that everything fits
+            temp = path.with_name(path.name + ".tmp")
+            temp.write_bytes(data)
+            os.replace(temp, path)
+        self.resumed = checkpoint
         self.metrics_rows, self.losses_rows = progress.metrics_rows, progress.losses_rows
-        _truncate_csv(self.metrics_path, self.metrics_rows)
-        _truncate_csv(self.losses_path, self.losses_rows)
         self.elapsed_before = progress.elapsed
         self.best_score = progress.best_score
         self.recent.extend(progress.recent)
@@ -150,12 +206,16 @@ class Run:
             )
             self.recent.append((ep["completion_rate"], ep["return"]))
         self.metrics_rows += len(episodes)
+        if self.tensorboard is not None:
+            self.tensorboard.log_episodes(episodes, global_step)
 
     def log_losses(self, global_step: int, values: dict[str, float]) -> None:
         """Append one row of the algorithm's loss keys (missing ones stay empty)."""
         row = [_fmt(values[k]) if k in values else "" for k in self.loss_keys]
         self.losses_writer.writerow([global_step, f"{self.wall_time:.3f}", *row])
         self.losses_rows += 1
+        if self.tensorboard is not None:
+            self.tensorboard.log_row(global_step, values)
 
     def start_clock(self) -> None:
         """Mark the start of the training loop: steps/s leave the setup out."""
@@ -176,6 +236,9 @@ class Run:
     def progress(self, global_step: int) -> None:
         """Advance the progress bar to ``global_step``."""
         self.global_step = global_step
+        # The last iteration may pass the budget (whole rollouts): the bar ends full.
+        if self.bar.total is not None and global_step > self.bar.total:
+            self.bar.total = global_step
         self.bar.update(global_step - self.bar.n)
         self.bar.set_postfix(sps=f"{self.sps(global_step):,.0f}",
                              completion=f"{self.recent_completion():.2f}", refresh=False)
@@ -197,6 +260,8 @@ class Run:
         for handle in (self.metrics_file, self.losses_file):
             handle.flush()
             os.fsync(handle.fileno())
+        if self.tensorboard is not None:
+            self.tensorboard.flush()
         score = (self.recent_completion(), self.recent_return())
         improved = bool(self.recent) and score > self.best_score
         if improved:
@@ -214,6 +279,8 @@ class Run:
         self.bar.close()
         self.metrics_file.close()
         self.losses_file.close()
+        if self.tensorboard is not None:
+            self.tensorboard.close()
 
 
 def _fmt(value: float) -> str:

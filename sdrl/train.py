@@ -26,16 +26,17 @@ from sdrl.algos.nets import Actor
 from sdrl.algos.onpolicy import OnPolicy
 from sdrl.algos.sac import SACLearner
 from sdrl.callbacks import EvalCallback, StopOnCompletion
-from sdrl.cli import run_cli
+from sdrl.checkpoint import Checkpoint, check_resumable, one_line
+from sdrl.cli import check_output_file, run_cli
 from sdrl.config import Algo, TrainConfig, to_dict
 from sdrl.envs import obs_dim_of
 from sdrl.errors import CheckpointError, DataError, TrainConfigError
 from sdrl.evaluate import evaluate_policy, format_summary
 from sdrl.experts.cache import ensure_expert_dataset, planner_steps_for
-from sdrl.experts.data import ExpertTransitions, load_expert_transitions
+from sdrl.experts.data import ExpertTransitions, load_expert_transitions, resolve_dataset
 from sdrl.loop import Callback, Learner, loss_columns, train_loop
 from sdrl.replay import record_training_run
-from sdrl.run import Run, default_out, read_config
+from sdrl.run import Run, check_new_run_dir, default_out, read_config
 from sdrl.session import Session
 from warehouse.vector import WarehouseVectorEnv
 
@@ -80,13 +81,7 @@ def load_experts(config: TrainConfig, obs_dim: int) -> tuple[ExpertTransitions |
     if not config.needs_experts:
         return None, None
     if config.experts is not None:
-        path = config.experts
-        if not path.exists():
-            raise DataError(
-                f"expert dataset {path} does not exist; generate it with "
-                f"'python tools/gen_experts.py --scenario {config.env.name} --out DATA_DIR' "
-                "or drop --experts to generate it automatically"
-            )
+        path = resolve_dataset(config.experts)
     else:
         path = ensure_expert_dataset(config.env, episodes=config.expert_episodes)
     experts = load_expert_transitions(path)
@@ -124,22 +119,54 @@ def fit(config: TrainConfig, envs: WarehouseVectorEnv, experts: ExpertTransition
     learner: Learner = LEARNERS[config.algo](config, envs, experts, generator,
                                              torch.device(config.device))
     callbacks = callbacks_of(config)
-    run = Run(config.out, config, loss_columns(learner.log_keys, callbacks),
-              resume=config.resume, show_progress=show_progress)
-    try:
-        if run.resumed is not None and run.resumed.policy["obs_dim"] != obs_dim_of(envs):
-            raise CheckpointError(f"the checkpoint in {config.out} expects observations of size "
-                                  f"{run.resumed.policy['obs_dim']}, this env gives "
+
+    def check(checkpoint: Checkpoint) -> None:
+        _check_same_run(checkpoint, config)
+        if checkpoint.policy.get("obs_dim") != obs_dim_of(envs):
+            raise CheckpointError(f"{checkpoint.where} expects observations of size "
+                                  f"{checkpoint.policy.get('obs_dim')}, this env gives "
                                   f"{obs_dim_of(envs)}")
+        check_resumable(checkpoint, learner.load_state_dict, envs)
+
+    run = Run(config.out, config, loss_columns(learner.log_keys, callbacks),
+              resume=config.resume, show_progress=show_progress, check=check)
+    try:
         actor = train_loop(learner, Session.start(config, run, envs, generator), callbacks)
     finally:
         run.close()
     return actor, run
 
 
+def _check_same_run(checkpoint: Checkpoint, config: TrainConfig) -> None:
+    """A checkpoint of another run (copied over latest.pt) does not resume this one."""
+    saved, ours = (_leaves(to_dict(c)) for c in (checkpoint.config, config))
+    for key, value in saved.items():
+        if key not in _RESUME_FREE and ours.get(key) != value:
+            raise CheckpointError(
+                f"{checkpoint.where} belongs to another run (its --{key.replace('_', '-')} is "
+                f"{value}, config.json's {ours.get(key)}); put the run's own latest.pt back, or "
+                "start a new run with another --out"
+            )
+
+
+def check_device(name: str) -> None:
+    """Refuse a ``--device`` torch cannot allocate on (no GPU, a build without CUDA)."""
+    try:
+        torch.zeros(1, device=torch.device(name))
+    except (RuntimeError, AssertionError, ValueError) as exc:  # torch's no-CUDA is an assert
+        raise TrainConfigError(f"--device {name} is not usable here ({one_line(exc)}); use "
+                               "--device cpu") from None
+
+
 def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
     """Run (or resume) training and the final evaluation; returns the summary."""
-    config = replace(config, out=config.out or default_out(config))
+    check_device(config.device)
+    if config.rrd is not None:
+        check_output_file(config.rrd, "--rrd")
+    out = config.out or default_out(config)
+    config = replace(config, out=out)
+    if not config.resume:  # before the experts, which may take a while to generate
+        check_new_run_dir(out)
     envs = config.env.make_vec(config.num_envs)
     experts, experts_path = load_experts(config, obs_dim_of(envs))
     actor, run = fit(config, envs, experts, show_progress)

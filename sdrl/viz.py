@@ -5,18 +5,26 @@ This is the only module that imports rerun. Entity paths:
 * ``world/map/...``: the layout, logged once as static (walls, obstacles, blocked cells).
 * ``world/<tree>/episode<k>/{vehicles,trails,cargo,events}``: an episode on the ``step``
   timeline, with ``<tree>`` ``expert`` (the planner) or ``policy`` (the learned policy).
-* ``curves/<scenario>/<algo>/seed<k>/<metric>``: scalars on the ``global_step`` timeline.
+* ``curves/<scenario>/<algo>/seed<k>/<key>``: scalars on the ``global_step`` timeline, the
+  four episode metrics of ``metrics.csv`` and the ``losses.csv`` columns (``losses/...``,
+  ``charts/...``) beside them.
 
-Nothing is written unless a recording is opened with :func:`open_recording`.
+A view plots against the one active timeline (Rerun has no per-view timeline), so the
+default blueprint holds what the recording holds: a replay opens on ``step`` with the map
+views and its event log, the curves in tabs of their own; a curves-only recording opens on
+``global_step`` with the curve panels. Nothing is written unless a recording is opened with
+:func:`open_recording`.
 """
 
 from __future__ import annotations
 
+import math
 import re
 import subprocess
 import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
 import rerun as rr
@@ -53,52 +61,74 @@ def algo_colour(algo: str) -> tuple[int, int, int]:
 
 CurveRun = tuple[str, str, int]
 """``(scenario, algo, seed)`` of a run whose curves a recording holds."""
+Timeline = Literal["step", "global_step"]
+"""The two timelines: episodes play on ``step``, curves are drawn on ``global_step``."""
+EPISODE_TIMELINE: Timeline = "step"
+CURVE_TIMELINE: Timeline = "global_step"
 
 
 def open_recording(
     path: str | Path,
     curve_runs: Sequence[CurveRun] = (),
-    timeline: str = "step",
+    timeline: Timeline = EPISODE_TIMELINE,
     application_id: str = "sdrl-warehouse",
+    loss_keys: Sequence[str] = (),
 ) -> rr.RecordingStream:
     """A recording that streams to the ``.rrd`` file at ``path`` (parents created).
 
     Args:
         path: the ``.rrd`` file.
-        curve_runs: the runs whose curves will be logged (they fill the curve panels).
-        timeline: the timeline the viewer opens on (``step`` for episodes, ``global_step``
-            for curves; the viewer switches between them).
+        curve_runs: the runs whose curves will be logged (no curve panels without any).
+        timeline: ``step`` for a replay (episodes, with any curves in tabs beside them) or
+            ``global_step`` for curves alone; the viewer opens on it.
         application_id: the Rerun application id.
+        loss_keys: the ``losses.csv`` columns that will be logged for ``curve_runs``.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     recording = rr.RecordingStream(application_id)
-    recording.save(path, default_blueprint=default_blueprint(curve_runs, timeline))
+    recording.save(path, default_blueprint=default_blueprint(curve_runs, timeline, loss_keys))
     return recording
 
 
-def default_blueprint(curve_runs: Sequence[CurveRun] = (), timeline: str = "step") -> rrb.Blueprint:
-    """The expert's and the policy's map views stacked, beside the four curve panels.
+def _curve_panels(name: str, keys: Sequence[str], curve_runs: Sequence[CurveRun]) -> rrb.Grid:
+    """One time series view per key, each plotting that key of every run."""
+    return rrb.Grid(*[
+        rrb.TimeSeriesView(name=key, origin="curves",
+                           contents=[curve_path(*run, key) for run in curve_runs])
+        for key in keys
+    ], name=name)
 
-    A time series view plots against the active timeline, so the map views fill on
-    ``step`` and the curve panels on ``global_step``.
+
+def default_blueprint(
+    curve_runs: Sequence[CurveRun] = (), timeline: Timeline = EPISODE_TIMELINE,
+    loss_keys: Sequence[str] = (),
+) -> rrb.Blueprint:
+    """The views of what a recording holds, opening on ``timeline``.
+
+    ``step`` (a replay): the expert's and the policy's map views stacked, beside a tab of the
+    episodes' event log and, when curves are logged, tabs of the metric and loss panels
+    (named with their timeline: they fill once the viewer switches to ``global_step``).
+    ``global_step``: the four metric panels, and a tab of loss panels when there are losses.
     """
-    maps = rrb.Vertical(*[
-        rrb.Spatial2DView(name=tree, origin="world",
-                          contents=["world/map/**", f"world/{tree}/**"])
-        for tree in TREE_COLOURS
-    ])
-    curves = rrb.Grid(*[
-        rrb.TimeSeriesView(
-            name=metric, origin="curves",
-            contents=[curve_path(*run, metric) for run in curve_runs] or "$origin/**")
-        for metric in CURVE_METRICS
-    ])
-    return rrb.Blueprint(
-        rrb.Horizontal(maps, curves, column_shares=[1, 1]),
-        rrb.TimePanel(timeline=timeline),
-        collapse_panels=True,
-    )
+    curves: list[rrb.Container] = []
+    if curve_runs:
+        curves.append(_curve_panels(f"metrics ({CURVE_TIMELINE})", CURVE_METRICS, curve_runs))
+        if loss_keys:
+            curves.append(_curve_panels(f"losses ({CURVE_TIMELINE})", loss_keys, curve_runs))
+    if timeline == CURVE_TIMELINE:
+        if not curves:
+            raise ValueError("a global_step recording holds curves: give curve_runs")
+        root: rrb.Container = curves[0] if len(curves) == 1 else rrb.Tabs(*curves)
+    else:
+        maps = rrb.Vertical(*[
+            rrb.Spatial2DView(name=tree, origin="world",
+                              contents=["world/map/**", f"world/{tree}/**"])
+            for tree in TREE_COLOURS
+        ])
+        events = rrb.TextLogView(name="events", origin="world")
+        root = rrb.Horizontal(maps, rrb.Tabs(events, *curves, active_tab=0), column_shares=[1, 1])
+    return rrb.Blueprint(root, rrb.TimePanel(timeline=timeline), collapse_panels=True)
 
 
 def _polygon(corners: np.ndarray) -> np.ndarray:
@@ -163,7 +193,7 @@ def log_episode(
     n = positions.shape[1]
     colours = VEHICLE_COLOURS[np.arange(n) % len(VEHICLE_COLOURS)]
     if planned is not None:
-        recording.set_time("step", sequence=start)
+        recording.set_time(EPISODE_TIMELINE, sequence=start)
         recording.log(f"{base}/plan", rr.LineStrips2D(
             [np.asarray(p)[:, :2] for p in planned], colors=(150, 190, 255), radii=0.05,
             draw_order=3.0))
@@ -171,7 +201,7 @@ def log_episode(
     for step, text in events:
         by_step.setdefault(step, []).append(text)
     for t in range(len(positions)):
-        recording.set_time("step", sequence=start + t)
+        recording.set_time(EPISODE_TIMELINE, sequence=start + t)
         here = positions[t]
         recording.log(f"{base}/vehicles", rr.Points2D(
             here, radii=layout.vehicle_radius, colors=colours,
@@ -186,13 +216,14 @@ def log_episode(
         for text in by_step.get(t, ()):
             recording.log(f"{base}/events", rr.TextLog(text))
     if clear_at is not None:
-        recording.set_time("step", sequence=clear_at)
+        recording.set_time(EPISODE_TIMELINE, sequence=clear_at)
         recording.log(base, rr.Clear(recursive=True))
 
 
-def curve_path(scenario: str, algo: str, seed: int, metric: str) -> str:
-    """``curves/<scenario>/<algo>/seed<k>/<metric>``."""
-    return f"curves/{scenario}/{algo}/seed{seed}/{metric}"
+def curve_path(scenario: str, algo: str, seed: int, key: str) -> str:
+    """``curves/<scenario>/<algo>/seed<k>/<key>`` (a loss key such as ``losses/entropy``
+    nests one level deeper)."""
+    return f"curves/{scenario}/{algo}/seed{seed}/{key}"
 
 
 def log_curves(
@@ -201,19 +232,27 @@ def log_curves(
     algo: str,
     seed: int,
     rows: Sequence[Mapping[str, float]],
+    keys: Sequence[str] = CURVE_METRICS,
 ) -> None:
-    """Episode metrics (rows of ``metrics.csv``) as scalars on the ``global_step`` timeline."""
-    if not rows:
-        return
-    steps = np.array([int(r["global_step"]) for r in rows])
-    for metric in CURVE_METRICS:
-        recording.log(curve_path(scenario, algo, seed, metric), rr.SeriesLines(
-            colors=algo_colour(algo), widths=2.0, names=f"{algo} seed{seed}"), static=True)
-        values = np.array([float(r[metric]) for r in rows])
+    """Columns of CSV rows as scalars on the ``global_step`` timeline, one entity per key.
+
+    Args:
+        rows: rows of ``metrics.csv`` or ``losses.csv``, with ``global_step``; a row without
+            a key, or with NaN there, has no point on that key's curve.
+        keys: the columns to draw (default: the four episode metrics).
+    """
+    for key in keys:
+        points = [r for r in rows if not math.isnan(r.get(key, math.nan))]
+        if not points:
+            continue
+        path = curve_path(scenario, algo, seed, key)
+        recording.log(path, rr.SeriesLines(colors=algo_colour(algo), widths=2.0,
+                                           names=f"{algo} seed{seed}"), static=True)
         recording.send_columns(
-            curve_path(scenario, algo, seed, metric),
-            indexes=[rr.TimeColumn("global_step", sequence=steps)],
-            columns=rr.Scalars.columns(scalars=values),
+            path,
+            indexes=[rr.TimeColumn(CURVE_TIMELINE,
+                                   sequence=np.array([int(r["global_step"]) for r in points]))],
+            columns=rr.Scalars.columns(scalars=np.array([float(r[key]) for r in points])),
         )
 
 

@@ -23,6 +23,7 @@ COMMANDS = [
     (["-m", "sdrl.evaluate"], "python -m sdrl.evaluate"),
     (["-m", "sdrl.compare"], "python -m sdrl.compare"),
     (["-m", "sdrl.replay"], "python -m sdrl.replay"),
+    (["-m", "sdrl.export"], "python -m sdrl.export"),
     (["tools/gen_experts.py"], "gen_experts.py"),
 ]
 

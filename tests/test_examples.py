@@ -30,7 +30,7 @@ REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
 SCENARIOS = warehouse.PAPER_SCENARIOS
 METRICS = ("return", "steps", "completion_rate", "collisions")
-"""The paper's four metrics, as ``info["episode"]`` and ``metrics.csv`` name them."""
+"""The paper's four metrics, as ``info["metrics"]`` and ``metrics.csv`` name them."""
 
 
 def load(name: str) -> ModuleType:

@@ -5,7 +5,10 @@ Three rules hold for imports *of project modules* (third-party ones are free, so
 heavy dependencies such as ray may still be imported where they are used):
 
 (a) no import inside a function or method body: a deferred import hides a cycle instead of
-    removing it;
+    removing it. The one exception is a package's module-level ``__getattr__`` in its
+    ``__init__.py`` (PEP 562): a lazy public name, so that importing a light subpackage does
+    not load a heavy sibling (``sdrl.load_policy`` must not load torch for ``sdrl.experts``);
+    it dodges no cycle, since nothing imports the package for that name at import time;
 (b) none under ``if TYPE_CHECKING:``: the same cycle, hidden from the interpreter only;
 (c) the graph of module-level imports is acyclic. ``from pkg import name`` is an edge to the
     submodule ``pkg.name`` when there is one and to ``pkg`` (its ``__init__``) otherwise;
@@ -186,8 +189,13 @@ def deferred_imports(refs: Iterable[ImportRef]) -> list[str]:
     return [
         f"{r.location}: imports {r.target} inside {r.function}()"
         for r in refs
-        if r.function is not None
+        if r.function is not None and not _lazy_export(r)
     ]
+
+
+def _lazy_export(ref: ImportRef) -> bool:
+    """A PEP 562 ``__getattr__`` of a package ``__init__.py`` (see rule (a))."""
+    return ref.function == "__getattr__" and ref.location.split(":")[0].endswith("__init__.py")
 
 
 def type_checking_imports(refs: Iterable[ImportRef]) -> list[str]:

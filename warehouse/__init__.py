@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from gymnasium.envs.registration import register, registry
 
+from warehouse.aec import env as aec_env
 from warehouse.errors import (
     ActionError,
     ConfigError,
@@ -67,6 +68,7 @@ __all__ = [
     "RewardConfig",
     "StateError",
     "WarehouseError",
+    "aec_env",
     "generate_layout",
     "generate_world",
     "get_scenario",

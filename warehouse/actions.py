@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import reprlib
+from typing import Any
+
 import numpy as np
 
 from warehouse.errors import ActionError
@@ -34,28 +37,44 @@ MOVES = np.array([[0, 0], [0, -1], [1, 0], [0, 1], [-1, 0]], dtype=np.int64)
 """``MOVES[a]`` is the ``(dcol, drow)`` of action ``a``."""
 
 
+def action_array(actions: Any) -> np.ndarray:
+    """``actions`` as a numeric array, or an :class:`ActionError` naming what was given (a
+    string, None, a dict, a ragged list)."""
+    try:
+        array = np.asarray(actions)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.dtype.kind not in "biuf":
+        shown = " ".join(reprlib.repr(actions).split())
+        raise ActionError(
+            f"actions must be integers in [0, {NUM_ACTIONS - 1}], got {type(actions).__name__} "
+            f"{shown}"
+        )
+    return array
+
+
 def validate_actions(
-    actions: np.ndarray, shape: tuple[int, int], names: tuple[str, ...]
+    actions: Any, shape: tuple[int, int], names: tuple[str, ...]
 ) -> np.ndarray:
-    """A ``(B, n)`` integer action array as int64, or an :class:`ActionError` that names the
-    env and the vehicle whose action is out of range.
+    """A ``(B, n)`` integer action array as int64, or an :class:`ActionError` that names what
+    was given, or the env and the vehicle whose action is out of range.
 
     Args:
         actions: the actions, one per env and vehicle.
         shape: the expected ``(envs, vehicles)``.
         names: the motion model's action names, for the message.
     """
-    actions = np.asarray(actions)
+    actions = action_array(actions)
     if actions.shape != shape:
         raise ActionError(f"actions must have shape {shape} (envs, vehicles), got {actions.shape}")
-    if not np.issubdtype(actions.dtype, np.integer) and not np.all(np.mod(actions, 1) == 0):
-        raise ActionError(f"actions must be integers in [0, {NUM_ACTIONS - 1}]")
-    actions = actions.astype(np.int64)
+    # Compared before the cast, so that NaN, inf and 1e300 are not wrapped into range.
     bad = (actions < 0) | (actions >= NUM_ACTIONS)
+    if actions.dtype.kind == "f":
+        bad |= actions != np.floor(actions)  # NaN too
     if bad.any():
         env, vehicle = np.argwhere(bad)[0]
         raise ActionError(
-            f"action {actions[env, vehicle]} of vehicle {vehicle} in env {env} is out of "
-            f"range; valid actions are 0..{NUM_ACTIONS - 1} ({', '.join(names)})"
+            f"action {actions[env, vehicle]} of vehicle {vehicle} in env {env} is not one of "
+            f"the integers 0..{NUM_ACTIONS - 1} ({', '.join(names)})"
         )
-    return actions
+    return actions.astype(np.int64)

@@ -39,7 +39,7 @@ def bfs_distances(free: np.ndarray, sources: np.ndarray) -> np.ndarray:
     np.bitwise_or.at(frontier, (lane // 64, sources[:, 1], sources[:, 0]),
                      np.left_shift(np.uint64(1), (lane % 64).astype(np.uint64)))
     frontier &= mask
-    visited = frontier.copy()
+    unreached = mask & ~frontier
     planes: list[np.ndarray] = []
     grown = np.empty_like(frontier)
     step = 0
@@ -49,12 +49,11 @@ def bfs_distances(free: np.ndarray, sources: np.ndarray) -> np.ndarray:
         grown[:, 1:, :] |= frontier[:, :-1, :]
         grown[:, :, 1:] |= frontier[:, :, :-1]
         grown[:, :, :-1] |= frontier[:, :, 1:]
-        grown &= mask
-        grown &= ~visited
+        grown &= unreached
         if not grown.any():
             break
         step += 1
-        visited |= grown
+        unreached ^= grown
         for bit in range(step.bit_length()):
             if bit == len(planes):
                 planes.append(np.zeros_like(frontier))
@@ -64,8 +63,8 @@ def bfs_distances(free: np.ndarray, sources: np.ndarray) -> np.ndarray:
     lanes = 64 if words > 1 else count
     dist = np.zeros((words, rows, cols, lanes), dtype=np.int32)
     for bit, plane in enumerate(planes):
-        dist += _lanes(plane, lanes).astype(np.int32) << bit
-    dist[~_lanes(visited, lanes).astype(bool)] = UNREACHABLE
+        dist |= _lanes(plane, lanes).astype(np.int32) << bit
+    dist[_lanes(unreached | ~mask, lanes).astype(bool)] = UNREACHABLE
     return np.moveaxis(dist, 3, 1).reshape(words * lanes, rows, cols)[:count]
 
 

@@ -2,13 +2,20 @@
 
 from __future__ import annotations
 
+import copy
+import sys
+from collections.abc import Mapping
+from functools import partial
 from pathlib import Path
+from types import FrameType
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
+from gymnasium.wrappers import TimeLimit
 
-from warehouse.actions import NUM_ACTIONS
+from warehouse.actions import NUM_ACTIONS, action_array
 from warehouse.continuous import ContinuousCore
 from warehouse.core import WarehouseCore
 from warehouse.errors import ActionError, ConfigError
@@ -18,7 +25,8 @@ from warehouse.render import render_ansi, render_rgb
 from warehouse.scenarios import ScenarioName, resolve, scenario_options
 from warehouse.worlds import WORLD_KEYS, GeneratedSource, WorldParams
 
-RENDER_MODES = ("rgb_array", "ansi")
+RENDER_MODES = ("rgb_array", "ansi", "human")
+"""``human`` prints the ``ansi`` picture to stdout at every reset and step."""
 
 
 def step_info(core: WarehouseCore, vehicle_rewards: np.ndarray, terms: dict) -> dict[str, Any]:
@@ -42,6 +50,56 @@ def first_env(batched: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def core_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    """``options`` with gymnasium's ``max_episode_steps`` (which ``gym.make_vec`` passes a
+    vector entry point) as the env's own ``max_steps``."""
+    out = dict(options)
+    if "max_episode_steps" in out:
+        steps = out.pop("max_episode_steps")
+        if out.setdefault("max_steps", steps) != steps:
+            raise ConfigError(
+                f"max_episode_steps={steps} and max_steps={out['max_steps']} are one setting; "
+                "give one of them"
+            )
+    return out
+
+
+def step_limit(core: WarehouseCore, options: Mapping[str, Any]) -> int | None:
+    """Every episode's step limit (gymnasium's ``max_episode_steps``); None for procedural
+    worlds without ``max_steps``, whose limit follows each episode's layout."""
+    if isinstance(core, ProceduralCore) and "max_steps" not in core_options(options):
+        return None
+    return core.config.max_steps
+
+
+def with_step_limit(spec: EnvSpec | None, limit: int | None) -> EnvSpec | None:
+    """``spec`` (as ``gym.make`` sets it) with ``max_episode_steps=limit``: gymnasium leaves
+    None there, even for ids registered with a limit (Gymnasium issue #871)."""
+    if spec is None:
+        return None
+    spec = copy.copy(spec)
+    spec.max_episode_steps = limit
+    return spec
+
+
+def wrapping_time_limit(env: gym.Env) -> int | None:
+    """The tightest ``max_episode_steps`` of the gymnasium ``TimeLimit`` wrappers of ``env``
+    whose reset is running, if any.
+
+    ``gym.make(id, max_episode_steps=N)`` tells only its ``TimeLimit`` wrapper, never the env,
+    and that wrapper truncates without the env's metrics; so the env's reset looks for it in
+    the gymnasium frames that called it.
+    """
+    limits = []
+    frame: FrameType | None = sys._getframe(2)  # the caller of the env's reset
+    while frame is not None and frame.f_globals.get("__name__", "").startswith("gymnasium"):
+        caller = frame.f_locals.get("self")
+        if isinstance(caller, TimeLimit) and caller.unwrapped is env:
+            limits.append(caller._max_episode_steps)
+        frame = frame.f_back
+    return min(limits, default=None)
+
+
 def observation_space(core: WarehouseCore) -> gym.spaces.Box:
     """The per-env observation space: ``(n_vehicles, obs_dim)`` float32 in [-1, 1]."""
     shape = (core.n_vehicles, core.observer.size)
@@ -56,6 +114,7 @@ def make_core(
     num_envs: int,
 ) -> WarehouseCore:
     """The engine of an env face: checks the render mode, resolves scenario and options."""
+    options = core_options(options)
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ConfigError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
     if scenario == "procedural":
@@ -94,18 +153,25 @@ class WarehouseEnv(gym.Env):
 
     ## Episode end
     ``terminated`` when all cargo is collected, or (``reset_on_collision``) at any collision;
-    ``truncated`` after ``max_steps``. Then ``info["episode"]`` holds ``return`` (mean per
+    ``truncated`` after ``max_steps``. Then ``info["metrics"]`` holds ``return`` (mean per
     vehicle), ``steps``, ``completion_rate``, ``collisions`` and ``collisions_obstacle``,
-    ``collisions_wall``, ``collisions_agent``. Every info has ``positions`` ((n, 2) cells, or
-    ``(x, y)`` metres in the continuous model) and ``cargo_left``. Stepping an ended episode
-    raises ``ResetNeededError``.
+    ``collisions_wall``, ``collisions_agent`` (``info["episode"]`` is left to gymnasium's
+    ``RecordEpisodeStatistics`` and SB3's ``Monitor``). Every info has ``positions`` ((n, 2)
+    cells, or ``(x, y)`` metres in the continuous model) and ``cargo_left``. Stepping an ended
+    episode raises ``ResetNeededError``.
+
+    ``max_steps`` is gymnasium's ``max_episode_steps``: ``env.spec.max_episode_steps`` reports
+    it (None for procedural worlds without ``max_steps``), ``max_episode_steps=N`` is accepted
+    as ``max_steps=N``, and ``gym.make(id, max_episode_steps=N)`` (whose ``TimeLimit`` would
+    cut episodes short of their metrics) sets it to N at reset.
 
     ## Arguments
     ``scenario`` (``dynamic``, ``simple-fixed``, ``complex-fixed``) or ``layout`` (a
-    :class:`~warehouse.layout.Layout` or a layout file), ``render_mode`` (``rgb_array`` or
-    ``ansi``), and any :class:`~warehouse.scenarios.EnvConfig` field (``randomize``,
-    ``reset_on_collision``, ``max_steps``, ``rewards``, ``obs_radius``, ``nearest_cargo``,
-    ``motion``, ``linear_step``, ``angular_step_deg``, ``pick_radius``).
+    :class:`~warehouse.layout.Layout` or a layout file), ``render_mode`` (``rgb_array``,
+    ``ansi``, or ``human``: the ``ansi`` picture printed at every reset and step), and any
+    :class:`~warehouse.scenarios.EnvConfig` field (``randomize``, ``reset_on_collision``,
+    ``max_steps``, ``rewards``, ``obs_radius``, ``nearest_cargo``, ``motion``, ``linear_step``,
+    ``angular_step_deg``, ``pick_radius``).
 
     ## Version history
     * v0: first release.
@@ -121,8 +187,12 @@ class WarehouseEnv(gym.Env):
         **options: Any,
     ):
         self.render_mode = render_mode
-        self.core = make_core(scenario, layout, render_mode, options, num_envs=1)
+        self._options = core_options(options)
+        self._make_core = partial(make_core, scenario, layout, render_mode, num_envs=1)
+        self.core = self._make_core(self._options)
         self.config = self.core.config
+        self.max_episode_steps = step_limit(self.core, self._options)
+        self._spec: EnvSpec | None = None
         self.n_vehicles = self.core.n_vehicles
         self.observation_space = observation_space(self.core)
         self.action_space = gym.spaces.MultiDiscrete([NUM_ACTIONS] * self.n_vehicles)
@@ -131,13 +201,21 @@ class WarehouseEnv(gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
+        limit = wrapping_time_limit(self)
+        if limit is not None and limit != self.max_episode_steps:
+            # The wrapper truncates there anyway: ending there too puts the metrics in its info.
+            self._options = {**self._options, "max_steps": limit}
+            self.core = self._make_core(self._options)
+            self.config, self.max_episode_steps = self.core.config, limit
         self.core.rngs[0] = self.np_random
         self.core.reset(np.zeros(1, dtype=np.int64))
         info = first_env({"positions": self.core.positions(), "cargo_left": self.core.cargo_left()})
+        if self.render_mode == "human":
+            self.render()
         return self.core.observe()[0], info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        action = np.asarray(action)
+        action = action_array(action)
         if action.ndim == 0 and self.n_vehicles == 1:
             action = action.reshape(1)
         if action.shape != (self.n_vehicles,):
@@ -147,9 +225,21 @@ class WarehouseEnv(gym.Env):
         rewards, terminated, truncated, terms = self.core.step(action[None])
         info = first_env(step_info(self.core, rewards, terms))
         if terminated[0] or truncated[0]:
-            info["episode"] = first_env(self.core.episode_metrics())
+            info["metrics"] = first_env(self.core.episode_metrics())
         obs = self.core.observe()[0]
+        if self.render_mode == "human":
+            self.render()
         return obs, float(rewards[0].mean()), bool(terminated[0]), bool(truncated[0]), info
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The spec ``gym.make`` made this env from, with its step limit as
+        ``max_episode_steps``."""
+        return with_step_limit(self._spec, self.max_episode_steps)
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        self._spec = spec
 
     @property
     def layout(self) -> Layout:
@@ -176,4 +266,6 @@ class WarehouseEnv(gym.Env):
             return render_rgb(self.core)
         if self.render_mode == "ansi":
             return render_ansi(self.core)
+        if self.render_mode == "human":
+            print(render_ansi(self.core))
         return None

@@ -9,16 +9,22 @@ so every 3-D intersection is exactly the 2-D one.
 
 :func:`occupancy_grid` rasterises a layout: a cell is blocked iff the vehicle footprint
 centred on it collides, as FCL decides; obstacles take precedence over walls for the kind.
+
+FCL only ever sees layouts within :func:`bounds_problem`'s limits (``MIN_LENGTH`` to
+``MAX_LENGTH`` metres, at most ``MAX_CELLS`` cells): :class:`CollisionWorld` refuses others.
 """
 
 from __future__ import annotations
 
 import math
 from functools import lru_cache
+from numbers import Real
+from typing import cast
 
 import fcl
 import numpy as np
 
+from warehouse.errors import LayoutError
 from warehouse.layout import Box, Layout, Point
 
 FREE = 0
@@ -29,6 +35,92 @@ WALL = 2
 """Grid code of a cell whose footprint touches a wall (also used for the padding outside)."""
 
 _SLAB = 1.0
+
+MAX_LENGTH = 10_000.0
+"""Largest world side, cell size, vehicle radius, wall thickness or box side (and box centre
+coordinate), in metres. FCL computes in doubles with absolute tolerances, so geometry far
+beyond a warehouse's scale loses the precision the cell tests need: a 1e20 m wall blocks
+free cells and a 1e300 m one crashes FCL."""
+MIN_LENGTH = 1e-3
+"""Smallest cell size, vehicle radius, wall thickness or box side, in metres: FCL's and the
+validators' tolerances are about 1e-9 m, a millionth of this."""
+MAX_YAW_DEG = 360.0
+"""Largest box yaw in absolute value, in degrees (one full turn either way)."""
+MAX_CELLS = 1_000_000
+"""Most cells a world may have (1,000 x 1,000, say): the occupancy grid costs one FCL query
+per cell (about 5 us), so this bounds rasterising to seconds; the largest MovingAI map of
+the MAPF benchmark (orz900d, 1491 x 656) fits."""
+
+
+def cells_problem(rows: int, cols: int) -> str | None:
+    """Why a ``rows x cols`` world is too large (over ``MAX_CELLS``), or None."""
+    if rows * cols <= MAX_CELLS:
+        return None
+    return (
+        f"the world has {cols} x {rows} = {rows * cols:,} cells, more than the {MAX_CELLS:,} "
+        "allowed; use larger cells or a smaller world"
+    )
+
+
+def _range_problem(name: str, value: object, low: float, high: float, unit: str) -> str | None:
+    # A NaN fails the comparison too, and a Real compares exactly (also a 400-digit int).
+    real = isinstance(value, Real) and not isinstance(value, bool)
+    if real and low <= cast(float, value) <= high:
+        return None
+    return f"{name} must be a number in [{low:g}, {high:g}]{unit}, got {value!r}"
+
+
+def length_problem(name: str, value: object) -> str | None:
+    """Why ``value`` is not a length in ``[MIN_LENGTH, MAX_LENGTH]`` metres, or None."""
+    return _range_problem(name, value, MIN_LENGTH, MAX_LENGTH, " m")
+
+
+_BOX_FIELDS = (
+    ("center[0]", -MAX_LENGTH, MAX_LENGTH, " m"),
+    ("center[1]", -MAX_LENGTH, MAX_LENGTH, " m"),
+    ("size[0]", MIN_LENGTH, MAX_LENGTH, " m"),
+    ("size[1]", MIN_LENGTH, MAX_LENGTH, " m"),
+    ("yaw", -MAX_YAW_DEG, MAX_YAW_DEG, " deg"),
+)
+
+
+def _boxes_problem(boxes: tuple[Box, ...]) -> tuple[str, str] | None:
+    rows = [(*b.center, *b.size, b.yaw_deg) for b in boxes]
+    try:
+        table = np.array(rows, dtype=np.float64).reshape(-1, len(_BOX_FIELDS))
+        low, high = np.array([(f[1], f[2]) for f in _BOX_FIELDS]).T
+        if ((low <= table) & (table <= high)).all():
+            return None  # the common case, vectorised: maps have thousands of boxes
+    except (TypeError, ValueError):
+        pass
+    for i, row in enumerate(rows):
+        for value, (name, lo, hi, unit) in zip(row, _BOX_FIELDS, strict=True):
+            problem = _range_problem(f"obstacles[{i}].{name}", value, lo, hi, unit)
+            if problem is not None:
+                return f"obstacles[{i}].{name}", problem
+    return None
+
+
+def bounds_problem(layout: Layout) -> tuple[str, str] | None:
+    """The first number of a layout outside the limits FCL is trusted with, as ``(field path,
+    problem)``, or None: lengths in ``[MIN_LENGTH, MAX_LENGTH]`` m, box centres within
+    ``MAX_LENGTH`` m of the origin, yaws within ``MAX_YAW_DEG``, at most ``MAX_CELLS`` cells."""
+    lengths = {
+        "size[0]": layout.size[0],
+        "size[1]": layout.size[1],
+        "cell_size": layout.cell_size,
+        "vehicle_radius": layout.vehicle_radius,
+        "wall_thickness": layout.wall_thickness,
+    }
+    for path, value in lengths.items():
+        problem = length_problem(path, value)
+        if problem is not None:
+            return path, problem
+    boxes = _boxes_problem(layout.obstacles)
+    if boxes is not None:
+        return boxes
+    cells = cells_problem(*layout.shape)
+    return None if cells is None else ("size", cells)
 
 
 def _rotation_z(yaw_rad: float) -> np.ndarray:
@@ -69,9 +161,15 @@ class CollisionWorld:
         layout: the layout whose obstacles and walls make up the world.
 
     A query returns the grid code of what it hits: ``OBSTACLE``, ``WALL`` or ``FREE``.
+
+    Raises:
+        LayoutError: if a number of the layout is outside :func:`bounds_problem`'s limits.
     """
 
     def __init__(self, layout: Layout):
+        problem = bounds_problem(layout)
+        if problem is not None:
+            raise LayoutError(f"{layout.source}: {problem[1]}")
         self.layout = layout
         self._obstacles = _manager(layout.obstacles)
         self._walls = _manager(wall_boxes(layout))

@@ -13,16 +13,18 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping
+import reprlib
+from collections.abc import Collection, Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from warehouse.errors import LayoutError
+from warehouse.geometry import MAX_YAW_DEG, length_problem
 from warehouse.layout import Box, Cell, Layout, Point
+from warehouse.readers import read_structured
 from warehouse.textgrid import GridCells, load_movingai_map, parse_grid, run_boxes, zone_cells
 from warehouse.validate import Blame, validate_layout, validate_world
 from warehouse.zones import ZONES, ZoneName
@@ -75,45 +77,42 @@ class _Where:
         return LayoutError(f"{at}: {problem}")
 
 
-def _node_lines(
-    node: yaml.Node, path: str, out: dict[str, int], columns: dict[str, int], text: list[str]
-) -> None:
-    """Record the 1-based line of every field path in a composed YAML tree, and the line and
-    first column of every line of a literal block string (``path[i]``)."""
-    out[path] = node.start_mark.line + 1
-    if isinstance(node, yaml.MappingNode):
-        for key, value in node.value:
-            child = f"{path}.{key.value}" if path else str(key.value)
-            _node_lines(value, child, out, columns, text)
-            out[child] = key.start_mark.line + 1
-    elif isinstance(node, yaml.SequenceNode):
-        for i, item in enumerate(node.value):
-            _node_lines(item, f"{path}[{i}]", out, columns, text)
-    elif isinstance(node, yaml.ScalarNode) and node.style == "|":
-        # A literal block starts on the line after its indicator and keeps every line, so
-        # value line i is file line start + 1 + i, indented by what the value lacks.
-        for i, line in enumerate(node.value.split("\n")):
-            at = node.start_mark.line + 1 + i
-            if at < len(text):
-                out[f"{path}[{i}]"] = at + 1
-                columns[f"{path}[{i}]"] = len(text[at]) - len(line) + 1
+def _unknown(mapping: Mapping[Any, Any], allowed: Collection[str]) -> list[str]:
+    """The keys of ``mapping`` not in ``allowed``, as sorted strings (YAML keys may be ints or
+    None, which do not sort together)."""
+    return sorted(str(key) for key in mapping if key not in allowed)
 
 
 def _number(where: _Where, path: str, value: Any, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise where.fail(path, f"field '{path}' must be a number, got {value!r}")
-    if positive and value <= 0:
+    number = math.nan
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        try:
+            number = float(value)
+        except OverflowError:  # an int of over 308 digits
+            shown = reprlib.repr(value)
+            raise where.fail(path, f"field '{path}' is too large a number, got {shown}") from None
+    if not math.isfinite(number):
+        raise where.fail(path, f"field '{path}' must be a number, got {reprlib.repr(value)}")
+    if positive and number <= 0:
         raise where.fail(path, f"field '{path}' must be positive, got {value!r}")
-    return float(value)
+    return number
 
 
-def _pair(where: _Where, path: str, value: Any, *, positive: bool = False) -> Point:
+def _length(where: _Where, path: str, value: Any) -> float:
+    """A positive number within the geometry's bounds (``geometry.MIN_LENGTH`` to
+    ``MAX_LENGTH`` metres)."""
+    number = _number(where, path, value, positive=True)
+    problem = length_problem(f"field '{path}'", number)
+    if problem is not None:
+        raise where.fail(path, problem)
+    return number
+
+
+def _pair(where: _Where, path: str, value: Any, *, length: bool = False) -> Point:
     if not isinstance(value, list | tuple) or len(value) != 2:
-        raise where.fail(path, f"field '{path}' must be a pair [x, y], got {value!r}")
-    return (
-        _number(where, f"{path}[0]", value[0], positive=positive),
-        _number(where, f"{path}[1]", value[1], positive=positive),
-    )
+        raise where.fail(path, f"field '{path}' must be a pair [x, y], got {reprlib.repr(value)}")
+    read = _length if length else _number
+    return read(where, f"{path}[0]", value[0]), read(where, f"{path}[1]", value[1])
 
 
 def _points(where: _Where, path: str, value: Any) -> tuple[Point, ...]:
@@ -125,7 +124,7 @@ def _points(where: _Where, path: str, value: Any) -> tuple[Point, ...]:
 def _obstacle(where: _Where, path: str, value: Any) -> Box:
     if not isinstance(value, Mapping):
         raise where.fail(path, f"'{path}' must be a mapping with center and size, got {value!r}")
-    unknown = sorted(set(value) - OBSTACLE_KEYS)
+    unknown = _unknown(value, OBSTACLE_KEYS)
     if unknown:
         raise where.fail(
             f"{path}.{unknown[0]}",
@@ -134,10 +133,17 @@ def _obstacle(where: _Where, path: str, value: Any) -> Box:
     for key in ("center", "size"):
         if key not in value:
             raise where.fail(path, f"'{path}' lacks the required key '{key}'")
+    yaw = _number(where, f"{path}.yaw", value.get("yaw", 0.0))
+    if abs(yaw) > MAX_YAW_DEG:
+        raise where.fail(
+            f"{path}.yaw",
+            f"field '{path}.yaw' must be in [-{MAX_YAW_DEG:g}, {MAX_YAW_DEG:g}] "
+            f"degrees, got {yaw!r}",
+        )
     return Box(
         center=_pair(where, f"{path}.center", value["center"]),
-        size=_pair(where, f"{path}.size", value["size"], positive=True),
-        yaw_deg=_number(where, f"{path}.yaw", value.get("yaw", 0.0)),
+        size=_pair(where, f"{path}.size", value["size"], length=True),
+        yaw_deg=yaw,
     )
 
 
@@ -175,13 +181,13 @@ def _zone(
     for i, item in enumerate(value):
         path = f"{zone}[{i}]"
         if isinstance(item, Mapping):
-            extra = sorted(set(item) - set(RECTANGLE_KEYS))
+            extra = _unknown(item, RECTANGLE_KEYS)
             missing = [key for key in RECTANGLE_KEYS if key not in item]
             if extra or missing:
                 raise where.fail(
                     path,
                     f"rectangle {path} takes exactly the keys 'from' and 'to' (inclusive "
-                    f"corner cells), got {sorted(item)}",
+                    f"corner cells), got {sorted(map(str, item))}",
                 )
             corners.append(
                 (
@@ -214,7 +220,7 @@ def _grid_size(where: _Where, data: Mapping[str, Any], cells: GridCells, cs: flo
     derived = (cols * cs, rows * cs)
     if "size" not in data:
         return derived
-    size = _pair(where, "size", data["size"], positive=True)
+    size = _pair(where, "size", data["size"], length=True)
     if not all(math.isclose(a, b, rel_tol=1e-9) for a, b in zip(size, derived, strict=True)):
         raise where.fail(
             "size",
@@ -287,7 +293,7 @@ def parse_layout(
     where = _Where(source, lines or {}, columns or {})
     if not isinstance(data, Mapping):
         raise where.fail("", f"a layout must be a mapping of keys, got {type(data).__name__}")
-    unknown = sorted(set(data) - LAYOUT_KEYS)
+    unknown = _unknown(data, LAYOUT_KEYS)
     if unknown:
         raise where.fail(
             unknown[0], f"unknown key '{unknown[0]}'; allowed: {', '.join(sorted(LAYOUT_KEYS))}"
@@ -305,8 +311,8 @@ def parse_layout(
     obstacles = data.get("obstacles", [])
     if not isinstance(obstacles, list):
         raise where.fail("obstacles", "field 'obstacles' must be a list of boxes")
-    cs = _number(where, "cell_size", data.get("cell_size", 1.0), positive=True)
-    radius = _number(where, "vehicle_radius", data.get("vehicle_radius", 0.3), positive=True)
+    cs = _length(where, "cell_size", data.get("cell_size", 1.0))
+    radius = _length(where, "vehicle_radius", data.get("vehicle_radius", 0.3))
     cells = _grid(where, data["grid"]) if "grid" in data else None
     if cells is not None and radius >= cs / 2:
         raise where.fail(
@@ -319,13 +325,11 @@ def parse_layout(
         size=(
             _grid_size(where, data, cells, cs)
             if cells is not None
-            else _pair(where, "size", data["size"], positive=True)
+            else _pair(where, "size", data["size"], length=True)
         ),
         cell_size=cs,
         vehicle_radius=radius,
-        wall_thickness=_number(
-            where, "wall_thickness", data.get("wall_thickness", 0.5), positive=True
-        ),
+        wall_thickness=_length(where, "wall_thickness", data.get("wall_thickness", 0.5)),
         obstacles=(run_boxes(cells.blocked, cs) if cells is not None else ())
         + tuple(_obstacle(where, f"obstacles[{i}]", o) for i, o in enumerate(obstacles)),
         cargo=_points(where, "cargo", data.get("cargo", [])),
@@ -345,20 +349,7 @@ def parse_layout(
 
 
 def _load_structured(path: Path) -> Layout:
-    text = path.read_text(encoding="utf-8")
-    try:
-        # JSON is (for layout files) a subset of YAML, so one safe loader gives both line numbers.
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        at = f"{path}:{mark.line + 1}" if mark is not None else str(path)
-        problem = getattr(exc, "problem", None) or str(exc)
-        raise LayoutError(f"{at}: not valid YAML/JSON: {problem}") from None
-    lines: dict[str, int] = {}
-    columns: dict[str, int] = {}
-    if node is not None:
-        _node_lines(node, "", lines, columns, text.splitlines())
+    data, lines, columns = read_structured(path)
     return parse_layout(data, str(path), lines, columns)
 
 

@@ -11,9 +11,36 @@ import numpy as np
 from pettingzoo import ParallelEnv
 
 from warehouse.actions import NUM_ACTIONS
-from warehouse.env import WarehouseEnv
+from warehouse.continuous import ContinuousCore
+from warehouse.core import WarehouseCore
+from warehouse.env import RENDER_MODES, WarehouseEnv
 from warehouse.layout import Layout
+from warehouse.observe import BLOCKED_BIT, CARGO_BIT, VEHICLE_BIT
 from warehouse.scenarios import ScenarioName
+
+
+def global_state(core: WarehouseCore, env: int = 0) -> np.ndarray:
+    """Env ``env``'s world as one float32 vector (see :class:`WarehouseParallelEnv`)."""
+    p, rows, cols = core.pad, core.rows, core.cols
+    bits = core.layer[env].reshape(-1, core.padded_cols)[p : p + rows, p : p + cols]
+    layers = np.stack([bits & BLOCKED_BIT, (bits & VEHICLE_BIT) >> 1, (bits & CARGO_BIT) >> 2])
+    if isinstance(core, ContinuousCore):
+        pose = core.pose[env]
+        where = pose[:, :2] / (np.array([cols, rows]) * core.cell_size)
+        heading = np.column_stack([np.cos(pose[:, 2]), np.sin(pose[:, 2])])
+        parts = [layers.ravel(), where.ravel(), heading.ravel()]
+    else:
+        where = (core.to_cells(core.cell[env]) + 0.5) / np.array([cols, rows])
+        parts = [layers.ravel(), where.ravel()]
+    return np.concatenate(parts).astype(np.float32)
+
+
+def state_space(core: WarehouseCore) -> gym.spaces.Box:
+    """The space of :func:`global_state`: [0, 1], but the headings' [-1, 1]."""
+    grid = 3 * core.rows * core.cols + 2 * core.n_vehicles
+    heading = 2 * core.n_vehicles if isinstance(core, ContinuousCore) else 0
+    low = np.concatenate([np.zeros(grid), -np.ones(heading)]).astype(np.float32)
+    return gym.spaces.Box(low, np.ones_like(low), dtype=np.float32)
 
 
 class WarehouseParallelEnv(ParallelEnv):
@@ -21,13 +48,20 @@ class WarehouseParallelEnv(ParallelEnv):
 
     Each agent observes its own row of the gymnasium observation, acts with ``Discrete(5)``
     and is rewarded with its own vehicle reward. The episode is shared: when it ends every
-    agent terminates (or truncates) together and ``infos[agent]["episode"]`` holds the
-    episode metrics. Arguments are those of :class:`~warehouse.env.WarehouseEnv`.
+    agent terminates (or truncates) together and ``infos[agent]["metrics"]`` holds the
+    episode metrics. Arguments are those of :class:`~warehouse.env.WarehouseEnv`;
+    ``render_mode="human"`` prints the ``ansi`` picture at every reset and step.
+
+    ``state()`` is the world for a centralised critic, float32 of fixed shape
+    ``state_space.shape``: the blocked, vehicle and cargo layers of the ``rows x cols`` grid
+    (0 or 1, each row-major; procedural worlds: of the frame of the largest layout, blocked
+    beyond the episode's own), then each vehicle's ``(x, y)`` as fractions of the grid's
+    width and height, then in the continuous model each vehicle's ``(cos, sin)`` heading.
     """
 
     metadata = {
         "name": "warehouse_v0",
-        "render_modes": ["rgb_array", "ansi"],
+        "render_modes": list(RENDER_MODES),
         "is_parallelizable": True,
     }
 
@@ -47,6 +81,7 @@ class WarehouseParallelEnv(ParallelEnv):
         self._observation_space = gym.spaces.Box(
             -1.0, 1.0, shape=(self.env.core.observer.size,), dtype=np.float32
         )
+        self.state_space = state_space(self.env.core)
 
     @functools.cache  # noqa: B019 - spaces are fixed per agent name
     def observation_space(self, agent: str) -> gym.spaces.Box:
@@ -78,6 +113,9 @@ class WarehouseParallelEnv(ParallelEnv):
         if terminated or truncated:
             self.agents = []
         return out
+
+    def state(self) -> np.ndarray:
+        return global_state(self.env.core)
 
     def _split(self, obs: np.ndarray) -> dict[str, np.ndarray]:
         return {agent: obs[i] for i, agent in enumerate(self.possible_agents)}

@@ -29,8 +29,12 @@ from dataclasses import dataclass, fields
 from typing import Literal
 
 from warehouse.errors import ConfigError
+from warehouse.validate import check_option
 
 REWARD_TERMS = ("step", "closer", "pick", "complete", "obstacle", "wall", "agent")
+MAX_REWARD = 1e6
+"""Largest reward term in absolute value: a billion steps of it sum to 1e15, still an exact
+integer in float64, and no table needs more (Table 1 tops out at 30)."""
 
 
 @dataclass(frozen=True)
@@ -68,8 +72,9 @@ class RewardConfig:
             raise ConfigError(
                 f"RewardConfig.distance must be 'geodesic' or 'manhattan', got {self.distance!r}"
             )
-        if not 0.0 < self.gamma <= 1.0:
-            raise ConfigError(f"RewardConfig.gamma must be in (0, 1], got {self.gamma}")
+        for term in REWARD_TERMS:
+            check_option(f"RewardConfig.{term}", getattr(self, term), -MAX_REWARD, MAX_REWARD)
+        check_option("RewardConfig.gamma", self.gamma, 0.0, 1.0, above=True)
 
     @classmethod
     def from_dict(cls, values: dict[str, object]) -> RewardConfig:

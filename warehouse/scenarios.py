@@ -18,17 +18,20 @@ as user files, so every cargo is reachable.
 
 from __future__ import annotations
 
+import reprlib
 from dataclasses import dataclass, field, fields, replace
 from functools import cache
 from importlib import resources
+from os import PathLike
 from pathlib import Path
 from typing import Any, Literal, get_args
 
 from warehouse.errors import ConfigError
+from warehouse.geometry import MAX_CELLS, MAX_LENGTH
 from warehouse.layout import Layout
 from warehouse.loaders import load_layout
 from warehouse.rewards import RewardConfig
-from warehouse.validate import validate_layout
+from warehouse.validate import check_option, validate_layout
 
 PaperScenario = Literal["dynamic", "simple-fixed", "complex-fixed"]
 """The paper's scenarios (Section 3), each a layout file with its options."""
@@ -41,6 +44,14 @@ MOTIONS: tuple[Motion, ...] = get_args(Motion)
 CONTINUOUS_STEPS_FACTOR = 3
 """A continuous episode's default step limit is the scenario's times this: half-cell drives
 and turns need about three actions per lattice move."""
+MAX_STEPS = 1_000_000_000
+"""Largest ``max_steps``: a billion steps is days of simulation, and the counters stay far
+from overflowing."""
+MAX_OBS_RADIUS = 32
+"""Largest ``obs_radius``: a 65 x 65 window is 12,675 values per vehicle, and every env's
+grid is padded by the radius."""
+MAX_NEAREST_CARGO = 256
+"""Largest ``nearest_cargo`` (4 observation values each)."""
 
 
 @dataclass(frozen=True)
@@ -52,13 +63,14 @@ class EnvConfig:
     reset_on_collision: bool = False
     """End the episode (terminated) as soon as any vehicle collides."""
     max_steps: int = 200
-    """Truncate the episode after this many steps."""
+    """Truncate the episode after this many steps (1 to 10^9)."""
     rewards: RewardConfig = field(default_factory=RewardConfig)
     """The external reward table and shaping rule."""
     obs_radius: int = 3
-    """Radius of the egocentric window: it spans (2 r + 1) x (2 r + 1) cells."""
+    """Radius of the egocentric window: it spans (2 r + 1) x (2 r + 1) cells (1 to 32)."""
     nearest_cargo: int = 3
-    """Number of nearest uncollected cargoes described in the observation vector."""
+    """Number of nearest uncollected cargoes described in the observation vector (1 to
+    256)."""
     n_vehicles: int | None = None
     """Vehicles per episode, drawn from the layout's start zone (needs ``randomize``); None:
     the layout's own vehicles."""
@@ -68,33 +80,28 @@ class EnvConfig:
     motion: Motion = "lattice"
     """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
     linear_step: float = 0.5
-    """Continuous model: metres driven by one forward or backward action."""
+    """Continuous model: metres driven by one forward or backward action (positive, at most
+    10,000)."""
     angular_step_deg: float = 45.0
-    """Continuous model: degrees turned by one turn action."""
+    """Continuous model: degrees turned by one turn action, in (0, 180]."""
     pick_radius: float = 0.4
     """Continuous model: a cargo is picked when a vehicle centre comes this close (metres)."""
 
     def __post_init__(self) -> None:
-        if self.max_steps < 1:
-            raise ConfigError(f"max_steps must be >= 1, got {self.max_steps}")
-        if self.obs_radius < 1:
-            raise ConfigError(f"obs_radius must be >= 1, got {self.obs_radius}")
-        if self.nearest_cargo < 1:
-            raise ConfigError(f"nearest_cargo must be >= 1, got {self.nearest_cargo}")
+        check_option("max_steps", self.max_steps, 1, MAX_STEPS, integer=True)
+        check_option("obs_radius", self.obs_radius, 1, MAX_OBS_RADIUS, integer=True,
+                     note=" (the window holds 3 (2 r + 1)^2 values)")
+        check_option("nearest_cargo", self.nearest_cargo, 1, MAX_NEAREST_CARGO, integer=True)
         for name in ("n_vehicles", "n_cargo"):
             count = getattr(self, name)
-            if count is not None and count < 1:
-                raise ConfigError(f"{name} must be >= 1 (or None for the layout's), got {count}")
+            if count is not None:
+                check_option(name, count, 1, MAX_CELLS, integer=True,
+                             note=" (or None for the layout's)")
         if self.motion not in MOTIONS:
             raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
-        if self.linear_step <= 0:
-            raise ConfigError(f"linear_step must be > 0 metres, got {self.linear_step}")
-        if not 0 < self.angular_step_deg <= 180:
-            raise ConfigError(
-                f"angular_step_deg must be in (0, 180], got {self.angular_step_deg}"
-            )
-        if self.pick_radius <= 0:
-            raise ConfigError(f"pick_radius must be > 0 metres, got {self.pick_radius}")
+        check_option("linear_step", self.linear_step, 0.0, MAX_LENGTH, above=True, note=" metres")
+        check_option("angular_step_deg", self.angular_step_deg, 0.0, 180.0, above=True)
+        check_option("pick_radius", self.pick_radius, 0.0, MAX_LENGTH, above=True, note=" metres")
         if not isinstance(self.rewards, RewardConfig):
             raise ConfigError("rewards must be a RewardConfig (or a dict of its fields)")
 
@@ -176,8 +183,13 @@ def resolve(
     elif isinstance(layout, Layout):
         validate_layout(layout)
         chosen = layout
-    else:
+    elif isinstance(layout, str | PathLike):
         chosen = load_layout(layout)
+    else:
+        raise ConfigError(
+            "layout must be a Layout or the path of a layout file (.yaml, .yml, .json or .map), "
+            f"got {type(layout).__name__} {reprlib.repr(layout)}"
+        )
     if options.get("motion") == "continuous" and "max_steps" not in options:
         base = replace(base, max_steps=base.max_steps * CONTINUOUS_STEPS_FACTOR)
     return chosen, base.with_options(**options)

@@ -19,7 +19,9 @@ from pathlib import Path
 import numpy as np
 
 from warehouse.errors import LayoutError
+from warehouse.geometry import cells_problem, length_problem
 from warehouse.layout import Box, Cell, Layout
+from warehouse.readers import not_text
 
 GRID_CHARS = {
     ".": (False, True, True),
@@ -63,8 +65,8 @@ def parse_grid(text: str, fail: GridFail) -> GridCells:
     """Parse a ``grid:`` block; blank lines around it and trailing whitespace are ignored.
 
     Raises:
-        LayoutError: from ``fail`` on an empty grid, an unknown character or a row whose
-            length differs from row 0's.
+        LayoutError: from ``fail`` on an empty grid, an unknown character, a row whose
+            length differs from row 0's, or more cells than ``geometry.MAX_CELLS``.
     """
     lines = [line.rstrip() for line in text.split("\n")]
     filled = [i for i, line in enumerate(lines) if line]
@@ -73,6 +75,9 @@ def parse_grid(text: str, fail: GridFail) -> GridCells:
     first = filled[0]
     rows = lines[first : filled[-1] + 1]
     width = len(rows[0])
+    too_many = cells_problem(len(rows), width)
+    if too_many is not None:
+        raise fail(first, 0, f"field 'grid': {too_many}")
     for r, row in enumerate(rows):
         unknown = set(row) - GRID_CHARS.keys()
         if unknown:
@@ -173,10 +178,15 @@ def load_movingai_map(
     collision objects). The layout has no vehicles or cargo: scenario files supply them.
 
     Raises:
-        LayoutError: on a malformed header, a wrong row count or width, or an unknown
-            terrain character, naming the line.
+        LayoutError: on a file that is not UTF-8 text, a malformed header, more cells than
+            ``geometry.MAX_CELLS``, a wrong row count or width, or an unknown terrain
+            character, naming the line; on a cell size or radius out of bounds.
     """
     path = Path(path)
+    for name, value in (("cell_size", cell_size), ("vehicle_radius", vehicle_radius)):
+        problem = length_problem(name, value)
+        if problem is not None:
+            raise LayoutError(f"{path}: {problem}")
     if not 0 < vehicle_radius < cell_size / 2:
         raise LayoutError(
             f"{path}: vehicle_radius {vehicle_radius} must be in (0, cell_size / 2) so that a "
@@ -186,6 +196,8 @@ def load_movingai_map(
         lines = path.read_text(encoding="utf-8").splitlines()
     except OSError as exc:
         raise LayoutError(f"{path}: cannot read map: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise LayoutError(f"{path}: {not_text(exc)}") from None
     header: dict[str, str] = {}
     expected = ("type", "height", "width", "map")
     for i, key in enumerate(expected):
@@ -206,6 +218,9 @@ def load_movingai_map(
         ) from None
     if height <= 0 or width <= 0:
         raise LayoutError(f"{path}:2: malformed map header: height and width must be positive")
+    too_many = cells_problem(height, width)
+    if too_many is not None:
+        raise LayoutError(f"{path}:2: {too_many}")
     rows = lines[4 : 4 + height]
     if len(rows) != height:
         raise LayoutError(f"{path}: header says height {height} but the map has {len(rows)} rows")

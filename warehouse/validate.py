@@ -1,13 +1,16 @@
-"""Placement checks of a layout: the world's sizes, then everything on the occupancy grid."""
+"""Placement checks of a layout: the world's sizes, then everything on the occupancy grid;
+and :func:`check_option`, the range check of the env's numeric options."""
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from numbers import Integral, Real
+from typing import cast
 
 import numpy as np
 
-from warehouse.errors import LayoutError
-from warehouse.geometry import FREE, occupancy_grid
+from warehouse.errors import ConfigError, LayoutError
+from warehouse.geometry import FREE, bounds_problem, occupancy_grid
 from warehouse.layout import Cell, Layout
 from warehouse.zones import ZONES, ZoneName, drawing_component, zone_mask
 
@@ -18,6 +21,34 @@ Blame = Callable[[ZoneName, Cell | None], tuple[str, str]]
 loader names the file item (``start_zone[2]``, a grid row and column) a zone cell came from."""
 
 _EPS = 1e-9
+
+
+def _shown(bound: float) -> str:
+    return f"{bound:,}" if isinstance(bound, int) else f"{bound:g}"
+
+
+def check_option(
+    name: str,
+    value: object,
+    low: float,
+    high: float,
+    *,
+    integer: bool = False,
+    above: bool = False,
+    note: str = "",
+) -> None:
+    """Raise :class:`ConfigError` unless ``value`` is a number (an ``integer``) in ``[low,
+    high]``, or ``(low, high]`` when it must be ``above`` ``low``; NaN and the infinities
+    never are. ``note`` follows the range in the message (a unit, what None means)."""
+    if isinstance(value, bool) or not isinstance(value, Integral if integer else Real):
+        kind = "an integer" if integer else "a number"
+        raise ConfigError(f"{name} must be {kind}{note}, got {value!r}")
+    number = cast(float, value)  # a Real compares exactly, and NaN fails every comparison
+    if not ((low < number) if above else (low <= number)) or not number <= high:
+        raise ConfigError(
+            f"{name} must be {'>' if above else '>='} {_shown(low)} and <= {_shown(high)}"
+            f"{note}, got {value!r}"
+        )
 
 
 def _default_fail(layout: Layout) -> Fail:
@@ -34,9 +65,14 @@ def _default_blame(layout: Layout) -> Blame:
 
 
 def validate_world(layout: Layout, fail: Fail | None = None) -> None:
-    """Raise :class:`LayoutError` unless sizes are whole cells, the footprint fits in a cell
-    and every obstacle lies inside the world (the checks that need no occupancy grid)."""
+    """Raise :class:`LayoutError` unless every number is within the geometry's bounds
+    (:func:`~warehouse.geometry.bounds_problem`), sizes are whole cells, the footprint fits
+    in a cell and every obstacle lies inside the world (the checks that need no occupancy
+    grid)."""
     fail = fail or _default_fail(layout)
+    out_of_bounds = bounds_problem(layout)
+    if out_of_bounds is not None:
+        raise fail(*out_of_bounds)
     cs = layout.cell_size
     for axis, extent in zip(("width", "height"), layout.size, strict=True):
         cells = extent / cs

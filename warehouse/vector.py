@@ -8,11 +8,19 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.envs.registration import EnvSpec
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from warehouse.actions import NUM_ACTIONS
-from warehouse.env import RENDER_MODES, make_core, observation_space, step_info
+from warehouse.env import (
+    RENDER_MODES,
+    make_core,
+    observation_space,
+    step_info,
+    step_limit,
+    with_step_limit,
+)
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
 from warehouse.render import render_ansi, render_rgb
@@ -30,9 +38,12 @@ class WarehouseVectorEnv(VectorEnv):
 
     Autoreset is ``SAME_STEP``: when episode ``i`` ends, the observation returned for it is
     the first of its next episode; the last one is ``info["final_obs"][i]`` and its metrics
-    ``info["episode"][key][i]``, both flagged by ``info["_final_obs"]`` / ``info["_episode"]``.
+    ``info["metrics"][key][i]``, both flagged by ``info["_final_obs"]`` / ``info["_metrics"]``
+    (``info["episode"]`` is left to ``gymnasium.wrappers.vector.RecordEpisodeStatistics``).
     Per-step infos (``reward_terms``, ``vehicle_rewards``, ``positions``, ``cargo_left``) are
     arrays with the env axis first. The reward is the mean over each env's vehicles.
+    ``max_episode_steps`` (what ``gym.make_vec`` passes on) is accepted as ``max_steps`` and
+    ``spec.max_episode_steps`` reports the limit, as in the single env.
     """
 
     metadata = {
@@ -52,6 +63,8 @@ class WarehouseVectorEnv(VectorEnv):
         self.render_mode = render_mode
         self.core = make_core(scenario, layout, render_mode, options, num_envs)
         self.config = self.core.config
+        self.max_episode_steps = step_limit(self.core, options)
+        self._spec: EnvSpec | None = None
         self.num_envs = num_envs
         self.n_vehicles = self.core.n_vehicles
         self.single_observation_space = observation_space(self.core)
@@ -59,6 +72,16 @@ class WarehouseVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._all = np.arange(num_envs)
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        """The spec ``gym.make_vec`` made this env from, with the step limit of its episodes as
+        ``max_episode_steps``."""
+        return with_step_limit(self._spec, self.max_episode_steps)
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        self._spec = spec
 
     @property
     def layout(self) -> Layout:
@@ -83,6 +106,8 @@ class WarehouseVectorEnv(VectorEnv):
                 self.core.seed(int(i), seeds[i])
         self.core.reset(envs)
         info = {"positions": self.core.positions(), "cargo_left": self.core.cargo_left()}
+        if self.render_mode == "human":
+            self.render()
         return self.core.observe(), info
 
     def step(
@@ -94,12 +119,14 @@ class WarehouseVectorEnv(VectorEnv):
         done = terminated | truncated
         if done.any():
             finished = np.flatnonzero(done)
-            info["episode"] = self.core.episode_metrics()
-            info["_episode"] = done
+            info["metrics"] = self.core.episode_metrics()
+            info["_metrics"] = done
             info["final_obs"] = obs.copy()
             info["_final_obs"] = done
             self.core.reset(finished)
             obs[finished] = self.core.observe(finished)
+        if self.render_mode == "human":
+            self.render()
         return obs, rewards.mean(axis=1), terminated, truncated, info
 
     def snapshot(self) -> dict[str, Any]:
@@ -116,9 +143,12 @@ class WarehouseVectorEnv(VectorEnv):
         self.core.restore(snapshot)
 
     def render(self) -> tuple[Any, ...] | None:
-        """Pictures of every env (``rgb_array`` arrays or ``ansi`` strings)."""
+        """Pictures of every env (``rgb_array`` arrays or ``ansi`` strings; ``human`` prints
+        the ``ansi`` ones)."""
         if self.render_mode == "rgb_array":
             return tuple(render_rgb(self.core, i) for i in range(self.num_envs))
         if self.render_mode == "ansi":
             return tuple(render_ansi(self.core, i) for i in range(self.num_envs))
+        if self.render_mode == "human":
+            print("\n".join(render_ansi(self.core, i) for i in range(self.num_envs)))
         return None

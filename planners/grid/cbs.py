@@ -38,6 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.checks import check_budget
 from planners.grid.conflicts import EDGE, VERTEX, IdConflict, pair_conflicts
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance, infeasible_result, make_result
@@ -198,9 +199,17 @@ class _Search:
             "generated": 0, "low_level_expanded": 0, "bypasses": 0, "mdds": 0,
         }
 
-    def plan(self, node_paths: list[list[int]], agent: int, table: SpaceTimeTable) -> list | None:
-        cat = None
-        if self.cfg.conflict_avoidance:
+    def check_clock(self) -> None:
+        """Raise :class:`SearchTimeout` past the deadline: once per agent in the root's loops
+        and per child and MDD, since with hundreds of agents those alone outlast a short
+        limit (the low level checks only every few thousand expansions)."""
+        if time.perf_counter() > self.deadline:
+            raise SearchTimeout
+
+    def plan(self, node_paths: list[list[int]], agent: int, table: SpaceTimeTable,
+             cat: ConflictTable | None = None) -> list | None:
+        """Replan ``agent``; ``cat`` (when given) already holds the others' paths."""
+        if cat is None and self.cfg.conflict_avoidance:
             cat = ConflictTable(self.n)
             for other, path in enumerate(node_paths):
                 if other != agent and path:
@@ -210,20 +219,28 @@ class _Search:
 
     def root(self) -> CTNode | None:
         paths: list[list[int]] = [[] for _ in range(self.inst.n)]
+        # At the root the others' paths are those planned so far: one table grows with them
+        # (the same counts as rebuilding it per agent, in linear instead of quadratic time).
+        cat = ConflictTable(self.n) if self.cfg.conflict_avoidance else None
         for agent in range(self.inst.n):
-            path = self.plan(paths, agent, SpaceTimeTable(self.n))
+            self.check_clock()
+            path = self.plan(paths, agent, SpaceTimeTable(self.n), cat)
             if path is None:
                 return None
             paths[agent] = path
+            if cat is not None:
+                cat.add(path)
         sets = [frozenset(p) for p in paths]
         conflicts: list[IdConflict] = []
         for agent in range(self.inst.n):
+            self.check_clock()
             conflicts += [c for c in conflicts_with(agent, paths, sets) if c[2] == agent]
         return CTNode(None, (), paths, sets, conflicts, [None] * self.inst.n)
 
     def mdd(self, node: CTNode, agent: int) -> tuple[frozenset[int], ...]:
         mdd = node.mdds[agent]
         if mdd is None:
+            self.check_clock()
             table = constraint_table(node, agent, self.n)
             mdd = build_mdd(self.nbrs, self.inst.tasks[agent], table, len(node.paths[agent]) - 1)
             node.mdds[agent] = mdd
@@ -256,6 +273,7 @@ class _Search:
         return node.conflicts[k], node.classes[k]
 
     def child(self, node: CTNode, conflict: IdConflict, side: int) -> tuple[CTNode, int] | None:
+        self.check_clock()  # bypasses expand a node again and again without popping the heap
         agent, constraints = split(conflict, side, node.paths, self.inst.finals,
                                    self.cfg.target_reasoning)
         table = constraint_table(node, agent, self.n)
@@ -342,7 +360,12 @@ def solve_cbs(
         ``OPTIMAL`` with the optimal sum of costs, ``INFEASIBLE`` when a cheap proof exists
         or the constraint tree is exhausted, else ``TIMEOUT`` with the best proved
         ``lower_bound``. Never a non-optimal plan.
+
+    Raises:
+        InstanceError: if the time limit is not in ``[0, checks.MAX_TIME_LIMIT]`` seconds
+            (0, a spent budget, times out at once).
     """
+    check_budget(time_limit)
     began = time.perf_counter()
     failed = infeasible_result(instance, "cbs", began)
     if failed is not None:

@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from planners.errors import InstanceError
+from planners.checks import check_budget, check_weight
 from planners.grid.cbs import (
     Constraint,
     CTNode,
@@ -164,12 +164,20 @@ class _Ecbs:
         self.stats: dict[str, float] = {"generated": 0, "low_level_expanded": 0,
                                         "weight": weight}
 
-    def plan(self, paths: list[list[int]], agent: int,
-             table: SpaceTimeTable) -> tuple[list[int], int] | None:
-        cat = ConflictTable(self.n)
-        for other, path in enumerate(paths):
-            if other != agent and path:
-                cat.add(path)
+    def check_clock(self) -> None:
+        """Raise :class:`SearchTimeout` past the deadline (once per agent in the root's loops,
+        which with hundreds of agents outlast a short limit on their own)."""
+        if time.perf_counter() > self.deadline:
+            raise SearchTimeout
+
+    def plan(self, paths: list[list[int]], agent: int, table: SpaceTimeTable,
+             cat: ConflictTable | None = None) -> tuple[list[int], int] | None:
+        """Replan ``agent``; ``cat`` (when given) already holds the others' paths."""
+        if cat is None:
+            cat = ConflictTable(self.n)
+            for other, path in enumerate(paths):
+                if other != agent and path:
+                    cat.add(path)
         return focal_astar(self.nbrs, self.inst.tasks[agent], table, cat, self.w,
                            self.deadline, self.stats)
 
@@ -206,15 +214,19 @@ class _Ecbs:
         try:
             paths: list[list[int]] = [[] for _ in range(inst.n)]
             lbs = [0] * inst.n
+            cat = ConflictTable(self.n)  # the root's others are the agents planned so far
             for agent in range(inst.n):
-                found = self.plan(paths, agent, SpaceTimeTable(self.n))
+                self.check_clock()
+                found = self.plan(paths, agent, SpaceTimeTable(self.n), cat)
                 if found is None:
                     return make_result(inst, "ecbs", PlanStatus.INFEASIBLE, began,
                                        message="an agent has no path")
                 paths[agent], lbs[agent] = found
+                cat.add(found[0])
             sets = [frozenset(p) for p in paths]
             conflicts: list[IdConflict] = []
             for agent in range(inst.n):
+                self.check_clock()
                 conflicts += [c for c in conflicts_with(agent, paths, sets) if c[2] == agent]
             root = self.make(None, (), paths, lbs, conflicts)
             seq = 0
@@ -259,10 +271,12 @@ def solve_ecbs(instance: Instance, *, time_limit: float = 10.0, weight: float = 
     """ECBS on a prepared :class:`Instance`: cost at most ``weight`` times the optimum.
 
     Raises:
-        InstanceError: if ``weight < 1``.
+        InstanceError: if the time limit is not in ``[0, checks.MAX_TIME_LIMIT]`` seconds
+            (0, a spent budget, times out at once) or the weight not in ``[1,
+            checks.MAX_WEIGHT]``.
     """
-    if weight < 1.0:
-        raise InstanceError(f"the ECBS weight must be >= 1, got {weight}")
+    check_budget(time_limit)
+    check_weight(weight)
     began = time.perf_counter()
     failed = infeasible_result(instance, "ecbs", began)
     if failed is not None:

@@ -36,6 +36,8 @@ def plan_in_order(
     res = Reservations(grid.n)
     paths: list[list[int]] = [[] for _ in range(instance.n)]
     for agent in order:
+        if time.perf_counter() > deadline:  # SIPP checks only every so many expansions
+            raise SearchTimeout
         path = sipp(grid.nbrs4, instance.tasks[agent], res, deadline, stats)
         if path is None:
             return agent

@@ -13,16 +13,17 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from numbers import Real
 from typing import Literal, get_args
 
 import numpy as np
 
+from planners.checks import check_range, check_seed, check_time_limit
 from planners.errors import InstanceError
 from planners.result import PlanStatus
 from planners.sampling import backend
 from planners.sampling.path import SampledPath
 from planners.sampling.validity import FootprintChecker, provably_disconnected
+from warehouse.geometry import MAX_LENGTH
 from warehouse.layout import Layout
 
 SamplingPlannerName = Literal["rrtstar", "prmstar", "bitstar", "rrtconnect", "informed_rrtstar"]
@@ -65,8 +66,9 @@ def plan_path(
         motion: one of :data:`STATE_SPACES`.
         time_limit: wall-clock budget in seconds for the whole call; a tenth of it is kept
             for simplification when ``simplify``.
-        seed: seeds OMPL's RNG (``seed + 1``); runs of RRT-Connect repeat exactly, the
-            optimising planners only as far as their wall-clock budget allows.
+        seed: in ``[0, checks.MAX_SEED]``; seeds OMPL's RNG (``seed + 1``); runs of
+            RRT-Connect repeat exactly, the optimising planners only as far as their
+            wall-clock budget allows.
         simplify: shortcut and smooth the solution with OMPL's ``PathSimplifier``.
         turning_radius: minimum turning radius of the unicycle motions in metres
             (``layout.cell_size`` by default).
@@ -78,8 +80,9 @@ def plan_path(
 
     Raises:
         InstanceError: on an unknown planner or motion (or ``prmstar`` or
-            ``informed_rrtstar`` with ``dubins``), a non-positive time limit or
-            turning radius, a negative seed, or a malformed start, goal or disc.
+            ``informed_rrtstar`` with ``dubins``), a time limit, seed or turning radius out of
+            range (:mod:`planners.checks`; at most ``geometry.MAX_LENGTH`` metres), or a
+            malformed start, goal or disc.
     """
     began = time.perf_counter()
     _check_options(planner, motion, time_limit, seed, turning_radius)
@@ -139,17 +142,11 @@ def _check_options(planner: str, motion: str, time_limit: float, seed: int | Non
     if planner in SYMMETRIC_ONLY and motion == "dubins":
         raise InstanceError(f"planner {planner!r} needs motions that can be reversed, which "
                             "motion 'dubins' lacks; use rrtstar, bitstar or rrtconnect")
-    if not _finite(time_limit) or time_limit <= 0:
-        raise InstanceError(f"time_limit must be a positive number of seconds, got {time_limit!r}")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise InstanceError(f"seed must be None or a non-negative int, got {seed!r}")
-    if turning_radius is not None and (not _finite(turning_radius) or turning_radius <= 0):
-        raise InstanceError(f"turning_radius must be a positive number of metres, "
-                            f"got {turning_radius!r}")
-
-
-def _finite(value: object) -> bool:
-    return isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
+    check_time_limit(time_limit)
+    if seed is not None:
+        check_seed(seed)
+    if turning_radius is not None:
+        check_range("turning_radius", turning_radius, 0.0, MAX_LENGTH, above=True)
 
 
 def _pose(name: str, value: Sequence[float], motion: str) -> tuple[float, ...]:

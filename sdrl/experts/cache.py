@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import os
+import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from sdrl.errors import PartialLocked
 from sdrl.experts.episode import plan_and_replay
 from sdrl.experts.generate import generate
 from sdrl.experts.spec import ExpertSpec, default_planner
@@ -35,15 +38,23 @@ def ensure_expert_dataset(
 
     Datasets are cached under ``cache_dir / <key>`` where the key hashes the settings and
     the layout's content, so a changed layout never reuses stale experts. The planner is
-    ``cbs`` on the lattice and ``ompl`` for the continuous model.
+    ``cbs`` on the lattice and ``ompl`` for the continuous model. When another process is
+    generating the same dataset (two trainers of ``sdrl.compare``), this one waits for it.
     """
     spec = ExpertSpec(env=env, planner=default_planner(env.motion), episodes=episodes,
                       seed=seed)
     out_dir = (cache_dir or default_cache_dir()) / spec.cache_key()
     target = out_dir / spec.dataset_id
-    if not (target / "summary.json").exists():
-        generate(spec, out_dir, workers=workers, overwrite=target.exists(),
-                 show_progress=show_progress)
+    waiting = False
+    while not (target / "summary.json").exists():
+        try:
+            generate(spec, out_dir, workers=workers, overwrite=target.exists(),
+                     show_progress=show_progress)
+        except PartialLocked as exc:
+            if not waiting:
+                print(f"waiting: {exc}", file=sys.stderr)
+            waiting = True
+            time.sleep(1.0)
     return target
 
 

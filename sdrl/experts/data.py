@@ -1,8 +1,16 @@
-"""Loading expert datasets as per-vehicle transitions for GAIL and BC."""
+"""Loading expert datasets as per-vehicle transitions for GAIL and BC.
+
+Every episode is checked as it is read (the layout is :mod:`sdrl.experts.minari_io`'s):
+observations ``(T + 1, n, d)`` and finite, the same ``d`` in every episode, actions ``(T, n)``
+integers in ``0..4``, the per-vehicle rewards (when stored) ``(T + 1, n)``, finite and
+averaging to the episode's ``rewards``. A dataset that fails is a :class:`DataError` naming
+the episode, never NaN or out-of-range actions handed to a learner.
+"""
 
 from __future__ import annotations
 
 import json
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -11,7 +19,9 @@ import minari
 import numpy as np
 
 from sdrl.errors import DataError
-from sdrl.experts.minari_io import ENV_SPEC_KEY, minari_root
+from sdrl.experts.cache import default_cache_dir
+from sdrl.experts.minari_io import ENV_SPEC_KEY, VEHICLE_REWARDS_KEY, minari_root
+from warehouse.actions import NUM_ACTIONS
 from warehouse.spec import EnvSpec
 
 
@@ -30,6 +40,8 @@ class ExpertTransitions:
             episode), ``episodes``.
         env: the spec of the env the episodes were recorded in (None for a dataset that
             does not record one).
+        rewards: ``(N,)`` float32, each vehicle's own env reward of the step (None for a
+            dataset without per-vehicle rewards, e.g. one of generator version 2).
     """
 
     observations: np.ndarray
@@ -39,6 +51,7 @@ class ExpertTransitions:
     episode_ids: np.ndarray
     metadata: dict[str, Any]
     env: EnvSpec | None = None
+    rewards: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         n = len(self.actions)
@@ -48,6 +61,8 @@ class ExpertTransitions:
             "dones": self.dones.shape,
             "episode_ids": self.episode_ids.shape,
         }
+        if self.rewards is not None:
+            shapes["rewards"] = self.rewards.shape
         bad = [name for name, shape in shapes.items() if shape != (n,)]
         if bad or self.observations.shape != self.next_observations.shape:
             raise DataError(f"expert arrays disagree in length: {bad or 'next_observations'}")
@@ -56,21 +71,94 @@ class ExpertTransitions:
         return len(self.actions)
 
 
+def minari_datasets_root() -> Path:
+    """Where Minari keeps datasets: ``$MINARI_DATASETS_PATH``, else ``~/.minari/datasets``."""
+    root = os.environ.get("MINARI_DATASETS_PATH")
+    return Path(root) if root else Path.home() / ".minari" / "datasets"
+
+
+def resolve_dataset(name: str | Path) -> Path:
+    """The folder of an expert dataset given as a folder or as a Minari dataset id.
+
+    An id (``warehouse/dynamic-cbs-v0``) is looked up under :func:`minari_datasets_root` and
+    in the experts cache (:func:`sdrl.experts.cache.default_cache_dir`, one folder per
+    generator setting).
+
+    Raises:
+        DataError: nothing by that name (the message lists where it looked), or an id found
+            in several cache folders.
+    """
+    path = Path(name)
+    if path.exists():
+        return path
+    root, cache = minari_datasets_root(), default_cache_dir()
+    found = [root / path] if _is_dataset(root / path) else []
+    if not found and not path.is_absolute():
+        found = [p for p in sorted(cache.glob(f"*/{path}")) if _is_dataset(p)]
+    if len(found) > 1:
+        raise DataError(f"expert dataset id {str(name)!r} is in several cache folders "
+                        f"({', '.join(str(p) for p in found)}); pass one folder to --experts")
+    if not found:
+        raise DataError(
+            f"expert dataset {str(name)!r} does not exist: no such folder, and no dataset of "
+            f"that id under {root} (MINARI_DATASETS_PATH) or {cache}/* (the experts cache); "
+            "generate it with 'python tools/gen_experts.py --out DATA_DIR' or drop --experts "
+            "to generate it automatically"
+        )
+    return found[0]
+
+
+def _is_dataset(path: Path) -> bool:
+    return (path / "data" / "metadata.json").is_file()
+
+
 def _locate(dataset: str | Path, data_dir: str | Path | None) -> tuple[Path, str]:
     """The Minari root folder and dataset id of a dataset folder or id."""
     if data_dir is not None:
         root, dataset_id = Path(data_dir), str(dataset)
     else:
         path = Path(dataset)
-        if not (path / "data" / "metadata.json").is_file():
+        if not _is_dataset(path):
             raise DataError(
                 f"{path} is not a Minari dataset folder (no data/metadata.json); pass the "
                 "folder tools/gen_experts.py wrote, e.g. DATA_DIR/warehouse/dynamic-cbs-v0"
             )
         root, dataset_id = path.parents[1], f"{path.parent.name}/{path.name}"
-    if not (root / dataset_id / "data" / "metadata.json").is_file():
+    if not _is_dataset(root / dataset_id):
         raise DataError(f"no expert dataset {dataset_id!r} under {root}")
     return root, dataset_id
+
+
+def _checked(episode: Any, dataset_id: str,
+             obs_dim: int | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """An episode's observations ``(T + 1, n, d)``, actions ``(T, n)`` and per-vehicle rewards
+    ``(T, n)`` (None if not stored), or a :class:`DataError` naming what is wrong."""
+    where = f"episode {episode.id} of expert dataset {dataset_id!r}"
+    o, a = np.asarray(episode.observations), np.asarray(episode.actions)
+    if o.ndim != 3 or a.shape != (len(o) - 1, o.shape[1]) or len(a) == 0:
+        raise DataError(f"{where}: observations {o.shape} and actions {a.shape} are not "
+                        "(T + 1, n, d) and (T, n) with T >= 1; regenerate the dataset")
+    if obs_dim is not None and o.shape[2] != obs_dim:
+        raise DataError(f"{where}: observations of size {o.shape[2]}, the first episode's are "
+                        f"{obs_dim}; an expert dataset holds the episodes of one env")
+    if o.dtype.kind not in "biuf" or not np.isfinite(o).all():
+        raise DataError(f"{where}: observations are not all finite numbers (NaN or inf); the "
+                        "dataset is damaged, regenerate it")
+    valid = (a >= 0) & (a < NUM_ACTIONS) & (a == np.round(a)) if a.dtype.kind in "biuf" else None
+    if valid is None or not valid.all():
+        found = a.dtype if valid is None else a[~valid][:3].tolist()
+        raise DataError(f"{where}: actions must be integers in 0..{NUM_ACTIONS - 1}, found "
+                        f"{found}; the dataset is damaged, regenerate it")
+    infos = episode.infos or {}
+    if VEHICLE_REWARDS_KEY not in infos:
+        return o.astype(np.float32), a.astype(np.int64), None
+    r = np.asarray(infos[VEHICLE_REWARDS_KEY], dtype=np.float64)
+    if r.shape != (len(o), o.shape[1]) or not np.isfinite(r).all() or not np.allclose(
+            r[1:].mean(axis=1), np.asarray(episode.rewards), atol=1e-4):
+        raise DataError(f"{where}: infos[{VEHICLE_REWARDS_KEY!r}] {r.shape} is not (T + 1, n), "
+                        "finite and averaging to the rewards; the dataset is damaged, "
+                        "regenerate it")
+    return o.astype(np.float32), a.astype(np.int64), r[1:].astype(np.float32)
 
 
 def load_expert_transitions(
@@ -79,7 +167,8 @@ def load_expert_transitions(
     """Load a dataset folder (or a dataset id under ``data_dir``) as per-vehicle transitions.
 
     Raises:
-        DataError: when the dataset is missing, unreadable or has inconsistent shapes.
+        DataError: when the dataset is missing or unreadable, or an episode has bad shapes,
+            non-finite observations or rewards, or actions outside ``0..4``.
     """
     root, dataset_id = _locate(dataset, data_dir)
     try:
@@ -91,23 +180,21 @@ def load_expert_transitions(
         raise DataError(f"cannot read expert dataset {dataset_id!r} under {root}: {exc}") from None
     if not episodes:
         raise DataError(f"expert dataset {dataset_id!r} has no episodes")
-    obs, act, nxt, done, ids = [], [], [], [], []
+    obs, act, nxt, done, ids, rewards = [], [], [], [], [], []
+    obs_dim: int | None = None
     for episode in episodes:
-        o = np.asarray(episode.observations, dtype=np.float32)
-        a = np.asarray(episode.actions, dtype=np.int64)
-        if o.ndim != 3 or a.shape != (len(o) - 1, o.shape[1]):
-            raise DataError(
-                f"episode {episode.id} of {dataset_id!r}: observations {o.shape} and actions "
-                f"{a.shape} are not (T + 1, n, d) and (T, n)"
-            )
+        o, a, r = _checked(episode, dataset_id, obs_dim)
         steps, n = a.shape
-        obs.append(o[:-1].reshape(-1, o.shape[2]))
-        nxt.append(o[1:].reshape(-1, o.shape[2]))
+        obs_dim = o.shape[2]
+        obs.append(o[:-1].reshape(-1, obs_dim))
+        nxt.append(o[1:].reshape(-1, obs_dim))
         act.append(a.reshape(-1))
         terminal = np.zeros(steps, dtype=bool)
         terminal[-1] = bool(episode.terminations[-1])
         done.append(np.repeat(terminal, n))
         ids.append(np.full(steps * n, episode.id, dtype=np.int64))
+        if r is not None:
+            rewards.append(r.reshape(-1))
     first = np.asarray(episodes[0].observations)
     metadata = {
         "dataset_id": dataset_id,
@@ -129,4 +216,5 @@ def load_expert_transitions(
         episode_ids=np.concatenate(ids),
         metadata=metadata,
         env=EnvSpec.from_dict(json.loads(raw[ENV_SPEC_KEY])) if ENV_SPEC_KEY in raw else None,
+        rewards=np.concatenate(rewards) if len(rewards) == len(episodes) else None,
     )

@@ -11,8 +11,9 @@ import numpy as np
 
 from planners.actions import paths_to_actions
 from planners.continuous.fleet import plan_ompl_tours
+from planners.grid.graph import GridMap
 from planners.grid.tours import plan_cargo_tours
-from sdrl.experts.spec import ExpertSpec, Planner
+from sdrl.experts.spec import TOUR_SOLVER, ExpertSpec, Planner
 from warehouse.env import WarehouseEnv
 
 
@@ -21,7 +22,7 @@ class Attempt:
     """A finished attempt: metadata, and the recorded arrays when it was kept.
 
     ``meta`` has ``kept``, ``reason`` (why not kept, else ``"ok"``), ``seed``, ``planner``,
-    ``status``, ``cost``, ``lower_bound``, ``planning_time_s`` and ``steps``. ``arrays`` has
+    ``planning_time_s``, ``steps`` and the :attr:`PlannedEpisode.meta` keys. ``arrays`` has
     ``observations (T + 1, n, d)``, ``actions (T, n)``, ``rewards (T,)``,
     ``terminations (T,)``, ``truncations (T,)`` and ``vehicle_rewards (T, n)``.
     """
@@ -44,7 +45,12 @@ class PlannedEpisode:
 
     Attributes:
         actions: ``(T, n)`` joint env actions, None if the planner failed.
-        meta: ``status``, ``solver``, ``cost`` and ``lower_bound``.
+        meta: ``status``, ``solver``, ``makespan`` (the plan's last arrival, in env steps),
+            ``sum_of_costs`` (lattice: the vehicles' arrival steps added up; continuous: the
+            paths' metres), ``cost`` (the same), ``lower_bound`` (a proved bound on the sum
+            of costs of any plan: lattice, over every cargo assignment), and on the lattice
+            ``makespan_lower_bound`` (the same for the makespan: no policy collects all
+            cargo in fewer steps).
         paths: per vehicle, the planned path as ``(P, 2)`` points in metres (empty on failure).
     """
 
@@ -54,11 +60,13 @@ class PlannedEpisode:
 
 
 def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
-                 sampler: str = "bitstar") -> PlannedEpisode:
+                 sampler: str = "bitstar", cache: dict[str, Any] | None = None) -> PlannedEpisode:
     """Plan the instance ``env`` was reset to, in the env's motion model.
 
-    ``planner`` ``cbs`` or ``prioritized`` plan lattice tours; ``ompl`` plans with the
-    sampling planners (``sampler``) for either model.
+    ``planner`` ``cbs``, ``prioritized`` or ``lacam`` plan lattice tours
+    (:data:`~sdrl.experts.spec.TOUR_SOLVER`); ``ompl`` plans with the sampling planners
+    (``sampler``) for either model. ``cache`` (a per-process dict) keeps the lattice of a
+    layout whose obstacles stay from one episode to the next.
     """
     layout = env.current_layout()
     if planner == "ompl":
@@ -68,18 +76,36 @@ def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
         plan = plan_ompl_tours(layout, env.config, planner=sampler, time_limit=time_limit,
                                seed=instance_seed)
         meta = {"status": plan.status.value, "solver": f"ompl-{plan.planner}",
-                "cost": plan.length, "lower_bound": plan.lower_bound}
+                "cost": plan.length, "sum_of_costs": plan.length,
+                "makespan": len(plan.actions) if plan.status.solved else None,
+                "lower_bound": plan.lower_bound, "makespan_lower_bound": None}
         if not plan.status.solved:
             return PlannedEpisode(None, meta)
         return PlannedEpisode(np.asarray(plan.actions), meta, plan.paths)
-    result = plan_cargo_tours(layout, time_limit=time_limit, solver=planner)
+    result = plan_cargo_tours(layout, time_limit=time_limit, solver=TOUR_SOLVER[planner],
+                              grid=_grid(env, cache))
+    assignment = result.assignment
     meta = {"status": result.status.value, "solver": result.solver,
-            "cost": result.sum_of_costs, "lower_bound": result.lower_bound}
+            "cost": result.sum_of_costs, "sum_of_costs": result.sum_of_costs,
+            "makespan": result.makespan, "lower_bound": result.lower_bound,
+            "makespan_lower_bound": assignment.makespan_lower_bound if assignment else None}
     if not result.status.solved:
         return PlannedEpisode(None, meta)
     paths = tuple((np.asarray(p, dtype=np.float64) + 0.5) * layout.cell_size
                   for p in result.paths)
     return PlannedEpisode(paths_to_actions(result.paths), meta, paths)
+
+
+def _grid(env: WarehouseEnv, cache: dict[str, Any] | None) -> GridMap:
+    """The lattice of the env's layout, rebuilt only when the layout object changes (every
+    episode of a procedural env, never for a fixed layout)."""
+    layout = env.layout
+    if cache is not None and cache.get("grid_layout") is layout:
+        return cache["grid"]
+    grid = GridMap.from_layout(layout)
+    if cache is not None:
+        cache.update(grid_layout=layout, grid=grid)
+    return grid
 
 
 def plan_and_replay(
@@ -98,13 +124,14 @@ def plan_and_replay(
     obs, _ = env.reset(seed=seed)
     meta: dict[str, Any] = {"kept": False, "seed": seed, "planner": spec.planner, "steps": 0}
     began = time.perf_counter()
-    planned = plan_episode(env, spec.planner, spec.time_limit, spec.sampler)
+    planned = plan_episode(env, spec.planner, spec.time_limit, spec.sampler, state)
     meta.update(planned.meta, planning_time_s=time.perf_counter() - began)
     if planned.actions is None:
         return Attempt(index, {**meta, "reason": f"planner {meta['status']}"})
     actions = planned.actions
     observations, rewards, vehicle_rewards, terminations, truncations = [obs], [], [], [], []
     info: dict[str, Any] = {}
+    truncated = False
     for joint in actions:
         obs, reward, terminated, truncated, info = env.step(joint)
         if record:
@@ -115,14 +142,15 @@ def plan_and_replay(
             truncations.append(truncated)
         if terminated or truncated:
             break
-    episode = info.get("episode")
+    episode = info.get("metrics")
     if episode is None:
         return Attempt(index, {**meta, "reason": "replay: plan ended before the episode"})
     meta["steps"] = int(episode["steps"])
     if episode["collisions"] > 0:
         return Attempt(index, {**meta, "reason": "replay: collision"})
     if episode["completion_rate"] < 1.0:
-        return Attempt(index, {**meta, "reason": "replay: cargo left"})
+        why = f"step limit {meta['steps']} reached" if truncated else "cargo left"
+        return Attempt(index, {**meta, "reason": f"replay: {why}"})
     meta.update(kept=True, reason="ok", episode_return=float(episode["return"]))
     if not record:
         return Attempt(index, meta)

@@ -9,9 +9,10 @@ never written. The first ``episodes`` kept attempts, in attempt order, form the 
 
 Safe writes: every finished attempt is written atomically (temp file + rename) under
 ``DATA_DIR/.partial/``; a rerun of the same command skips them, so an interrupted run
-resumes and ends with the same dataset as an uninterrupted one. The Minari dataset is built
-in a temporary folder beside its destination and renamed into place, so a reader never sees
-half a dataset.
+resumes and ends with the same dataset as an uninterrupted one; a damaged attempt file is
+planned again. One generator at a time writes a dataset (the lock of
+:class:`~sdrl.experts.partial.PartialRun`). The Minari dataset is built in a temporary folder
+beside its destination and renamed into place, so a reader never sees half a dataset.
 """
 
 from __future__ import annotations
@@ -31,9 +32,10 @@ from tqdm import tqdm
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.experts.episode import Attempt, plan_and_replay
-from sdrl.experts.minari_io import ENV_SPEC_KEY, write_dataset
+from sdrl.experts.minari_io import ENV_SPEC_KEY, check_dataset_id, write_dataset
 from sdrl.experts.partial import PartialRun, check_writable
 from sdrl.experts.spec import GENERATOR_VERSION, ExpertSpec
+from sdrl.progress import bar_disabled
 
 
 @dataclass(frozen=True)
@@ -46,7 +48,9 @@ class GenerationSummary:
     attempts: int
     failures: dict[str, int]
     mean_steps: float
+    solvers: dict[str, int]
     mean_cost_over_lower_bound: float | None
+    mean_makespan_over_lower_bound: float | None
     planning_time_total_s: float
     planning_time_per_episode_s: float
     wall_time_s: float
@@ -109,6 +113,11 @@ def _attempts(spec: ExpertSpec, pending: Iterator[int], backend: Backend) -> Ite
         yield from pool.imap(_worker_attempt, ((spec, i) for i in pending), chunksize=1)
 
 
+def _ratios(episodes: list[Attempt], value: str, bound: str) -> list[float]:
+    """``value / bound`` of the episodes whose metadata has a positive bound."""
+    return [e.meta[value] / e.meta[bound] for e in episodes if e.meta.get(bound)]
+
+
 def generate(
     spec: ExpertSpec,
     out_dir: Path,
@@ -126,25 +135,33 @@ def generate(
 
     Raises:
         GenerationError: bad settings, an unwritable ``out_dir``, an existing dataset without
-            ``overwrite``, or too many failed attempts to reach ``spec.episodes``.
+            ``overwrite``, or too many failed attempts to reach ``spec.episodes``;
+            :class:`~sdrl.errors.PartialLocked` when another generator is writing
+            the same dataset in ``out_dir``.
     """
     began = time.perf_counter()
     out_dir = Path(out_dir)
+    check_dataset_id(spec.dataset_id)
     check_writable(out_dir)
-    target = out_dir / spec.dataset_id
-    if target.exists() and not overwrite:
-        raise GenerationError(f"{target} exists; pass --overwrite to replace it")
-    partial = PartialRun(out_dir, spec, overwrite)
-    metas = {i: partial.meta(i) for i in partial.done()}
-    max_attempts = 3 * spec.episodes + 20
+    with PartialRun(out_dir, spec, overwrite) as partial:
+        metas = _plan(spec, partial, backend or Backend(workers=workers), show_progress)
+        summary = _write(spec, partial, metas, began)
+        partial.remove()
+    return summary
+
+
+def _plan(spec: ExpertSpec, partial: PartialRun, backend: Backend,
+          show_progress: bool) -> dict[int, dict[str, Any]]:
+    """Plan attempts into ``partial`` until ``spec.episodes`` are kept (or the attempts run
+    out); the metadata of every finished attempt, by index."""
+    metas = partial.finished()
     kept = sum(m["kept"] for m in metas.values())
-    pending = (i for i in range(max_attempts) if i not in metas)
+    pending = (i for i in range(spec.max_attempts) if i not in metas)
     bar = tqdm(total=spec.episodes, initial=min(kept, spec.episodes), unit="ep",
-               desc=f"experts {spec.dataset_id}", disable=not show_progress)
+               desc=f"experts {spec.dataset_id}", disable=bar_disabled(show_progress))
     with bar:
         # Results arrive in attempt order, so the finished attempts are always a prefix of
         # the attempt sequence: stopping here and resuming later picks the same episodes.
-        backend = backend or Backend(workers=workers)
         for attempt in _attempts(spec, pending, backend) if kept < spec.episodes else ():
             partial.save(attempt)
             metas[attempt.index] = attempt.meta
@@ -153,6 +170,13 @@ def generate(
             bar.set_postfix(failed=sum(not m["kept"] for m in metas.values()))
             if kept >= spec.episodes:
                 break
+    return metas
+
+
+def _write(spec: ExpertSpec, partial: PartialRun, metas: dict[int, dict[str, Any]],
+           began: float) -> GenerationSummary:
+    """Write the first ``spec.episodes`` kept attempts as the dataset ``partial.target``."""
+    target = partial.target
     kept_indices = sorted(i for i, m in metas.items() if m["kept"])[: spec.episodes]
     failures = Counter(
         m["reason"] for i, m in metas.items()
@@ -161,13 +185,12 @@ def generate(
     if len(kept_indices) < spec.episodes:
         raise GenerationError(
             f"only {len(kept_indices)} of {spec.episodes} episodes verified after "
-            f"{max_attempts} attempts; failures: {dict(failures)}"
+            f"{spec.max_attempts} attempts; failures: {dict(failures)}"
         )
     episodes = [partial.load(i) for i in kept_indices]
     planning = [e.meta["planning_time_s"] for e in episodes]
-    ratios = [
-        e.meta["cost"] / e.meta["lower_bound"] for e in episodes if e.meta.get("lower_bound")
-    ]
+    ratios = _ratios(episodes, "cost", "lower_bound")
+    makespans = _ratios(episodes, "makespan", "makespan_lower_bound")
     elapsed = time.perf_counter() - began
     summary = GenerationSummary(
         dataset_id=spec.dataset_id,
@@ -176,7 +199,9 @@ def generate(
         attempts=kept_indices[-1] + 1,
         failures=dict(failures),
         mean_steps=float(np.mean([len(e.arrays["actions"]) for e in episodes])),
+        solvers=dict(Counter(str(e.meta.get("solver")) for e in episodes)),
         mean_cost_over_lower_bound=float(np.mean(ratios)) if ratios else None,
+        mean_makespan_over_lower_bound=float(np.mean(makespans)) if makespans else None,
         planning_time_total_s=float(np.sum(planning)),
         planning_time_per_episode_s=float(np.mean(planning)),
         wall_time_s=elapsed,
@@ -195,5 +220,4 @@ def generate(
         "generator_version": GENERATOR_VERSION,
     }
     write_dataset(spec, episodes, target, metadata=metadata, summary=asdict(summary))
-    partial.remove()
     return summary

@@ -2,8 +2,10 @@
 
 A dataset's layout (Minari 0.5, HDF5): episode ``k`` holds ``observations (T + 1, n, d)``
 float32, ``actions (T, n)`` int64 (one env action per vehicle), ``rewards (T,)`` (the env's
-reward, the mean over vehicles), ``terminations`` and ``truncations`` ``(T,)``; its
-metadata has ``seed`` (the env reset seed) and :data:`EPISODE_META_KEYS`. The dataset's
+reward, the mean over vehicles), ``terminations`` and ``truncations`` ``(T,)``, and
+``infos[VEHICLE_REWARDS_KEY] (T + 1, n)`` float64, each vehicle's own reward: row ``t + 1``
+is step ``t``'s, row 0 (the reset, as Minari's infos have one row more than steps) zero;
+its metadata has ``seed`` (the env reset seed) and :data:`EPISODE_META_KEYS`. The dataset's
 metadata holds :data:`ENV_SPEC_KEY`, the JSON of the :class:`~warehouse.spec.EnvSpec` the
 episodes were recorded in (the trainer rebuilds and checks the env from it), the planner and
 its seeds; Minari's own ``env_spec`` lets ``recover_environment()`` make the same env.
@@ -23,22 +25,41 @@ from typing import Any
 
 import gymnasium as gym
 import minari
+import numpy as np
 from minari.data_collector.episode_buffer import EpisodeBuffer
+from minari.dataset.minari_dataset import parse_dataset_id
 
 import warehouse  # noqa: F401 - registers the env ids the dataset records
+from sdrl.errors import GenerationError
 from sdrl.experts.episode import Attempt
 from sdrl.experts.spec import ExpertSpec
 
 ENV_SPEC_KEY = "warehouse_env_spec"
 """The dataset metadata key of the recording env's spec (JSON)."""
-EPISODE_META_KEYS = ("planner", "solver", "status", "cost", "lower_bound", "planning_time_s")
+EPISODE_META_KEYS = ("planner", "solver", "status", "cost", "lower_bound", "planning_time_s",
+                     "makespan", "sum_of_costs", "makespan_lower_bound")
+"""Per-episode metadata beside Minari's ``seed`` (see :class:`~sdrl.experts.episode.Attempt`);
+a value a planner does not give is NaN."""
+VEHICLE_REWARDS_KEY = "vehicle_rewards"
+"""The episode ``infos`` key of the per-vehicle rewards ``(T + 1, n)``."""
+
+
+def check_dataset_id(dataset_id: str) -> None:
+    """Refuse an id Minari would refuse after all the planning (``Malformed dataset ID``)."""
+    try:
+        parse_dataset_id(dataset_id)
+    except ValueError:
+        raise GenerationError(f"{dataset_id!r} is not a valid Minari dataset id "
+                              "(namespace/name-vN, letters, digits, - and _); rename the "
+                              "layout file") from None
 
 
 @contextlib.contextmanager
 def minari_root(path: Path) -> Iterator[None]:
     """Point Minari at ``path`` (``MINARI_DATASETS_PATH``) for the duration of the block."""
     previous = os.environ.get("MINARI_DATASETS_PATH")
-    os.environ["MINARI_DATASETS_PATH"] = str(path)
+    # absolute: Minari 0.5.4 joins a relative root to itself when it sizes a dataset
+    os.environ["MINARI_DATASETS_PATH"] = str(path.absolute())
     try:
         yield
     finally:
@@ -86,6 +107,7 @@ def write_dataset(
             rewards=e.arrays["rewards"].tolist(),
             terminations=e.arrays["terminations"].tolist(),
             truncations=e.arrays["truncations"].tolist(),
+            infos={VEHICLE_REWARDS_KEY: _with_reset_row(e.arrays["vehicle_rewards"])},
         )
         for i, e in enumerate(episodes)
     ]
@@ -122,3 +144,8 @@ def write_dataset(
     finally:
         env.close()
         shutil.rmtree(build, ignore_errors=True)
+
+
+def _with_reset_row(vehicle_rewards: np.ndarray) -> np.ndarray:
+    """``(T, n)`` per-step rewards as Minari's ``(T + 1, n)`` infos: a zero row for the reset."""
+    return np.concatenate([np.zeros_like(vehicle_rewards[:1]), vehicle_rewards])

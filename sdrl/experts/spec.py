@@ -4,22 +4,69 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
+import re
+import unicodedata
 from dataclasses import dataclass, field
 from typing import Any, Literal, get_args
 
+from planners.grid.tours import TourSolver
 from planners.sampling import SAMPLING_PLANNERS
 from sdrl.errors import GenerationError
-from warehouse.scenarios import Motion
+from warehouse.scenarios import Motion, scenario_options
 from warehouse.spec import EnvSpec
+from warehouse.worlds import WorldParams
 
-GENERATOR_VERSION = "1"
+GENERATOR_VERSION = "3"
 """Bumped whenever the planning or recording of an episode changes (invalidates caches)."""
-Planner = Literal["cbs", "prioritized", "ompl"]
-"""Tour planners: ``cbs`` (CBS over goal sequences, prioritized SIPP if CBS times out) or
-``prioritized`` (the large-fleet planner alone), both on the lattice; ``ompl`` (sampling
-planners per leg, tracked into actions, prioritized in space-time) for either motion."""
+Planner = Literal["cbs", "prioritized", "lacam", "ompl"]
+"""Tour planners: ``cbs`` (the tour planner's ``auto``: CBS over goal sequences for fleets
+up to ``planners.grid.tours.CBS_MAX_VEHICLES``, prioritized SIPP beyond and when CBS times
+out, LaCAM last), ``prioritized`` or ``lacam`` alone, all on the lattice; ``ompl``
+(sampling planners per leg, tracked into actions, prioritized in space-time) for either
+motion."""
 PLANNERS: tuple[Planner, ...] = get_args(Planner)
+TOUR_SOLVER: dict[Planner, TourSolver] = {"cbs": "auto", "prioritized": "prioritized",
+                                          "lacam": "lacam"}
+"""The :func:`planners.grid.tours.plan_cargo_tours` solver of each lattice planner."""
 SEED_STRIDE = 1_000_000
+
+
+def safe_name(name: str) -> str:
+    """``name`` as Minari accepts it in a dataset id: accents dropped, every run of characters
+    other than ASCII letters, digits, ``_`` and ``-`` made one ``-``, and then, if anything
+    changed, 6 hex digits of the name's hash so that two names never meet (``Halle 2.ä`` ->
+    ``Halle-2-a-1f0c3b``)."""
+    plain = unicodedata.normalize("NFKD", name).encode("ascii", "ignore").decode()
+    safe = re.sub(r"[^A-Za-z0-9_-]+", "-", plain).strip("-")
+    if safe == name:
+        return name
+    return "-".join(filter(None, (safe, hashlib.sha256(name.encode()).hexdigest()[:6])))
+
+
+def world_label(env: EnvSpec) -> str:
+    """The scenario or layout name (:func:`safe_name`), with the counts and world sizes that
+    differ from its defaults: ``k<vehicles>``, ``c<cargo>``, ``s<size>`` (or
+    ``s<min>-<max>``), and a procedural world's non-default family and split, e.g.
+    ``procedural-k64-c128-s64``."""
+    options = env.options
+    # a layout file's own counts are its vehicles and cargo; a scenario's are its options
+    base = scenario_options(env.scenario) if env.layout is None and env.scenario else None
+    parts = [safe_name(env.name)]
+    for key, tag in (("n_vehicles", "k"), ("n_cargo", "c")):
+        value = options.get(key)
+        if value is not None and value != getattr(base, key, None):
+            parts.append(f"{tag}{value}")
+    if env.scenario == "procedural":
+        named = ("family", "min_size", "max_size", "split")
+        world = WorldParams(**{k: v for k, v in options.items() if k in named})
+        default = WorldParams()
+        if (world.min_size, world.max_size) != (default.min_size, default.max_size):
+            same = world.min_size == world.max_size
+            parts.append(f"s{world.min_size}" if same else f"s{world.min_size}-{world.max_size}")
+        parts += [name for name, usual in ((world.family, default.family),
+                                           (world.split, default.split)) if name != usual]
+    return "-".join(parts)
 
 
 def default_planner(motion: Motion) -> Planner:
@@ -59,14 +106,25 @@ class ExpertSpec:
                 f"unknown OMPL planner {self.sampler!r}; choose one of "
                 f"{', '.join(SAMPLING_PLANNERS)}"
             )
-        if self.episodes < 1 or self.time_limit < 0:
-            raise GenerationError("episodes must be >= 1 and time_limit >= 0")
+        if self.episodes < 1:
+            raise GenerationError(f"--episodes must be >= 1, got {self.episodes}")
+        if not (math.isfinite(self.time_limit) and self.time_limit >= 0):
+            raise GenerationError(f"--time-limit must be a number >= 0, got {self.time_limit}")
+        if self.seed < 0:
+            raise GenerationError(f"--seed must be >= 0 (env reset seeds are), got {self.seed}")
 
     @property
     def dataset_id(self) -> str:
-        """The Minari id, ``warehouse/<scenario or layout>-<planner>[-continuous]-v0``."""
+        """The Minari id, ``warehouse/<world>-<planner>[-continuous]-v0``; ``<world>`` is the
+        scenario or layout name, then the settings that differ from its defaults (see
+        :func:`world_label`), e.g. ``warehouse/procedural-k64-c128-s64-cbs-v0``."""
         motion = "" if self.env.motion == "lattice" else f"-{self.env.motion}"
-        return f"warehouse/{self.env.name}-{self.planner}{motion}-v0"
+        return f"warehouse/{world_label(self.env)}-{self.planner}{motion}-v0"
+
+    @property
+    def max_attempts(self) -> int:
+        """Attempts before generation gives up: three per episode, and 20 more."""
+        return 3 * self.episodes + 20
 
     def attempt_seed(self, index: int) -> int:
         """The env reset seed of attempt ``index``."""

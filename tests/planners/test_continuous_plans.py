@@ -28,7 +28,7 @@ def replay(layout: Layout, config: EnvConfig, actions: np.ndarray) -> dict:
     for joint in actions:
         _, _, terminated, truncated, info = env.step(joint)
         if terminated or truncated:
-            return info["episode"]
+            return info["metrics"]
     return {"collisions": -1, "completion_rate": 0.0}
 
 

@@ -26,13 +26,8 @@ import pytest
 from matplotlib import image
 
 from sdrl import viz
-from sdrl.replay import (
-    grpc_url,
-    read_metrics,
-    serve_web,
-    stop_server,
-    viewer_url,
-)
+from sdrl.runfiles import read_metrics
+from sdrl.webview import grpc_url, serve_web, stop_server, viewer_url
 
 DOCS_SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "replay.png"
 WIDTH, HEIGHT = 1600, 900

@@ -64,8 +64,8 @@ def test_round_trip_replays_every_episode_exactly(datasets, dataset_id):
             assert np.array_equal(obs, episode.observations[t + 1])
             assert reward == episode.rewards[t]
         assert terminated and not truncated
-        assert step_info["episode"]["completion_rate"] == 1.0
-        assert step_info["episode"]["collisions"] == 0
+        assert step_info["metrics"]["completion_rate"] == 1.0
+        assert step_info["metrics"]["collisions"] == 0
     env.close()
 
 

@@ -23,9 +23,9 @@ def random_completion(episodes: int = 40) -> float:
     completion = np.zeros(episodes)
     while not done.all():
         *_, info = envs.step(rng.integers(0, 5, size=(episodes, 1)))
-        if "_episode" in info:
-            new = info["_episode"] & ~done
-            completion[new] = info["episode"]["completion_rate"][new]
+        if "_metrics" in info:
+            new = info["_metrics"] & ~done
+            completion[new] = info["metrics"]["completion_rate"][new]
             done |= new
     return float(completion.mean())
 

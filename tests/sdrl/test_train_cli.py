@@ -174,3 +174,14 @@ def test_continuous_motion_trains_on_ompl_experts(tmp_path):
     assert summary["motion"] == "continuous" and "ompl-continuous" in summary["experts"]
     assert summary["optimality_gap"] is None or summary["optimality_gap"] > 0
     assert json.loads((out / "config.json").read_text())["motion"] == "continuous"
+
+
+def test_resume_keeps_writing_to_the_runs_tensorboard_directory(tmp_path):
+    out, board = tmp_path / "run", tmp_path / "tb"
+    first = run("--algo", "ppo", *TINY, "--total-steps", "256", "--eval.no-optimality-gap",
+                "--out", str(out), "--tensorboard", str(board))
+    assert first.returncode == 0, first.stderr[-2000:]
+    assert len(list(board.glob("events.out.tfevents.*"))) == 1
+    resumed = run("--out", str(out), "--resume")
+    assert resumed.returncode == 0, resumed.stderr[-2000:]
+    assert len(list(board.glob("events.out.tfevents.*"))) == 2  # one per session, one directory

@@ -70,11 +70,59 @@ def test_curves_are_scalars_per_metric(tmp_path: Path) -> None:
     curves = {k: v for k, v in contents.items() if k.startswith("/curves/")}
     assert set(curves) == {f"/curves/dynamic/ppo/seed2/{m}" for m in viz.CURVE_METRICS}
     assert all(v == {"Scalars": 37, "SeriesLines": 1} for v in curves.values())
+    assert np.array_equal(viz.algo_colour("ppo"), viz.ALGO_COLOURS["ppo"])
 
 
-def test_blueprint_has_both_map_views_and_four_curve_panels() -> None:
-    blueprint = viz.default_blueprint([("dynamic", "sdrl", 1)])
-    maps, curves = blueprint.root_container.contents
-    assert [view.name for view in maps.contents] == ["expert", "policy"]
-    assert [view.name for view in curves.contents] == list(viz.CURVE_METRICS)
-    assert np.array_equal(viz.algo_colour("sdrl"), viz.ALGO_COLOURS["sdrl"])
+def test_losses_are_curves_beside_the_metrics(tmp_path: Path) -> None:
+    keys = ("losses/policy_loss", "charts/episodic_return", "eval/return")
+    # losses.csv as read back: eval/* only where an evaluation ran, NaN where no episode ended.
+    rows = [{"global_step": 256 * i, "losses/policy_loss": 0.1 * i,
+             "charts/episodic_return": float("nan") if i == 1 else -float(i),
+             **({"eval/return": 1.0} if i % 2 == 0 else {})} for i in range(1, 7)]
+    path = tmp_path / "losses.rrd"
+    recording = viz.open_recording(path, [("dynamic", "sdrl", 1)], loss_keys=keys)
+    viz.log_curves(recording, "dynamic", "sdrl", 1, rows, keys)
+    viz.close_recording(recording)
+    _verify(path)
+    contents = viz.rrd_contents(path)
+    base = "/curves/dynamic/sdrl/seed1"
+    assert contents[f"{base}/losses/policy_loss"] == {"Scalars": 6, "SeriesLines": 1}
+    assert contents[f"{base}/charts/episodic_return"]["Scalars"] == 5
+    assert contents[f"{base}/eval/return"]["Scalars"] == 3
+    assert f"{base}/return" not in contents  # the metrics are logged from metrics.csv
+
+
+def _names(container) -> list[str]:
+    return [part.name for part in container.contents]
+
+
+def test_a_replay_opens_on_its_episodes() -> None:
+    blueprint = viz.default_blueprint()
+    assert blueprint.time_panel.timeline == "step"
+    maps, side = blueprint.root_container.contents
+    assert _names(maps) == ["expert", "policy"]
+    assert _names(side) == ["events"]  # no curve panels without curves
+
+
+def test_a_replay_with_curves_keeps_them_in_tabs_of_their_own() -> None:
+    blueprint = viz.default_blueprint([("dynamic", "sdrl", 1)], loss_keys=["losses/entropy"])
+    assert blueprint.time_panel.timeline == "step"
+    maps, side = blueprint.root_container.contents
+    assert _names(maps) == ["expert", "policy"]
+    events, metrics, losses = side.contents
+    assert side.active_tab == 0 and events.name == "events"
+    assert (metrics.name, losses.name) == ("metrics (global_step)", "losses (global_step)")
+    assert _names(metrics) == list(viz.CURVE_METRICS)
+    assert _names(losses) == ["losses/entropy"]
+    assert losses.contents[0].contents == ["curves/dynamic/sdrl/seed1/losses/entropy"]
+
+
+def test_curves_alone_open_on_global_step() -> None:
+    runs = [("dynamic", "sdrl", 1), ("dynamic", "ppo", 1)]
+    blueprint = viz.default_blueprint(runs, timeline="global_step")
+    assert blueprint.time_panel.timeline == "global_step"
+    assert _names(blueprint.root_container) == list(viz.CURVE_METRICS)
+    assert blueprint.root_container.contents[0].contents == [
+        viz.curve_path(*run, "return") for run in runs]
+    tabs = viz.default_blueprint(runs, "global_step", ["losses/entropy"]).root_container
+    assert _names(tabs) == ["metrics (global_step)", "losses (global_step)"]

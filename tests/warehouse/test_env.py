@@ -72,7 +72,7 @@ def test_table1_rewards_step_by_step():
     assert pick["reward_terms"]["pick"][0] == 30.0 and pick["cargo_left"] == 1
     assert last["reward_terms"]["complete"][0] == 30.0 and last["cargo_left"] == 0
     assert steps[8][2] is True and not any(s[2] for s in steps[:8])
-    episode = last["episode"]
+    episode = last["metrics"]
     assert episode["completion_rate"] == 1.0 and episode["steps"] == 9
     assert episode["collisions"] == 2
     assert episode["collisions_wall"] == 1 and episode["collisions_obstacle"] == 1
@@ -129,11 +129,11 @@ def test_reset_on_collision_terminates_and_max_steps_truncates():
     ((_, _, terminated, truncated, info),) = play(env, [NORTH])
     assert not terminated  # a free move
     _, _, terminated, truncated, info = env.step([NORTH])
-    assert terminated and not truncated and info["episode"]["collisions_wall"] == 1
+    assert terminated and not truncated and info["metrics"]["collisions_wall"] == 1
     env = WarehouseEnv(scenario=None, layout=CORRIDOR, max_steps=3)
     results = play(env, [WAIT, WAIT, WAIT])
     assert [r[3] for r in results] == [False, False, True]
-    assert results[-1][4]["episode"]["completion_rate"] == 0.0
+    assert results[-1][4]["metrics"]["completion_rate"] == 0.0
 
 
 def test_potential_shaping_and_distance_modes():
@@ -211,7 +211,7 @@ def test_bad_options_raise_config_errors():
     with pytest.raises(ConfigError, match="unknown reward key"):
         WarehouseEnv(rewards={"bonus": 1})
     with pytest.raises(ConfigError, match="render_mode"):
-        WarehouseEnv(render_mode="human")
+        WarehouseEnv(render_mode="window")
 
 
 def test_render_modes():

@@ -68,7 +68,7 @@ def test_a_fresh_env_restored_from_a_snapshot_replays_identically(scenario, moti
 
     actions = rng.integers(0, 5, size=(50, *shape))
     expected = rollout(env, actions)
-    assert any(info.get("_episode", np.zeros(1)).any() for *_, info in expected)
+    assert any(info.get("_metrics", np.zeros(1)).any() for *_, info in expected)
 
     fresh = make(scenario, motion, distance)
     assert fresh.restore(snapshot) is None

@@ -39,10 +39,10 @@ def test_vector_env_equals_single_envs_step_by_step(scenario, motion):
             assert np.array_equal(info["positions"][i], s_info["positions"])
             if s_term or s_trunc:
                 episodes += 1
-                assert info["_episode"][i] and info["_final_obs"][i]
+                assert info["_metrics"][i] and info["_final_obs"][i]
                 assert np.array_equal(info["final_obs"][i], s_obs)
-                for key, value in s_info["episode"].items():
-                    assert info["episode"][key][i] == pytest.approx(value), key
+                for key, value in s_info["metrics"].items():
+                    assert info["metrics"][key][i] == pytest.approx(value), key
                 s_obs, _ = env.reset()
             assert np.array_equal(obs[i], s_obs)
     assert episodes >= 3
@@ -76,3 +76,11 @@ def test_partial_reset_and_render():
     assert np.array_equal(first[0], again[0]) and not np.array_equal(first[1], again[1])
     frames = envs.render()
     assert len(frames) == 3 and all(frame.count("0") == 1 for frame in frames)
+
+
+def test_human_render_prints_every_env_at_reset_and_step(capsys):
+    envs = WarehouseVectorEnv(num_envs=2, scenario="dynamic", render_mode="human")
+    envs.reset(seed=0)
+    envs.step(np.zeros((2, 1), dtype=int))
+    assert envs.render() is None
+    assert capsys.readouterr().out.count("0") == 6  # each env's vehicle, three times
