@@ -27,6 +27,7 @@ import hashlib
 import json
 import math
 import os
+import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
@@ -147,14 +148,27 @@ def save_checkpoint(checkpoint: Checkpoint, path: Path) -> None:
     os.replace(temp, path)
 
 
+def _load_problem(exc: BaseException) -> str:
+    """What ``torch.load`` refused, on one line: of a weights-only refusal (a paragraph of
+    advice around it) only the unpickler's reason."""
+    text = " ".join(str(exc).split())
+    _, refused, reason = text.partition("WeightsUnpickler error: ")
+    if refused:
+        reason = reason.split(" Check the documentation")[0].split(" Please use")[0]
+        text = f"not loadable with weights_only=True ({reason.strip().rstrip('.')})"
+    return text if len(text) <= 300 else text[:297] + "..."
+
+
 def load_checkpoint(path: Path) -> Checkpoint:
     """A checkpoint's contents (``weights_only``), or a :class:`CheckpointError`."""
     if not path.is_file():
         raise CheckpointError(f"no checkpoint at {path}")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        with warnings.catch_warnings():  # e.g. a foreign pickle protocol: the error says enough
+            warnings.simplefilter("ignore")
+            state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # torch raises several types for a damaged or foreign file
-        raise CheckpointError(f"cannot read checkpoint {path}: {exc}") from None
+        raise CheckpointError(f"cannot read checkpoint {path}: {_load_problem(exc)}") from None
     if not isinstance(state, dict) or state.get("format") != CHECKPOINT_FORMAT:
         raise CheckpointError(f"{path} is not an sdrl checkpoint (format {CHECKPOINT_FORMAT})")
     missing = [key for key in REQUIRED_KEYS if key not in state]

@@ -45,7 +45,7 @@ from sdrl.errors import SdrlError, TrainConfigError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.figures import write_figures
 from sdrl.progress import bar_disabled
-from sdrl.runfiles import read_losses, read_metrics
+from sdrl.runfiles import read_losses, read_metrics, write_atomic
 from warehouse.scenarios import SCENARIOS, ScenarioName
 
 
@@ -262,13 +262,17 @@ def write_summary(config: CompareConfig) -> Path:
     for row in summary_rows(config):
         lines.append("| " + " | ".join(str(v) for v in row.values()) + " |")
     path = config.out / "summary.md"
-    path.write_text("\n".join(lines) + "\n")
+    write_atomic(path, "\n".join(lines) + "\n")
     return path
 
 
 def compare(config: CompareConfig) -> dict[str, Path]:
     """Train the grid (reusing finished runs), then write the summary, figures and .rrd."""
-    config.out.mkdir(parents=True, exist_ok=True)
+    try:
+        config.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # a file there or on the way, no permission
+        raise TrainConfigError(f"--out {config.out}: cannot create the directory "
+                               f"({exc.strerror}); give another --out") from None
     run_grid(config)
     curves: dict[str, list[list[dict[str, float]]]] = {
         algo: [read_metrics(config.run_dir(algo, s)) for s in range(1, config.seeds + 1)]

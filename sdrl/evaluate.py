@@ -39,6 +39,7 @@ from sdrl.envs import EPISODE_KEYS, check_obs_dim
 from sdrl.errors import TrainConfigError
 from sdrl.experts.cache import PlannerSteps, planner_steps_for
 from sdrl.progress import bar_disabled
+from sdrl.runfiles import write_atomic
 from warehouse.scenarios import Motion, ScenarioName
 from warehouse.spec import EnvSpec
 from warehouse.vector import WarehouseVectorEnv
@@ -210,7 +211,7 @@ def main(argv: list[str] | None = None) -> int:
         print(format_summary(summary))
         if args.summary is not None:
             args.summary.parent.mkdir(parents=True, exist_ok=True)
-            args.summary.write_text(json.dumps(summary, indent=2))
+            write_atomic(args.summary, json.dumps(summary, indent=2))
         return 0
 
     return run_cli(EvaluateArgs, argv, "python -m sdrl.evaluate", body, defaults)

@@ -1,9 +1,23 @@
-"""Reading a run directory's CSV files back (for figures, comparisons and recordings)."""
+"""Reading a run directory's CSV files back (for figures, comparisons and recordings), and
+writing its summaries atomically."""
 
 from __future__ import annotations
 
 import csv
+import os
 from pathlib import Path
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a hidden temporary file beside it and a rename, so
+    a reader (``sdrl.compare`` takes a run with ``summary.json`` as finished) never sees half
+    a file."""
+    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        temp.write_text(text)
+        os.replace(temp, path)
+    finally:
+        temp.unlink(missing_ok=True)
 
 
 def _read_rows(path: Path) -> tuple[tuple[str, ...], list[dict[str, float]]]:

@@ -37,6 +37,7 @@ from sdrl.experts.data import ExpertTransitions, load_expert_transitions, resolv
 from sdrl.loop import Callback, Learner, loss_columns, train_loop
 from sdrl.replay import record_training_run
 from sdrl.run import Run, check_new_run_dir, default_out, read_config
+from sdrl.runfiles import write_atomic
 from sdrl.session import Session
 from warehouse.vector import WarehouseVectorEnv
 
@@ -175,7 +176,7 @@ def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
                               device=config.device, show_progress=show_progress)
     summary = {"algo": config.algo, "run": str(run.directory), "global_step": run.global_step,
                "train_wall_time": round(run.wall_time, 3), "experts": experts_path, **summary}
-    (run.directory / "summary.json").write_text(json.dumps(summary, indent=2))
+    write_atomic(run.directory / "summary.json", json.dumps(summary, indent=2))
     if config.rrd is not None:
         summary["rrd"] = str(record_training_run(run.directory, config.rrd))
     return summary

@@ -56,10 +56,11 @@ def core_options(options: Mapping[str, Any]) -> dict[str, Any]:
     out = dict(options)
     if "max_episode_steps" in out:
         steps = out.pop("max_episode_steps")
-        if out.setdefault("max_steps", steps) != steps:
+        # Only a max_steps given beside it can disagree (NaN would disagree with itself).
+        if out.setdefault("max_steps", steps) is not steps and out["max_steps"] != steps:
             raise ConfigError(
-                f"max_episode_steps={steps} and max_steps={out['max_steps']} are one setting; "
-                "give one of them"
+                f"max_episode_steps={steps!r} and max_steps={out['max_steps']!r} are one "
+                "setting; give one of them"
             )
     return out
 

@@ -128,7 +128,7 @@ def _obstacle(where: _Where, path: str, value: Any) -> Box:
     if unknown:
         raise where.fail(
             f"{path}.{unknown[0]}",
-            f"unknown key '{unknown[0]}' in {path}; allowed: {', '.join(sorted(OBSTACLE_KEYS))}",
+            f"unknown key {unknown[0]!r} in {path}; allowed: {', '.join(sorted(OBSTACLE_KEYS))}",
         )
     for key in ("center", "size"):
         if key not in value:
@@ -296,7 +296,7 @@ def parse_layout(
     unknown = _unknown(data, LAYOUT_KEYS)
     if unknown:
         raise where.fail(
-            unknown[0], f"unknown key '{unknown[0]}'; allowed: {', '.join(sorted(LAYOUT_KEYS))}"
+            unknown[0], f"unknown key {unknown[0]!r}; allowed: {', '.join(sorted(LAYOUT_KEYS))}"
         )
     zoned = bool({"grid", *ZONES} & set(data))
     required = [] if "grid" in data else ["size"]

@@ -9,6 +9,7 @@ checked by :mod:`warehouse.loaders`; :func:`not_text` also serves the ``.map`` r
 from __future__ import annotations
 
 import json
+import reprlib
 from pathlib import Path
 from typing import Any
 
@@ -66,7 +67,7 @@ class _LayoutYaml(yaml.SafeLoader):
                 if (key.tag, key.value) in seen:
                     raise self.fail(
                         key,
-                        f"duplicate key '{key.value}' on lines {seen[key.tag, key.value]} "
+                        f"duplicate key {key.value!r} on lines {seen[key.tag, key.value]} "
                         f"and {line}; keep one",
                     )
                 seen[key.tag, key.value] = line
@@ -79,6 +80,13 @@ class _LayoutYaml(yaml.SafeLoader):
             raise
         except ValueError as exc:
             raise self.fail(node, f"cannot read this value: {exc}") from None
+        except (LookupError, AttributeError, TypeError):
+            # PyYAML's scalar constructors index and match blindly: an explicitly tagged
+            # scalar they cannot parse (!!int '', !!bool x, !!timestamp x) fails like this.
+            shown = reprlib.repr(node.value) if isinstance(node, yaml.ScalarNode) else "it"
+            tag = node.tag.replace("tag:yaml.org,2002:", "!!")
+            raise self.fail(node, f"cannot read {shown} as {tag}; drop the tag or fix the "
+                            "value") from None
 
 
 def _one_line(text: str) -> str:
@@ -116,7 +124,7 @@ def _read_json(path: Path, text: str) -> Any:
         out: dict[str, Any] = {}
         for key, value in pairs:
             if key in out:
-                raise LayoutError(f"{path}: duplicate key '{key}' in a JSON object; keep one")
+                raise LayoutError(f"{path}: duplicate key {key!r} in a JSON object; keep one")
             out[key] = value
         return out
 

@@ -80,9 +80,9 @@ class RewardConfig:
     def from_dict(cls, values: dict[str, object]) -> RewardConfig:
         """Build from a mapping, rejecting unknown keys by name."""
         known = {f.name for f in fields(cls)}
-        unknown = sorted(set(values) - known)
+        unknown = sorted(set(values) - known, key=repr)  # keys may be of mixed types
         if unknown:
             raise ConfigError(
-                f"unknown reward key '{unknown[0]}'; allowed: {', '.join(sorted(known))}"
+                f"unknown reward key {unknown[0]!r}; allowed: {', '.join(sorted(known))}"
             )
         return cls(**values)  # type: ignore[arg-type]
