@@ -287,9 +287,7 @@ class TrainConfig:
     @cached_property
     def env(self) -> EnvSpec:
         """The env of the run: the scenario (default ``dynamic``) or the layout file."""
-        if self.layout is not None:
-            return EnvSpec(scenario=None, layout=str(self.layout), motion=self.motion)
-        return EnvSpec(scenario=self.scenario or "dynamic", motion=self.motion)
+        return EnvSpec.of(self.scenario, self.layout, self.motion)
 
     @property
     def steps(self) -> int:

@@ -40,7 +40,7 @@ from sdrl.errors import TrainConfigError
 from sdrl.experts.cache import PlannerSteps, planner_steps_for
 from sdrl.progress import bar_disabled
 from sdrl.runfiles import write_atomic
-from warehouse.scenarios import Motion, ScenarioName
+from warehouse.scenarios import ScenarioName
 from warehouse.spec import EnvSpec
 from warehouse.vector import WarehouseVectorEnv
 
@@ -177,12 +177,9 @@ def env_of(args: EvaluateArgs, trained_on: EnvSpec) -> EnvSpec:
     """The env to evaluate on: the run's, or the scenario or layout given instead."""
     if args.scenario is not None and args.layout is not None:
         raise TrainConfigError("give --scenario or --layout, not both")
-    motion: Motion = trained_on.motion
-    if args.layout is not None:
-        return EnvSpec(scenario=None, layout=str(args.layout), motion=motion)
-    if args.scenario is not None:
-        return EnvSpec(scenario=args.scenario, motion=motion)
-    return trained_on
+    if args.scenario is None and args.layout is None:
+        return trained_on
+    return EnvSpec.of(args.scenario, args.layout, trained_on.motion)
 
 
 def evaluate_checkpoint(args: EvaluateArgs, show_progress: bool = True) -> dict[str, Any]:

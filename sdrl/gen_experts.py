@@ -100,13 +100,7 @@ class GenExpertsArgs:
         """The dataset these flags describe."""
         if self.scenario is not None and self.layout is not None:
             raise GenerationError("give --scenario or --layout, not both")
-        options = self.env_options()
-        if self.layout is not None:
-            env = EnvSpec(scenario=None, layout=str(self.layout), motion=self.motion,
-                          options=options)
-        else:
-            env = EnvSpec(scenario=self.scenario or "dynamic", motion=self.motion,
-                          options=options)
+        env = EnvSpec.of(self.scenario, self.layout, self.motion, self.env_options())
         env.make().reset(seed=0)  # bad layouts, options and counts fail here, before planning
         return ExpertSpec(env=env, planner=self.planner or default_planner(self.motion),
                           sampler=self.sampler, episodes=self.episodes, seed=self.seed,

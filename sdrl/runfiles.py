@@ -1,5 +1,5 @@
 """Reading a run directory's CSV files back (for figures, comparisons and recordings), and
-writing its summaries atomically."""
+writing small text files (summaries, markers) atomically."""
 
 from __future__ import annotations
 

@@ -73,14 +73,26 @@ def step_limit(core: WarehouseCore, options: Mapping[str, Any]) -> int | None:
     return core.config.max_steps
 
 
-def with_step_limit(spec: EnvSpec | None, limit: int | None) -> EnvSpec | None:
-    """``spec`` (as ``gym.make`` sets it) with ``max_episode_steps=limit``: gymnasium leaves
-    None there, even for ids registered with a limit (Gymnasium issue #871)."""
-    if spec is None:
-        return None
-    spec = copy.copy(spec)
-    spec.max_episode_steps = limit
-    return spec
+class StepLimitSpec:
+    """The ``spec`` property of an env face: the spec ``gym.make`` / ``gym.make_vec`` set,
+    reported with the face's own step limit (``max_episode_steps``) as
+    ``max_episode_steps``, since gymnasium leaves None there even for ids registered with a
+    limit (Gymnasium issue #871)."""
+
+    max_episode_steps: int | None
+    _spec: EnvSpec | None = None
+
+    @property
+    def spec(self) -> EnvSpec | None:
+        if self._spec is None:
+            return None
+        spec = copy.copy(self._spec)
+        spec.max_episode_steps = self.max_episode_steps
+        return spec
+
+    @spec.setter
+    def spec(self, spec: EnvSpec | None) -> None:
+        self._spec = spec
 
 
 def wrapping_time_limit(env: gym.Env) -> int | None:
@@ -131,7 +143,7 @@ def make_core(
     return engine(chosen, config, num_envs)
 
 
-class WarehouseEnv(gym.Env):
+class WarehouseEnv(StepLimitSpec, gym.Env):
     """ULVs pick up cargo in a warehouse with obstacles (the SDRL paper's environment).
 
     ## Action space
@@ -193,7 +205,6 @@ class WarehouseEnv(gym.Env):
         self.core = self._make_core(self._options)
         self.config = self.core.config
         self.max_episode_steps = step_limit(self.core, self._options)
-        self._spec: EnvSpec | None = None
         self.n_vehicles = self.core.n_vehicles
         self.observation_space = observation_space(self.core)
         self.action_space = gym.spaces.MultiDiscrete([NUM_ACTIONS] * self.n_vehicles)
@@ -231,16 +242,6 @@ class WarehouseEnv(gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs, float(rewards[0].mean()), bool(terminated[0]), bool(truncated[0]), info
-
-    @property
-    def spec(self) -> EnvSpec | None:
-        """The spec ``gym.make`` made this env from, with its step limit as
-        ``max_episode_steps``."""
-        return with_step_limit(self._spec, self.max_episode_steps)
-
-    @spec.setter
-    def spec(self, spec: EnvSpec | None) -> None:
-        self._spec = spec
 
     @property
     def layout(self) -> Layout:

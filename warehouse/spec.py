@@ -76,6 +76,17 @@ class EnvSpec:
             )
         object.__setattr__(self, "options", dict(self.options))
 
+    @classmethod
+    def of(
+        cls, scenario: ScenarioName | None, layout: str | Path | None, motion: Motion = "lattice",
+        options: Mapping[str, Any] | None = None,
+    ) -> EnvSpec:
+        """The env of a command line's ``--scenario`` / ``--layout`` pair: the layout file
+        if given, else the scenario (default ``dynamic``)."""
+        if layout is not None:
+            return cls(scenario=None, layout=str(layout), motion=motion, options=options or {})
+        return cls(scenario=scenario or "dynamic", motion=motion, options=options or {})
+
     @property
     def name(self) -> str:
         """The scenario name, or the layout file's stem."""

@@ -8,18 +8,17 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium.envs.registration import EnvSpec
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from warehouse.actions import NUM_ACTIONS
 from warehouse.env import (
     RENDER_MODES,
+    StepLimitSpec,
     make_core,
     observation_space,
     step_info,
     step_limit,
-    with_step_limit,
 )
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
@@ -30,7 +29,7 @@ DEFAULT_NUM_ENVS = 10
 """The paper trained on ten replicas of the environment."""
 
 
-class WarehouseVectorEnv(VectorEnv):
+class WarehouseVectorEnv(StepLimitSpec, VectorEnv):
     """``num_envs`` warehouse episodes stepped together by array operations.
 
     Equal, env for env, to ``num_envs`` :class:`~warehouse.env.WarehouseEnv` instances reset
@@ -64,7 +63,6 @@ class WarehouseVectorEnv(VectorEnv):
         self.core = make_core(scenario, layout, render_mode, options, num_envs)
         self.config = self.core.config
         self.max_episode_steps = step_limit(self.core, options)
-        self._spec: EnvSpec | None = None
         self.num_envs = num_envs
         self.n_vehicles = self.core.n_vehicles
         self.single_observation_space = observation_space(self.core)
@@ -72,16 +70,6 @@ class WarehouseVectorEnv(VectorEnv):
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self.action_space = batch_space(self.single_action_space, num_envs)
         self._all = np.arange(num_envs)
-
-    @property
-    def spec(self) -> EnvSpec | None:
-        """The spec ``gym.make_vec`` made this env from, with the step limit of its episodes as
-        ``max_episode_steps``."""
-        return with_step_limit(self._spec, self.max_episode_steps)
-
-    @spec.setter
-    def spec(self, spec: EnvSpec | None) -> None:
-        self._spec = spec
 
     @property
     def layout(self) -> Layout:

@@ -29,6 +29,7 @@ import numpy as np
 from sdrl.errors import GenerationError, PartialLocked
 from sdrl.experts.episode import Attempt
 from sdrl.experts.spec import ExpertSpec
+from sdrl.runfiles import write_atomic
 
 
 def check_writable(out_dir: Path) -> None:
@@ -40,14 +41,6 @@ def check_writable(out_dir: Path) -> None:
         probe.unlink()
     except OSError as exc:
         raise GenerationError(f"cannot write to {out_dir}: {exc.strerror or exc}") from None
-
-
-def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a uniquely named temporary file and a rename."""
-    handle, temp = tempfile.mkstemp(dir=path.parent, prefix=f"{path.name}.", suffix=".tmp")
-    with os.fdopen(handle, "w") as file:
-        file.write(text)
-    os.replace(temp, path)
 
 
 def _read_json(path: Path) -> Any:
@@ -171,7 +164,7 @@ class PartialRun:
         for temp in self.root.glob("*.tmp*"):  # left by a killed run; we hold the lock
             temp.unlink()
         if not marker.exists():
-            atomic_write_text(marker, json.dumps(self.stamp, sort_keys=True))
+            write_atomic(marker, json.dumps(self.stamp, sort_keys=True))
 
     def path(self, index: int) -> Path:
         return self.root / f"attempt-{index:07d}.npz"
