@@ -26,6 +26,7 @@ import subprocess
 import sys
 import time
 from collections import deque
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
@@ -36,6 +37,7 @@ import tyro
 from tqdm import tqdm
 
 from sdrl.sb3 import WarehouseSB3VecEnv
+from sdrl.variants import check_labels, variant_flags
 from warehouse.vector import WarehouseVectorEnv
 
 TARGETS = {
@@ -44,20 +46,8 @@ TARGETS = {
     "complex-fixed": {"budget": 3_000_000, "completion": 0.9, "collisions": 0.5},
 }
 """Per scenario: env-step budget, completion target and collisions-per-episode cap."""
-VARIANTS = {
-    "sdrl": ["--algo", "sdrl"],
-    "sdrl-cold": ["--algo", "sdrl", "--bc-warm-start", "False"],
-    "ppo": ["--algo", "ppo"],
-    "ppo-warm": ["--algo", "ppo", "--bc-warm-start", "True"],
-    "gail": ["--algo", "gail"],
-    "bc": ["--algo", "bc"],
-    "sac": ["--algo", "sac"],
-}
-"""Benchmark rows: an algorithm and its flags (``sdrl-cold``: Algorithm 1 without the BC
-warm start; ``ppo-warm``: PPO after the same warm start)."""
 THROUGHPUT_TARGET = 10_000
 """Env steps/s PPO must reach end to end on ``dynamic``."""
-Variant = Literal["sdrl", "sdrl-cold", "ppo", "ppo-warm", "gail", "bc", "sac"]
 BenchScenario = Literal["simple-fixed", "dynamic", "complex-fixed"]
 
 
@@ -65,8 +55,9 @@ BenchScenario = Literal["simple-fixed", "dynamic", "complex-fixed"]
 class TrainBenchArgs:
     """Training benchmark: learning targets per algorithm and scenario, and throughput."""
 
-    algos: tuple[Variant, ...] = ("sdrl", "ppo")
-    """Benchmark rows (``sdrl-cold``: no BC warm start; ``ppo-warm``: PPO after it)."""
+    algos: tuple[str, ...] = ("sdrl", "ppo")
+    """Benchmark rows, as run labels (``sdrl``: Algorithm 1; ``sdrl+bc``, ``ppo+bc``: after
+    the BC warm start; see sdrl.variants)."""
     scenarios: tuple[BenchScenario, ...] = ("simple-fixed", "dynamic")
     """Scenarios of the learning runs."""
     seeds: int = 3
@@ -131,7 +122,7 @@ def train_run(algo: str, scenario: str, seed: int, steps: int, out: Path,
     if (out / "summary.json").exists():
         return out
     resume = ["--resume"] if (out / "checkpoints" / "latest.pt").exists() else []
-    cmd = [sys.executable, "-m", "sdrl.train", *VARIANTS[algo], "--scenario", scenario,
+    cmd = [sys.executable, "-m", "sdrl.train", *variant_flags(algo), "--scenario", scenario,
            "--seed", str(seed), "--total-steps", str(steps), "--out", str(out),
            "--torch-threads", "1", *extra, *resume]
     if resume:
@@ -170,23 +161,34 @@ def spread(values: list[float | None]) -> str:
     return text if len(got) == len(values) else f"{text} ({len(got)}/{len(values)})"
 
 
+def run_jobs(jobs: list[tuple[str, str, int]],
+             one: Callable[[str, str, int], dict[str, Any]], workers: int,
+             desc: str) -> dict[str, Any]:
+    """``one(row, scenario, seed)`` for every job, ``workers`` at a time, with a progress
+    bar; the results keyed ``row/scenario/seed``."""
+    results: dict[str, Any] = {}
+    bar = tqdm(total=len(jobs), desc=desc, unit="run")
+
+    def run(job: tuple[str, str, int]) -> None:
+        results["/".join(map(str, job))] = one(*job)
+        bar.update()
+
+    with ThreadPoolExecutor(workers) as pool:
+        list(pool.map(run, jobs))
+    bar.close()
+    return results
+
+
 def learning(args: TrainBenchArgs) -> dict[str, Any]:
     jobs = [(a, s, seed) for s in args.scenarios for a in args.algos for seed in args.seed_list]
-    results: dict[str, Any] = {}
-    bar = tqdm(total=len(jobs), desc="training runs", unit="run")
 
-    def one(job: tuple[str, str, int]) -> None:
-        algo, scenario, seed = job
+    def one(algo: str, scenario: str, seed: int) -> dict[str, Any]:
         steps = args.total_steps or TARGETS[scenario]["budget"]
         out = train_run(algo, scenario, seed, steps, args.out / f"{algo}-{scenario}-s{seed}",
                         shlex.split(args.train_args))
-        results[f"{algo}/{scenario}/{seed}"] = analyse(out, scenario, args.window)
-        bar.update()
+        return analyse(out, scenario, args.window)
 
-    with ThreadPoolExecutor(args.jobs) as pool:
-        list(pool.map(one, jobs))
-    bar.close()
-    return results
+    return run_jobs(jobs, one, args.jobs, "training runs")
 
 
 def report(results: dict[str, Any], args: TrainBenchArgs) -> list[str]:
@@ -292,6 +294,12 @@ def throughput(args: TrainBenchArgs) -> list[str]:
 
 def main(argv: list[str] | None = None) -> int:
     args = tyro.cli(TrainBenchArgs, args=argv, prog="bench.py train")
+    if args.algos:
+        try:
+            check_labels(args.algos, "--algos")
+        except ValueError as exc:
+            print(f"bench.py train: error: {exc}", file=sys.stderr)
+            return 2
     os.environ.setdefault("RERUN_ANALYTICS", "0")
     started = time.perf_counter()
     lines: list[str] = []

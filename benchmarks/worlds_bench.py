@@ -1,5 +1,5 @@
-"""Generated worlds on one engine: agent-steps/s of Procedural-v0 against one fixed layout,
-and memory per env.
+"""Generated worlds on one engine: agent-steps/s of Procedural-v0 against one fixed layout
+(and with the observation's planner guidance), and memory per env.
 
 For each fleet (K vehicles, C cargoes, layout sides) and batch size B it times random-action
 rollouts (observations included, autoresets with new layouts included) of
@@ -46,12 +46,12 @@ class WorldsBenchArgs:
     """Also report memory per env on the large maps."""
 
 
-def procedural(k: int, b: int) -> WarehouseVectorEnv:
-    """Procedural-v0 with fleet ``k`` at batch ``b``."""
+def procedural(k: int, b: int, guidance: bool = False) -> WarehouseVectorEnv:
+    """Procedural-v0 with fleet ``k`` at batch ``b`` (with the observation's guidance)."""
     cargo, low, high, depth = FLEETS[k]
     return WarehouseVectorEnv(num_envs=b, scenario="procedural", n_vehicles=k, n_cargo=cargo,
                               min_size=low, max_size=high, steps_per_cell=STEPS_PER_CELL,
-                              generator=(("station_depth", depth),))
+                              generator=(("station_depth", depth),), guidance=guidance)
 
 
 def fixed(k: int, b: int) -> WarehouseVectorEnv:
@@ -101,16 +101,17 @@ def memory_per_env(core: WarehouseCore) -> float:
 def main(argv: list[str] | None = None) -> int:
     args = tyro.cli(WorldsBenchArgs, args=argv, prog="bench.py worlds")
     print(f"\n{'K x C':<10}{'sides':>8}{'B':>6}{'procedural':>13}{'fixed':>12}{'ratio':>8}"
-          f"{'episodes':>10}{'reset ms':>10}")
+          f"{'guided':>12}{'episodes':>10}{'reset ms':>10}")
     verdict = None
     for k in args.fleets:
         cargo, low, high, _ = FLEETS[k]
         for b in args.batches:
             ours, ended = rate(procedural(k, b), args.seconds)
             base, _ = rate(fixed(k, b), args.seconds)
+            guided, _ = rate(procedural(k, b, guidance=True), args.seconds)
             reset = reset_ms(procedural(k, 1))
             print(f"{f'{k} x {cargo}':<10}{f'{low}-{high}':>8}{b:>6}{ours:>13,.0f}{base:>12,.0f}"
-                  f"{ours / base:>7.2f}x{ended:>10}{reset:>10.1f}")
+                  f"{ours / base:>7.2f}x{guided:>12,.0f}{ended:>10}{reset:>10.1f}")
             if (k, b) == (8, 256):
                 verdict = ours >= TARGET and ours >= base / 2
     if verdict is not None:

@@ -1,18 +1,22 @@
-"""Reproduce the paper's comparison on all three scenarios at a CPU-sized budget.
+"""Reproduce the paper's comparison on all three scenarios, and publish what it found.
 
-For each scenario this runs :mod:`sdrl.compare` with the paper's algorithms (``dynamic`` and
-``simple-fixed``: SDRL, PPO, GAIL, BC, SAC; ``complex-fixed``: SDRL, PPO, GAIL) over
-``--seeds`` seeds, and writes ``OUT/<scenario>/summary.md``, ``OUT/<scenario>/figures/*.png``
-(average reward, steps per episode, completion rate, collisions per episode against env
-steps) and ``OUT/<scenario>/compare.rrd``. Finished runs are reused, so an interrupted
-reproduction continues where it stopped.
+For each scenario this runs :mod:`sdrl.compare` over ``--seeds`` seeds with the paper's
+algorithms, SDRL and PPO also after the behaviour-cloning warm start, and SDRL with the
+planner as an online oracle (``dynamic`` and ``simple-fixed``: sdrl, sdrl+bc, ppo, ppo+bc,
+gail, bc, sac, sdrl+oracle; ``complex-fixed``: the same without bc and sac), and writes
+``OUT/<scenario>/summary.md``, ``figures/*.png`` and ``compare.rrd``. Finished runs are
+reused, so an interrupted reproduction continues where it stopped. With ``--results DIR``
+it then publishes the runs' ``summary.json`` and ``metrics.csv.gz`` under ``DIR``, draws
+``DIR/<scenario>.png`` from them, and writes ``DIR/results.md``: the evaluation table and
+every claim of the paper's Section 3 judged for ``sdrl`` and ``sdrl+bc``
+(:mod:`sdrl.claims`); ``--readme README.md`` puts those tables into the README.
 
-The default budgets (100k env steps on ``dynamic``, 60k on ``simple-fixed``, 150k on
-``complex-fixed``, 3 seeds, 2 workers) are sized for about an hour on a 2-core CPU; the
-paper's own runs are far longer. ``--quick`` is a smoke run: PPO only, one seed, 512 env
-steps, one evaluation episode per scenario.
+The default budgets (200k env steps on ``dynamic``, 100k on ``simple-fixed``, 150k on
+``complex-fixed``, 3 seeds, 2 workers) take about an hour on a 2-core CPU; the paper's own
+runs are far longer. ``--quick`` is a smoke run: sdrl and ppo, one seed, 512 env steps, one
+evaluation episode per scenario.
 
-Run: ``python examples/reproduce_paper.py [--out runs/paper] [--quick]``.
+Run: ``python examples/reproduce_paper.py --results docs/results --readme README.md``.
 """
 
 from __future__ import annotations
@@ -23,41 +27,43 @@ from pathlib import Path
 
 from sdrl.cli import run_cli
 from sdrl.compare import CompareConfig, compare
+from sdrl.results import load_compare, publish, update_readme
 
-PAPER_ALGOS = {
-    "dynamic": ("sdrl", "ppo", "gail", "bc", "sac"),
-    "simple-fixed": ("sdrl", "ppo", "gail", "bc", "sac"),
-    "complex-fixed": ("sdrl", "ppo", "gail"),
+PAPER_RUNS = {
+    "dynamic": ("sdrl", "sdrl+bc", "ppo", "ppo+bc", "gail", "bc", "sac", "sdrl+oracle"),
+    "simple-fixed": ("sdrl", "sdrl+bc", "ppo", "ppo+bc", "gail", "bc", "sac", "sdrl+oracle"),
+    "complex-fixed": ("sdrl", "sdrl+bc", "ppo", "ppo+bc", "gail", "sdrl+oracle"),
 }
-"""The algorithms the paper compares on each scenario."""
-QUICK_TRAIN_ARGS = "--num-envs 4 --eval.episodes 1 --eval.no-optimality-gap"
-
-
-DEFAULT_STEPS = {"dynamic": 100_000, "simple-fixed": 60_000, "complex-fixed": 150_000}
+"""The runs compared on each scenario: the paper's algorithms, SDRL and PPO also after the
+warm start, and SDRL with the planner as an online oracle."""
+QUICK_RUNS = ("sdrl", "ppo")
+QUICK_TRAIN_ARGS = ("--num-envs 4 --eval.episodes 1 --eval.no-optimality-gap "
+                    "--expert-episodes 4")
+DEFAULT_STEPS = {"dynamic": 200_000, "simple-fixed": 100_000, "complex-fixed": 150_000}
 """Env steps per run on each scenario (about an hour in all on 2 cores)."""
 
 
 def configs(out: Path, budget: dict[str, int], seeds: int, workers: int,
             quick: bool) -> list[CompareConfig]:
-    """One comparison per scenario (PPO, one seed and 512 steps each with ``quick``)."""
+    """One comparison per scenario (sdrl and ppo, one seed and 512 steps with ``quick``)."""
     return [
         CompareConfig(
-            scenario=scenario, algos=("ppo",) if quick else algos, seeds=1 if quick else seeds,
+            scenario=scenario, algos=QUICK_RUNS if quick else runs, seeds=1 if quick else seeds,
             total_steps=512 if quick else budget[scenario], out=out / scenario,
             workers=workers, train_args=QUICK_TRAIN_ARGS if quick else "",
         )
-        for scenario, algos in PAPER_ALGOS.items()
+        for scenario, runs in PAPER_RUNS.items()
     ]
 
 
 @dataclass(frozen=True)
 class ReproduceArgs:
-    """Reproduce the paper's comparison on all three scenarios at a CPU-sized budget."""
+    """Reproduce the paper's comparison on all three scenarios, and publish the results."""
 
     out: Path = Path("runs/paper")
     """Output directory (one comparison per scenario under it)."""
     seeds: int = 3
-    """Seeds per algorithm."""
+    """Seeds per run label."""
     workers: int = 2
     """Runs trained in parallel."""
     dynamic_steps: int = DEFAULT_STEPS["dynamic"]
@@ -66,18 +72,34 @@ class ReproduceArgs:
     """Env steps per run on simple-fixed."""
     complex_fixed_steps: int = DEFAULT_STEPS["complex-fixed"]
     """Env steps per run on complex-fixed."""
+    results: Path | None = None
+    """Publish the runs' small files, figures and results.md here (e.g. docs/results)."""
+    readme: Path | None = None
+    """Put results.md's tables into this README between its results markers (needs
+    ``--results``)."""
     quick: bool = False
-    """Smoke run: PPO, one seed, 512 steps per scenario."""
+    """Smoke run: sdrl and ppo, one seed, 512 steps per scenario."""
 
 
 def reproduce(args: ReproduceArgs) -> int:
-    """Run the three comparisons and print where their summaries and figures are."""
+    """Run the three comparisons, print their summaries, publish when asked."""
+    if args.readme is not None and args.results is None:
+        print("reproduce_paper.py: error: --readme needs --results", file=sys.stderr)
+        return 2
     budget = {"dynamic": args.dynamic_steps, "simple-fixed": args.simple_fixed_steps,
               "complex-fixed": args.complex_fixed_steps}
+    found = {}
     for config in configs(args.out, budget, args.seeds, args.workers, args.quick):
         written = compare(config)
         print(Path(written["summary"]).read_text())
         print(f"figures: {written['figure_all'].parent}\n")
+        found[config.scenario] = load_compare(config.out, config.algos, config.seeds)
+    if args.results is not None:
+        results_md = publish(found, args.results)
+        print(results_md.read_text())
+        if args.readme is not None:
+            update_readme(args.readme, results_md)
+            print(f"updated {args.readme}")
     return 0
 
 

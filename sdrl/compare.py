@@ -1,6 +1,8 @@
 """``python -m sdrl.compare``: several algorithms x seeds on one scenario, side by side.
 
-Every run is ``python -m sdrl.train --algo A --scenario S --seed k --out DIR/runs/A-seedk``
+An algorithm is given by its run label (:mod:`sdrl.variants`: ``sdrl`` is Algorithm 1,
+``sdrl+bc`` and ``ppo+bc`` add the BC warm start). Every run is ``python -m sdrl.train
+<the label's flags> --scenario S --seed k --out DIR/runs/LABEL-seedk``
 in its own subprocess (``--workers`` at a time; its output goes to ``DIR/logs/A-seedk.log``).
 A run that already has ``summary.json`` is finished and reused; one with a checkpoint but no
 summary is resumed (``--resume``); any other leftover is started afresh. With ``--backend
@@ -8,11 +10,12 @@ ray`` every run is a Ray task (one CPU) that trains in a scratch directory on it
 returns the run's files; the driver writes them into ``DIR/runs/A-seedk`` atomically (a
 leftover unfinished run is trained afresh there). Then::
 
-    DIR/summary.md        per algorithm, mean +- std over seeds of the final evaluation
-                          (return, steps, completion, collisions per episode, optimality
-                          gap) and of the env steps to reach 0.9 completion
+    DIR/summary.md        per run label (as the runs record it), mean +- std over seeds
+                          of the final evaluation (return, steps, completion, collisions
+                          per episode, optimality gap) and of the env steps to reach 0.9
+                          completion
     DIR/figures/*.png     the paper's four metrics against env steps (sdrl.figures)
-    DIR/compare.rrd       every run's curves under curves/<scenario>/<algo>/seed<k>/...
+    DIR/compare.rrd       every run's curves under curves/<scenario>/<label>/seed<k>/...
 
 Example::
 
@@ -29,7 +32,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -40,12 +43,12 @@ from tqdm import tqdm
 
 from sdrl import viz
 from sdrl.cli import run_cli
-from sdrl.config import ALGOS, Algo
 from sdrl.errors import SdrlError, TrainConfigError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.figures import write_figures
 from sdrl.progress import bar_disabled
 from sdrl.runfiles import read_losses, read_metrics, write_atomic
+from sdrl.variants import check_labels, variant_flags
 from warehouse.scenarios import SCENARIOS, ScenarioName
 
 
@@ -55,8 +58,9 @@ class CompareConfig:
 
     scenario: ScenarioName = "dynamic"
     """Built-in scenario every run trains on."""
-    algos: tuple[Algo, ...] = ("sdrl", "ppo", "gail", "bc", "sac")
-    """Algorithms to compare (any of sdrl, ppo, gail, bc, sac)."""
+    algos: tuple[str, ...] = ("sdrl", "ppo", "gail", "bc", "sac")
+    """Run labels to compare: sdrl, ppo, gail, bc, sac, and the warm-started sdrl+bc,
+    ppo+bc, gail+bc (see sdrl.variants)."""
     seeds: int = 3
     """Seeds per algorithm: 1, 2, ..., seeds."""
     total_steps: int | None = None
@@ -81,10 +85,7 @@ class CompareConfig:
         if self.scenario not in SCENARIOS:
             raise TrainConfigError(f"--scenario must be one of {', '.join(SCENARIOS)}, "
                                    f"got {self.scenario!r}")
-        unknown = [a for a in self.algos if a not in ALGOS]
-        if unknown or not self.algos:
-            raise TrainConfigError(f"--algos takes one or more of {', '.join(ALGOS)}, got "
-                                   f"{' '.join(self.algos) or 'none'}")
+        check_labels(self.algos, "--algos")
         for name in ("seeds", "workers", "window"):
             if getattr(self, name) < 1:
                 raise TrainConfigError(f"--{name} must be >= 1, got {getattr(self, name)}")
@@ -106,6 +107,18 @@ class CompareConfig:
         return [(algo, seed) for algo in self.algos for seed in range(1, self.seeds + 1)]
 
 
+def ran_as(config: CompareConfig, algo: str) -> str:
+    """The label the runs of ``algo`` actually carry (``--train-args`` may add to it, e.g.
+    ``--bc-warm-start`` turns ``sdrl`` into ``sdrl+bc``), read from their summaries."""
+    labels = {json.loads((config.run_dir(algo, s) / "summary.json").read_text()).get("label",
+                                                                                     algo)
+              for s in range(1, config.seeds + 1)}
+    if len(labels) != 1:
+        raise SdrlError(f"the runs of {algo} under {config.out / 'runs'} ran as "
+                        f"{', '.join(sorted(labels))}: rerun them into a fresh --out")
+    return labels.pop()
+
+
 def is_finished(run_dir: Path) -> bool:
     """A run is finished once its evaluation ``summary.json`` is written."""
     return (run_dir / "summary.json").is_file()
@@ -113,7 +126,7 @@ def is_finished(run_dir: Path) -> bool:
 
 def run_flags(config: CompareConfig, algo: str, seed: int) -> list[str]:
     """The trainer's flags of one fresh run, but ``--out``."""
-    flags = ["--algo", algo, "--scenario", config.scenario, "--seed", str(seed)]
+    flags = [*variant_flags(algo), "--scenario", config.scenario, "--seed", str(seed)]
     if config.total_steps is not None:
         flags += ["--total-steps", str(config.total_steps)]
     return [*flags, *shlex.split(config.train_args)]
@@ -212,7 +225,7 @@ def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
     return todo
 
 
-def steps_to_completion(rows: list[dict[str, float]], threshold: float = 0.9,
+def steps_to_completion(rows: Sequence[Mapping[str, float]], threshold: float = 0.9,
                         window: int = 20) -> int | None:
     """First env step at which the mean completion of the last ``window`` episodes reaches
     ``threshold`` (None if it never does, or the run has fewer episodes)."""
@@ -231,7 +244,7 @@ def _mean_std(values: list[float]) -> str:
 
 
 def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
-    """Per algorithm: the mean ± std cells of summary.md."""
+    """Per run label: the mean ± std cells of summary.md."""
     table = []
     for algo in config.algos:
         runs = [config.run_dir(algo, s) for s in range(1, config.seeds + 1)]
@@ -240,7 +253,7 @@ def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
         reached = [float(s) for s in reach if s is not None]
         gaps = [float(s["optimality_gap"]) for s in summaries if s["optimality_gap"] is not None]
         table.append({
-            "algo": algo,
+            "run": ran_as(config, algo),
             **{key: _mean_std([float(s[key]) for s in summaries]) for key in
                ("return", "steps", "completion_rate", "collisions_per_episode")},
             "optimality_gap": _mean_std(gaps),
@@ -252,7 +265,7 @@ def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
 
 def write_summary(config: CompareConfig) -> Path:
     """Write ``OUT/summary.md`` (see the module doc)."""
-    header = ["algorithm", "return", "steps", "completion rate", "collisions / episode",
+    header = ["run", "return", "steps", "completion rate", "collisions / episode",
               "optimality gap", "env steps to 0.9 completion"]
     lines = [f"# {config.scenario}: {len(config.algos)} algorithms x {config.seeds} seeds",
              "", f"Final evaluation (mean ± std over seeds); budget "
@@ -274,23 +287,24 @@ def compare(config: CompareConfig) -> dict[str, Path]:
         raise TrainConfigError(f"--out {config.out}: cannot create the directory "
                                f"({exc.strerror}); give another --out") from None
     run_grid(config)
+    label = {algo: ran_as(config, algo) for algo in config.algos}
     curves: dict[str, list[list[dict[str, float]]]] = {
-        algo: [read_metrics(config.run_dir(algo, s)) for s in range(1, config.seeds + 1)]
+        label[algo]: [read_metrics(config.run_dir(algo, s)) for s in range(1, config.seeds + 1)]
         for algo in config.algos}
     written = {"summary": write_summary(config)}
     figures = write_figures(curves, config.out / "figures", config.scenario)
     written.update({f"figure_{k}": v for k, v in figures.items()})
-    losses = {(algo, seed): read_losses(config.run_dir(algo, seed))
+    losses = {(label[algo], seed): read_losses(config.run_dir(algo, seed))
               for algo, seed in config.grid()}
     loss_keys = tuple(dict.fromkeys(key for keys, _ in losses.values() for key in keys))
     recording = viz.open_recording(config.out / "compare.rrd", [
-        (config.scenario, algo, seed) for algo, seed in config.grid()], timeline="global_step",
+        (config.scenario, name, seed) for name, seed in losses], timeline="global_step",
         loss_keys=loss_keys)
-    for algo, runs in curves.items():
+    for name, runs in curves.items():
         for seed, rows in enumerate(runs, start=1):
-            viz.log_curves(recording, config.scenario, algo, seed, rows)
-            keys, loss_rows = losses[algo, seed]
-            viz.log_curves(recording, config.scenario, algo, seed, loss_rows, keys)
+            viz.log_curves(recording, config.scenario, name, seed, rows)
+            keys, loss_rows = losses[name, seed]
+            viz.log_curves(recording, config.scenario, name, seed, loss_rows, keys)
     viz.close_recording(recording)
     written["rrd"] = config.out / "compare.rrd"
     return written

@@ -19,8 +19,11 @@ import typing
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
-from typing import Any, Literal, get_args
+from typing import Annotated, Any, Literal, get_args
 
+import tyro
+
+from sdrl.envflags import env_options
 from sdrl.errors import TrainConfigError
 from warehouse.scenarios import Motion, ScenarioName
 from warehouse.spec import EnvSpec
@@ -34,7 +37,7 @@ DEFAULT_TOTAL_STEPS = {
     "dynamic": 1_000_000,
     "simple-fixed": 200_000,
     "complex-fixed": 3_000_000,
-    "procedural": 1_000_000,
+    "procedural": 500_000,
     None: 1_000_000,
 }
 """Env-step budget per scenario when ``--total-steps`` is not given (None: a custom layout)."""
@@ -91,6 +94,10 @@ class GAILConfig:
     ``logit`` log D - log(1 - D)."""
     state_only: bool = False
     """Discriminate on the observation alone instead of (observation, one-hot action)."""
+    centre_actions: bool = True
+    """Subtract each state's mean of w_in over the five actions: keeps the discriminator's
+    preference among actions, drops its state-occupancy term (sdrl.algos.gail; measured in
+    docs/training.md, "Making equation 4 pay")."""
     absorbing: bool = False
     """Absorbing-state bootstrap of terminal states (Kostrikov et al. 2019); off by default:
     with short expert episodes it pays for ending early (docs/training.md)."""
@@ -100,12 +107,16 @@ class GAILConfig:
     """Adam step size of the discriminator."""
     epochs: int = 4
     """Passes of the discriminator over each rollout."""
+    warmup_epochs: int = 0
+    """Extra passes over the first rollout, the initial policy's samples against the
+    experts, before the first PPO update (a cold discriminator is near chance)."""
     minibatch_size: int = 512
     """Policy samples per discriminator step (with as many expert samples)."""
     hidden_sizes: tuple[int, ...] = (64, 64)
     """Hidden layer widths of the discriminator (ReLU)."""
-    normalize_reward: bool = True
-    """Normalise w_in by its running mean and standard deviation."""
+    normalize_reward: bool = False
+    """Normalise w_in by its running mean and standard deviation (off: a discriminator near
+    chance then gives a small w_in instead of unit-variance noise; measured)."""
     reward_clip: float = 5.0
     """Clip of the normalised w_in."""
 
@@ -174,12 +185,46 @@ class EvalConfig:
         _at_least_zero(self, "seed", "every", prefix="eval.")
 
 
+OracleKind = Literal["none", "planner"]
+"""Who labels the states the policy visits: nobody, or the planners (``--oracle``)."""
+OraclePlanner = Literal["cbs", "prioritized", "lacam"]
+"""The lattice tour planners the oracle can call (named as the expert generator names them)."""
+
+
+@dataclass(frozen=True)
+class OracleConfig:
+    """The planners as an online oracle, DAgger-style (Ross et al. 2011): after every rollout
+    they label some of the states the policy visited with their next action for every vehicle
+    (:mod:`sdrl.experts.oracle`); the labels join the discriminator's expert samples and,
+    with ``bc_coef``, a behaviour-cloning term of the PPO loss (sdrl, gail, ppo)."""
+
+    kind: Annotated[OracleKind, tyro.conf.arg(name="oracle", prefix_name=False)] = "none"
+    """``planner``: label visited states with the planners (the run's label gains
+    ``+oracle``); ``none``: the fixed experts only."""
+    rate: float = 0.01
+    """Fraction of each rollout's env states (num_steps x num_envs) labelled, drawn
+    uniformly without replacement; at least one per rollout."""
+    budget: float = 0.25
+    """Planner seconds per labelled state; a state without a plan by then is skipped and
+    counted (``oracle/timeouts``)."""
+    planner: OraclePlanner = "cbs"
+    """Tour planner of the labels; ``cbs`` is the expert generator's default (CBS, then
+    prioritized SIPP, then LaCAM as the budget runs out)."""
+    bc_coef: float = 0.5
+    """Weight of a cross-entropy term on the labels added to every PPO minibatch's loss
+    (0: off, the labels then only reach the discriminator, which measured no faster on
+    ``dynamic``; docs/training.md). Must be > 0 when eta = 0 (``--algo ppo``)."""
+    buffer_size: int = 10_000
+    """Labelled (observation, action) pairs kept, one per vehicle; the oldest go first."""
+
+
 @dataclass(frozen=True)
 class TrainConfig:
     """Train SDRL (GAIL supervision + PPO, the paper's Algorithm 1) or a baseline.
 
-    With no arguments: SDRL on the ``dynamic`` scenario, generating the expert dataset with
-    the planners first if none is cached, then a deterministic evaluation.
+    With no arguments: SDRL (Algorithm 1, no warm start) on the ``dynamic`` scenario,
+    generating the expert dataset with the planners first if none is cached, then a
+    deterministic evaluation.
     """
 
     algo: Algo = "sdrl"
@@ -191,21 +236,40 @@ class TrainConfig:
     with the default env options (fixed positions, collisions penalised, 200 steps)."""
     motion: Motion = "lattice"
     """Motion model: lattice (N/E/S/W cells) or continuous (unicycle; OMPL-planned experts)."""
+    n_vehicles: int | None = None
+    """Vehicles per episode, drawn from the start zone at every reset (default: the
+    scenario's or the layout's own; procedural 8)."""
+    n_cargo: int | None = None
+    """Cargoes per episode, drawn from the cargo zone at every reset (default: the
+    scenario's or the layout's own; procedural 24)."""
+    min_size: int | None = None
+    """``--scenario procedural``: smallest side of a generated layout, cells (default 16)."""
+    max_size: int | None = None
+    """``--scenario procedural``: largest side of a generated layout, cells (default 32)."""
+    max_steps: int | None = None
+    """Step limit of an episode (default: the scenario's; procedural: 4 x (rows + cols) of
+    each layout)."""
+    guidance: bool | None = None
+    """Add the shortest-path moves to each nearest cargo to the observation (default: the
+    scenario's; see warehouse.observe)."""
     total_steps: int | None = None
-    """Env-step budget (default: dynamic 1M, simple-fixed 200k, complex-fixed 3M, custom 1M)."""
+    """Env-step budget (default: dynamic 1M, simple-fixed 200k, complex-fixed 3M, procedural
+    500k, custom 1M)."""
     num_envs: int = 10
     """Parallel envs of the vector env (the paper used 10 replicas)."""
     eta: float | None = None
     """Weight of the internal reward in equation 4 (default: sdrl 0.5; ppo 0; gail 1)."""
+    eta_final: float | None = None
+    """Anneal eta linearly from ``--eta`` to this over the run (sdrl; None: constant)."""
     seed: int = 1
     """Seed of the networks, the samplers and the envs (env i is seeded seed + i)."""
     experts: Path | None = None
     """Expert dataset (Minari directory or id); default: generated/reused by the planners."""
     expert_episodes: int = 200
     """Episodes to plan when the expert dataset has to be generated."""
-    bc_warm_start: bool | None = None
-    """Pretrain the actor by behaviour cloning before PPO (default: on for sdrl, off for the
-    gail and ppo baselines; not for bc, sac)."""
+    bc_warm_start: bool = False
+    """Pretrain the actor by behaviour cloning before PPO (sdrl, ppo, gail; the run is then
+    labelled ``sdrl+bc``, ``ppo+bc``, ``gail+bc``). Off: ``--algo sdrl`` is Algorithm 1."""
     out: Path | None = None
     """Run directory (default: runs/<algo>-<scenario>-seed<seed>-<time>)."""
     resume: bool = False
@@ -238,11 +302,19 @@ class TrainConfig:
     """Behaviour cloning settings (bc, and the warm start)."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Final evaluation settings."""
+    oracle: OracleConfig = field(default_factory=OracleConfig)
+    """The planner oracle (``--oracle planner``; sdrl, gail, ppo)."""
 
     def __post_init__(self) -> None:
         _positive(self, "num_envs", "checkpoint_every", "log_window", "torch_threads")
         _positive(self, "expert_episodes")
+        for name in ("n_vehicles", "n_cargo", "min_size", "max_size", "max_steps"):
+            if getattr(self, name) is not None:
+                _positive(self, name)
+        env_options(self.scenario, min_size=self.min_size, max_size=self.max_size,
+                    error=TrainConfigError)  # world sizes of another scenario fail here
         _at_least_zero(self, "seed")
+        _check_oracle(self)
         for name in ("ppo", "gail", "sac", "bc"):
             _finite(getattr(self, name), prefix=f"{name}.")
         _finite(self)
@@ -263,7 +335,13 @@ class TrainConfig:
                 )
             if not 0.0 <= self.eta <= 1.0:
                 raise TrainConfigError(f"--eta must be in [0, 1], got {self.eta}")
-        if self.bc_warm_start is not None and self.algo in ("bc", "sac"):
+        if self.eta_final is not None:
+            if self.algo != "sdrl":
+                raise TrainConfigError(f"--eta-final applies to --algo sdrl only, not "
+                                       f"{self.algo}; drop --eta-final")
+            if not 0.0 <= self.eta_final <= 1.0:
+                raise TrainConfigError(f"--eta-final must be in [0, 1], got {self.eta_final}")
+        if self.bc_warm_start and self.algo in ("bc", "sac"):
             raise TrainConfigError(f"--bc-warm-start is for sdrl, gail and ppo, not {self.algo}")
         _positive(self.ppo, "num_steps", "num_minibatches", "update_epochs", prefix="ppo.")
         _unit(self.ppo, "gamma", "gae_lambda", prefix="ppo.")
@@ -271,6 +349,7 @@ class TrainConfig:
                     "reward_scale", prefix="ppo.")
         _at_least_zero(self.ppo, "ent_coef", prefix="ppo.")
         _positive(self.gail, "epochs", "minibatch_size", prefix="gail.")
+        _at_least_zero(self.gail, "warmup_epochs", prefix="gail.")
         _above_zero(self.gail, "learning_rate", "reward_clip", prefix="gail.")
         _at_least_zero(self.gail, "grad_penalty", prefix="gail.")
         _positive(self.sac, "buffer_size", "batch_size", "update_every", prefix="sac.")
@@ -287,7 +366,11 @@ class TrainConfig:
     @cached_property
     def env(self) -> EnvSpec:
         """The env of the run: the scenario (default ``dynamic``) or the layout file."""
-        return EnvSpec.of(self.scenario, self.layout, self.motion)
+        options = env_options(self.scenario, n_vehicles=self.n_vehicles,
+                              n_cargo=self.n_cargo, min_size=self.min_size,
+                              max_size=self.max_size, max_steps=self.max_steps,
+                              guidance=self.guidance, error=TrainConfigError)
+        return EnvSpec.of(self.scenario, self.layout, self.motion, options)
 
     @property
     def steps(self) -> int:
@@ -298,20 +381,59 @@ class TrainConfig:
 
     @property
     def eta_value(self) -> float:
-        """eta of equation 4 (``--eta``, or the algorithm's: sdrl 0.5, ppo 0, gail 1)."""
+        """eta of equation 4 (``--eta``, or the algorithm's: sdrl 0.5, ppo 0, gail 1) at the
+        start of the run."""
         return self.eta if self.eta is not None else DEFAULT_ETA.get(self.algo, 0.0)
 
+    def eta_at(self, progress: float) -> float:
+        """eta after ``progress`` (0 to 1) of the run: constant, or annealed linearly to
+        ``eta_final``."""
+        if self.eta_final is None:
+            return self.eta_value
+        return self.eta_value + (self.eta_final - self.eta_value) * progress
+
     @property
-    def warm_start(self) -> bool:
-        """Whether the actor is pretrained by behaviour cloning."""
-        if self.bc_warm_start is not None:
-            return self.bc_warm_start
-        return self.algo == "sdrl"
+    def label(self) -> str:
+        """What ran, as tables and figures show it: the algorithm and its additions
+        (``sdrl``, ``sdrl+bc``, ...; see :mod:`sdrl.variants`)."""
+        return (self.algo + ("+bc" if self.bc_warm_start else "")
+                + ("+oracle" if self.oracle.kind == "planner" else ""))
 
     @property
     def needs_experts(self) -> bool:
         """Whether this run reads the expert dataset."""
-        return self.algo in ("bc", "gail") or self.warm_start or self.eta_value > 0.0
+        return self.algo in ("bc", "gail") or self.bc_warm_start or self.supervised
+
+    @property
+    def supervised(self) -> bool:
+        """Whether the discriminator's reward enters equation 4 at some point of the run."""
+        return max(self.eta_value, self.eta_at(1.0)) > 0.0
+
+
+def _check_oracle(config: TrainConfig) -> None:
+    """The oracle's own ranges, and the runs it fits."""
+    oracle = config.oracle
+    _finite(oracle, prefix="oracle.")
+    _unit(oracle, "rate", prefix="oracle.")
+    _above_zero(oracle, "budget", prefix="oracle.")
+    _at_least_zero(oracle, "bc_coef", prefix="oracle.")
+    _positive(oracle, "buffer_size", prefix="oracle.")
+    if oracle.kind == "none":
+        changed = [f.name for f in dataclasses.fields(oracle)
+                   if f.name != "kind" and getattr(oracle, f.name) != f.default]
+        if changed:
+            raise TrainConfigError(f"{_flag('oracle.', changed[0])} applies with --oracle "
+                                   "planner; add that or drop the flag")
+        return
+    if config.algo not in ("sdrl", "gail", "ppo"):
+        raise TrainConfigError(f"--oracle planner is for the on-policy learners sdrl, gail "
+                               f"and ppo, not {config.algo}")
+    if config.motion != "lattice":
+        raise TrainConfigError("--oracle planner labels lattice moves; it does not work with "
+                               f"--motion {config.motion}")
+    if not config.supervised and oracle.bc_coef == 0.0:
+        raise TrainConfigError("--oracle planner with eta = 0 has no discriminator to feed: "
+                               "give --oracle.bc-coef > 0 (e.g. 0.5) for a BC term")
 
 
 def _flag(prefix: str, name: str) -> str:
@@ -378,6 +500,9 @@ def from_dict(cls: type, values: dict[str, Any]) -> Any:
     unknown = sorted(set(values) - known)
     if unknown:
         raise TrainConfigError(f"unknown {cls.__name__} key {unknown[0]!r} in a saved config")
+    if cls is TrainConfig and values.get("bc_warm_start", False) is None:
+        # Runs saved before the warm start became a flag: None meant "on for sdrl".
+        values = {**values, "bc_warm_start": values.get("algo", "sdrl") == "sdrl"}
     kwargs = {name: _coerce(hints[name], value) for name, value in values.items()}
     return cls(**kwargs)
 

@@ -53,5 +53,6 @@ def check_obs_dim(envs: WarehouseVectorEnv, expected: int, source: str) -> None:
     if actual != expected:
         raise CheckpointError(
             f"{source} expects observations of size {expected}, but this env's are {actual} "
-            "(obs_radius / nearest_cargo differ); use the layout and options it was trained on"
+            "(obs_radius / nearest_cargo / guidance differ); use the layout and options it "
+            "was trained on"
         )

@@ -174,11 +174,12 @@ class EvaluateArgs:
 
 
 def env_of(args: EvaluateArgs, trained_on: EnvSpec) -> EnvSpec:
-    """The env to evaluate on: the run's, or the scenario or layout given instead."""
+    """The env to evaluate on: the run's (held-out layouts for ``procedural``), or the
+    scenario or layout given instead."""
     if args.scenario is not None and args.layout is not None:
         raise TrainConfigError("give --scenario or --layout, not both")
     if args.scenario is None and args.layout is None:
-        return trained_on
+        return trained_on.held_out
     return EnvSpec.of(args.scenario, args.layout, trained_on.motion)
 
 
@@ -191,7 +192,7 @@ def evaluate_checkpoint(args: EvaluateArgs, show_progress: bool = True) -> dict[
     summary = evaluate_policy(checkpoint.actor(), env, args.eval, planner_steps=planner,
                               show_progress=show_progress)
     return {"checkpoint": str(args.checkpoint), "global_step": checkpoint.global_step,
-            "algo": config.algo, **summary}
+            "algo": config.algo, "label": config.label, **summary}
 
 
 def main(argv: list[str] | None = None) -> int:

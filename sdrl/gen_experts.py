@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from sdrl.cli import run_cli
+from sdrl.envflags import env_options
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName
 from sdrl.experts.generate import Backend, generate
@@ -52,6 +53,9 @@ class GenExpertsArgs:
     max_steps: int | None = None
     """Step limit of an episode (default: the scenario's; procedural: 4 x (rows + cols) of
     each layout); a plan longer than it is counted as a failure."""
+    guidance: bool | None = None
+    """Record observations with the shortest-path moves to each nearest cargo (default:
+    the scenario's; see warehouse.observe)."""
     motion: Motion = "lattice"
     """Motion model of the env."""
     planner: Planner | None = None
@@ -79,22 +83,11 @@ class GenExpertsArgs:
     """No progress bar."""
 
     def env_options(self) -> dict[str, Any]:
-        """The :class:`EnvSpec` options the flags set: counts (which imply ``randomize``
-        outside procedural worlds), world sizes and the step limit."""
-        procedural = self.scenario == "procedural"
-        sizes = {k: v for k, v in (("min_size", self.min_size), ("max_size", self.max_size))
-                 if v is not None}
-        if sizes and not procedural:
-            raise GenerationError("--min-size and --max-size need --scenario procedural")
-        options: dict[str, Any] = {
-            k: v for k, v in (("n_vehicles", self.n_vehicles), ("n_cargo", self.n_cargo))
-            if v is not None
-        }
-        if options and not procedural:
-            options["randomize"] = True  # counts are drawn at every reset
-        if self.max_steps is not None:
-            options["max_steps"] = self.max_steps
-        return {**options, **sizes}
+        """The :class:`EnvSpec` options the flags set (:func:`sdrl.envflags.env_options`)."""
+        return env_options(self.scenario, n_vehicles=self.n_vehicles, n_cargo=self.n_cargo,
+                           min_size=self.min_size, max_size=self.max_size,
+                           max_steps=self.max_steps, guidance=self.guidance,
+                           error=GenerationError)
 
     def spec(self) -> ExpertSpec:
         """The dataset these flags describe."""

@@ -35,7 +35,7 @@ from sdrl.checkpoint import load_checkpoint
 from sdrl.cli import check_output_file, run_cli
 from sdrl.errors import CheckpointError, SdrlError, TrainConfigError
 from sdrl.experts.episode import plan_episode
-from sdrl.experts.spec import default_planner
+from sdrl.experts.spec import Planner, default_planner
 from sdrl.runfiles import read_losses, read_metrics
 from sdrl.webview import (
     check_ports,
@@ -139,11 +139,13 @@ def play_policy(actor: Actor, env: WarehouseEnv, seed: int) -> EpisodeTrace:
     return recorder.trace()
 
 
-def play_expert(env: WarehouseEnv, seed: int, time_limit: float = 10.0) -> EpisodeTrace | None:
-    """The planners' episode on the same instance, or None if the planner found no plan."""
+def play_expert(env: WarehouseEnv, seed: int, time_limit: float = 10.0,
+                planner: Planner | None = None) -> EpisodeTrace | None:
+    """The planners' episode on the same instance, or None if the planner found no plan
+    (``planner``: the motion model's default expert planner unless given)."""
     env.reset(seed=seed)
     layout = env.current_layout()
-    planned = plan_episode(env, default_planner(env.config.motion), time_limit)
+    planned = plan_episode(env, planner or default_planner(env.config.motion), time_limit)
     if planned.actions is None:
         return None
     _, info = env.reset(seed=seed)
@@ -201,7 +203,7 @@ def record_replay(
              for s in range(first, first + episodes)]
     run_dir = checkpoint.parent.parent
     metrics, (loss_keys, losses) = read_metrics(run_dir), read_losses(run_dir)
-    run = (config.env.name, config.algo, config.seed)
+    run = (config.env.name, config.label, config.seed)
     recording = viz.open_recording(rrd_path, [run] if metrics or losses else [],
                                    loss_keys=loss_keys)
     log_pairs(recording, pairs)

@@ -48,9 +48,9 @@ METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
 
 
 def default_out(config: TrainConfig) -> Path:
-    """``runs/<algo>-<task>-seed<seed>-<YYYYmmdd-HHMMSS>``."""
+    """``runs/<label>-<task>-seed<seed>-<YYYYmmdd-HHMMSS>`` (label: ``sdrl``, ``sdrl+bc``, ...)."""
     stamp = time.strftime("%Y%m%d-%H%M%S")
-    return Path("runs") / f"{config.algo}-{config.env.name}-seed{config.seed}-{stamp}"
+    return Path("runs") / f"{config.label}-{config.env.name}-seed{config.seed}-{stamp}"
 
 
 def read_config(directory: Path) -> TrainConfig:
@@ -153,7 +153,7 @@ class Run:
         # An explicit ``disable`` overrides tqdm's own reading of TQDM_DISABLE.
         self.bar = tqdm(
             total=max(config.steps, self.global_step), initial=self.global_step, unit="step",
-            unit_scale=True, desc=f"{config.algo} {config.env.name}",
+            unit_scale=True, desc=f"{config.label} {config.env.name}",
             disable=bar_disabled(show_progress),
             dynamic_ncols=True,
         )

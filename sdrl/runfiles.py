@@ -8,13 +8,16 @@ import os
 from pathlib import Path
 
 
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a hidden temporary file beside it and a rename, so
-    a reader (``sdrl.compare`` takes a run with ``summary.json`` as finished) never sees half
-    a file."""
+def write_atomic(path: Path, content: str | bytes) -> None:
+    """Write ``content`` (text or bytes) to ``path`` through a hidden temporary file beside
+    it and a rename, so a reader (``sdrl.compare`` takes a run with ``summary.json`` as
+    finished) never sees half a file."""
     temp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        temp.write_text(text)
+        if isinstance(content, bytes):
+            temp.write_bytes(content)
+        else:
+            temp.write_text(content)
         os.replace(temp, path)
     finally:
         temp.unlink(missing_ok=True)

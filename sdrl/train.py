@@ -101,7 +101,7 @@ def callbacks_of(config: TrainConfig) -> list[Callback]:
     """The callbacks the config asks for: periodic evaluation, early stopping."""
     callbacks: list[Callback] = []
     if config.eval.every > 0:
-        callbacks.append(EvalCallback(config.env, config.eval, config.device))
+        callbacks.append(EvalCallback(config.env.held_out, config.eval, config.device))
     if config.stop_at_completion is not None:
         callbacks.append(StopOnCompletion(config.stop_at_completion))
     return callbacks
@@ -171,11 +171,12 @@ def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
     envs = config.env.make_vec(config.num_envs)
     experts, experts_path = load_experts(config, obs_dim_of(envs))
     actor, run = fit(config, envs, experts, show_progress)
-    planner = planner_steps_for(config.env) if config.eval.optimality_gap else None
-    summary = evaluate_policy(actor, config.env, config.eval, planner_steps=planner,
+    planner = planner_steps_for(config.env.held_out) if config.eval.optimality_gap else None
+    summary = evaluate_policy(actor, config.env.held_out, config.eval, planner_steps=planner,
                               device=config.device, show_progress=show_progress)
-    summary = {"algo": config.algo, "run": str(run.directory), "global_step": run.global_step,
-               "train_wall_time": round(run.wall_time, 3), "experts": experts_path, **summary}
+    summary = {"algo": config.algo, "label": config.label, "run": str(run.directory),
+               "global_step": run.global_step, "train_wall_time": round(run.wall_time, 3),
+               "experts": experts_path, **summary}
     write_atomic(run.directory / "summary.json", json.dumps(summary, indent=2))
     if config.rrd is not None:
         summary["rrd"] = str(record_training_run(run.directory, config.rrd))

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train")
+BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train", "ablation")
 
 COMMANDS = [
     (["-m", "warehouse"], "python -m warehouse"),
@@ -24,6 +24,7 @@ COMMANDS = [
     (["-m", "sdrl.compare"], "python -m sdrl.compare"),
     (["-m", "sdrl.replay"], "python -m sdrl.replay"),
     (["-m", "sdrl.export"], "python -m sdrl.export"),
+    (["-m", "sdrl.benchmark"], "python -m sdrl.benchmark"),
     (["tools/gen_experts.py"], "gen_experts.py"),
 ]
 

@@ -2,14 +2,17 @@
 
 ``scripted_demo`` is called in-process (its ``main()`` returns the per-scenario means it
 prints) and once as a script, whose table must print those same numbers. ``reproduce_paper
---quick`` runs once as a script into a temporary directory (about 15 s: three 512-step PPO
-runs), and the tests read what it wrote: ``summary.md`` rows against each run's own
-``summary.json``, the training episodes of ``metrics.csv``, the figures and the recording.
+--quick`` runs once as a script into a temporary directory (about 30 s: a 512-step sdrl
+and ppo run per scenario), and the tests read what it wrote: ``summary.md`` rows against
+each run's own ``summary.json``, the training episodes of ``metrics.csv``, the figures and
+the recording, and the published results: the small run files, ``results.md`` and the
+README block.
 """
 
 from __future__ import annotations
 
 import csv
+import gzip
 import importlib.util
 import json
 import re
@@ -48,7 +51,7 @@ def run_example(name: str, *args: str) -> subprocess.CompletedProcess[str]:
         cwd=REPO,
         capture_output=True,
         text=True,
-        timeout=120,
+        timeout=600,
     )
     assert done.returncode == 0, f"{name} exited {done.returncode}:\n{done.stdout}\n{done.stderr}"
     return done
@@ -128,7 +131,8 @@ def test_scripted_demo_script_prints_the_returned_numbers(demo) -> None:
 # -- reproduce_paper --quick ---------------------------------------------------------------
 
 QUICK_STEPS = 512
-"""``--quick``: PPO only, one seed, 512 env steps, one evaluation episode per scenario."""
+"""``--quick``: sdrl and ppo, one seed, 512 env steps, one evaluation episode per scenario."""
+QUICK_RUNS = ("sdrl", "ppo")
 FIGURES = {
     "return": (600, 400),
     "steps": (600, 400),
@@ -140,11 +144,17 @@ FIGURES = {
 CELL = re.compile(r"^(-?\d+\.\d\d) ± (\d+\.\d\d)$")
 
 
+README_STUB = "# readme\n\nbefore\n<!-- results:begin -->\nstale\n<!-- results:end -->\nafter\n"
+
+
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
-    """The output directory and stdout of one ``reproduce_paper.py --quick`` run."""
+    """The output directory and stdout of one ``reproduce_paper.py --quick`` run, published
+    to ``OUT/results`` and into the README stub ``OUT/README.md``."""
     out = tmp_path_factory.mktemp("paper")
-    return out, run_example("reproduce_paper", "--quick", "--out", str(out)).stdout
+    (out / "README.md").write_text(README_STUB)
+    return out, run_example("reproduce_paper", "--quick", "--out", str(out), "--results",
+                            str(out / "results"), "--readme", str(out / "README.md")).stdout
 
 
 def summary_table(path: Path) -> list[dict[str, str]]:
@@ -175,7 +185,7 @@ def test_reproduce_paper_quick_prints_each_written_summary(paper) -> None:
     out, stdout = paper
     for scenario in SCENARIOS:
         summary = (out / scenario / "summary.md").read_text()
-        assert summary.startswith(f"# {scenario}: 1 algorithms x 1 seeds\n"), summary
+        assert summary.startswith(f"# {scenario}: 2 algorithms x 1 seeds\n"), summary
         assert f"budget {QUICK_STEPS} env steps" in summary
         assert summary in stdout
         assert f"figures: {out / scenario / 'figures'}" in stdout
@@ -185,13 +195,14 @@ def test_reproduce_paper_quick_prints_each_written_summary(paper) -> None:
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_reproduce_paper_quick_summary_row_is_the_runs_evaluation(paper, scenario) -> None:
     out, _ = paper
-    (row,) = summary_table(out / scenario / "summary.md")
+    sdrl_row, row = summary_table(out / scenario / "summary.md")
+    assert sdrl_row["run"] == "sdrl"
     run = out / scenario / "runs" / "ppo-seed1"
     evaluation = json.loads((run / "summary.json").read_text())
     config = json.loads((run / "config.json").read_text())
     env = env_config(scenario)
 
-    assert row["algorithm"] == "ppo"
+    assert row["run"] == "ppo"
     assert (evaluation["algo"], evaluation["scenario"]) == ("ppo", scenario)
     assert evaluation["global_step"] == config["total_steps"] == QUICK_STEPS
     assert (config["seed"], config["num_envs"], evaluation["episodes"]) == (1, 4, 1)
@@ -267,4 +278,48 @@ def test_reproduce_paper_rerun_reuses_the_finished_runs(paper) -> None:
     assert {s: (p.stat().st_mtime_ns, p.read_bytes()) for s, p in runs.items()} == before
     for scenario in SCENARIOS:  # the same runs, so the same summaries
         assert (out / scenario / "summary.md").read_text() in again
-    assert again.count("| ppo |") == stdout.count("| ppo |") == len(SCENARIOS)
+    assert again.count("| ppo |") == len(SCENARIOS)  # a summary.md row per scenario
+
+
+@pytest.mark.slow
+def test_reproduce_paper_publishes_the_files_behind_the_tables(paper) -> None:
+    out, stdout = paper
+    results = out / "results"
+    for scenario in SCENARIOS:
+        for label in QUICK_RUNS:
+            run = out / scenario / "runs" / f"{label}-seed1"
+            published = results / scenario / f"{label}-seed1"
+            assert json.loads((published / "summary.json").read_text()) == json.loads(
+                (run / "summary.json").read_text())
+            with gzip.open(published / "metrics.csv.gz", "rt") as handle:
+                rows = list(csv.DictReader(handle))
+            assert [float(r["return"]) for r in rows] == pytest.approx(
+                [e["return"] for e in read_episodes(run)], rel=1e-5)
+        assert png_size(results / f"{scenario}.png") == FIGURES["all"]
+    table = (results / "results.md").read_text()
+    assert table in stdout
+    for claim in ("R1", "R6", "R11", "R12"):
+        assert f"| {claim} |" in table
+    assert "| dynamic | sdrl | 1 | 512 |" in table
+    readme = (out / "README.md").read_text()
+    assert "stale" not in readme and table.strip() in readme
+    assert readme.startswith("# readme\n\nbefore\n") and readme.endswith("after\n")
+
+
+# -- generalisation ----------------------------------------------------------------------
+
+
+@pytest.mark.slow
+def test_generalisation_scores_every_method_and_reuses_their_results(tmp_path: Path) -> None:
+    out = tmp_path / "gen"
+    stdout = run_example("generalisation", "--suites", "small", "--out", str(out)).stdout
+    results = out / "small" / "results"
+    assert sorted(p.stem for p in results.glob("*.json")) == ["lacam", "pp", "random"]
+    pp = json.loads((results / "pp.json").read_text())
+    assert pp["success_rate"]["mean"] == 1.0
+    assert json.loads((results / "random.json").read_text())["success_rate"]["mean"] < 0.5
+    table = (out / "small" / "table.md").read_text()
+    assert table in stdout and "| pp |" in table
+    stamp = (results / "pp.json").stat().st_mtime_ns
+    run_example("generalisation", "--suites", "small", "--out", str(out))
+    assert (results / "pp.json").stat().st_mtime_ns == stamp

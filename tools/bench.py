@@ -1,4 +1,5 @@
-"""Benchmarks: ``python tools/bench.py {env,worlds,planners,sampling,experts,train} [options]``.
+"""Benchmarks: ``python tools/bench.py NAME [options]``, NAME one of env, worlds, planners,
+sampling, experts, train, ablation.
 
 Each benchmark takes ``--help``; ``python tools/bench.py --help`` lists them.
 
@@ -23,6 +24,7 @@ BENCHMARKS = {
     "sampling": "benchmarks.sampling_bench",
     "experts": "benchmarks.experts_bench",
     "train": "benchmarks.train_bench",
+    "ablation": "benchmarks.ablation_bench",
 }
 USAGE = f"usage: python tools/bench.py {{{','.join(BENCHMARKS)}}} [options]"
 

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -77,7 +78,7 @@ class ContinuousObserver(Observer):
 
     extra = 2
 
-    def __init__(self, world_size: Point, *args: int):
+    def __init__(self, world_size: Point, *args: Any):
         super().__init__(*args)
         self.world_size = world_size
 
@@ -247,13 +248,13 @@ class ContinuousCore(WarehouseCore):
     def _make_observer(self) -> Observer:
         return ContinuousObserver(
             self.layout.size, self.num_envs, self.rows, self.cols, self.pad, self.n_cargo,
-            self.config.nearest_cargo,
+            self.config.nearest_cargo, self.config.guidance,
         )
 
     def _observed(self) -> PoseArrays:
         return PoseArrays(
             self.layer, self.cell, self.cargo_cell, self.near_idx, self.near_dist, self.left,
-            self.pose, self.cargo_xy,
+            *self._fields(), self.pose, self.cargo_xy,
         )
 
     def positions(self) -> np.ndarray:

@@ -118,6 +118,9 @@ class WarehouseCore:
 
     def _allocate(self) -> None:
         """The per-env state arrays, the observer and the generators."""
+        if self.config.guidance and not self.geodesic:
+            raise ConfigError("guidance reads the geodesic distance fields; drop guidance or "
+                              "use rewards.distance='geodesic'")
         self.observer = self._make_observer()
         b, n, k = self.num_envs, self.n_vehicles, self.n_cargo
         config = self.config
@@ -372,15 +375,19 @@ class WarehouseCore:
     # ------------------------------------------------------------------ reporting
     def _make_observer(self) -> Observer:
         """The observation builder of this motion model (a motion model may extend it)."""
-        return Observer(
-            self.num_envs, self.rows, self.cols, self.pad, self.n_cargo, self.config.nearest_cargo
-        )
+        return Observer(self.num_envs, self.rows, self.cols, self.pad, self.n_cargo,
+                        self.config.nearest_cargo, self.config.guidance)
 
     def _observed(self) -> ObsArrays:
         """The arrays the observer reads (a motion model may add its own)."""
         return ObsArrays(
-            self.layer, self.cell, self.cargo_cell, self.near_idx, self.near_dist, self.left
+            self.layer, self.cell, self.cargo_cell, self.near_idx, self.near_dist, self.left,
+            *self._fields(),
         )
+
+    def _fields(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The geodesic distance fields and each cargo's row in them (None: manhattan)."""
+        return (self.table, self.cargo_row) if self.geodesic else (None, None)
 
     def observe(self, envs: np.ndarray | None = None) -> np.ndarray:
         """``(B, n, obs_dim)`` float32 observations (of the given envs only, if any)."""

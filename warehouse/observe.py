@@ -1,7 +1,7 @@
 """Per-vehicle observations of the batched engine.
 
-A vehicle's observation is a float32 vector of ``3 * w * w + 4 * m + 3`` values, with
-``w = 2 * obs_radius + 1`` and ``m = nearest_cargo``:
+A vehicle's observation is a float32 vector of ``3 * w * w + 4 * m + 3`` values (``+ 4 * m``
+with ``guidance``), with ``w = 2 * obs_radius + 1`` and ``m = nearest_cargo``:
 
 ================================ ===================================================
 slice                            content
@@ -13,13 +13,28 @@ slice                            content
 ``3*w*w + 4*i + (0, 1, 2, 3)``   i-th nearest uncollected cargo: ``dcol / cols``,
                                  ``drow / rows``, ``distance / (rows + cols)`` (clipped
                                  to 1), and 1 if that cargo exists (else all four 0)
-last three                       own ``col / (cols - 1)``, ``row / (rows - 1)``, and the
+``3*w*w + 4*m + (0, 1, 2)``      own ``col / (cols - 1)``, ``row / (rows - 1)``, and the
                                  fraction of cargo left
+``3*w*w + 4*m + 3 + 4*i + j``    ``guidance`` only: 1 if action ``j + 1`` (north, east,
+                                 south, west) moves onto a shortest path to the i-th
+                                 nearest cargo (its neighbour cell is strictly closer by
+                                 the env's geodesic distance field), else 0; all 0 when
+                                 that cargo does not exist or is unreachable
 ================================ ===================================================
+
+A motion model may append its own values after these (the continuous model: the
+heading's ``cos, sin``).
+
+**Guidance** is the planner's next move, read from the engine's own distance fields (the
+path hints of Follower and PRIMAL2): on the 4-connected lattice every free neighbour is
+one step closer or one step farther, so the flags of a cargo mark exactly the moves that
+start a shortest path to it (several where paths branch: no tie-breaking needed). It
+ignores other vehicles (the window shows them) and needs ``rewards.distance="geodesic"``.
 
 Nearest means by the reward's distance (geodesic by default), ties broken by cargo index.
 The window is a gather of fixed flat offsets from the padded grids, so observing costs
-one fancy-index per channel for the whole batch.
+one fancy-index per channel for the whole batch; guidance is one more gather of
+``(B, n, m, 5)`` distances.
 """
 
 from __future__ import annotations
@@ -28,16 +43,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from warehouse.actions import MOVES
 from warehouse.distances import FAR
 
 BLOCKED_BIT, VEHICLE_BIT, CARGO_BIT = np.uint8(1), np.uint8(2), np.uint8(4)
 """Bits of the engine's per-env ``layer`` grid, which an observation reads in one gather."""
 
 
-def observation_size(obs_radius: int, nearest_cargo: int) -> int:
-    """Length of one vehicle's observation vector."""
+def observation_size(obs_radius: int, nearest_cargo: int, guidance: bool = False) -> int:
+    """Length of one vehicle's lattice observation vector (before a motion model's values)."""
     width = 2 * obs_radius + 1
-    return 3 * width * width + 4 * nearest_cargo + 3
+    return 3 * width * width + 4 * nearest_cargo * (2 if guidance else 1) + 3
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +69,10 @@ class ObsArrays:
         near_idx: ``(B, n, m)`` indices of each vehicle's nearest uncollected cargoes.
         near_dist: ``(B, n, m)`` their distances, ``FAR`` where there is none.
         cargo_left: ``(B,)`` number of uncollected cargoes.
+        table: flat int16 geodesic distance fields (None without geodesic distances): the
+            distance from cell ``c`` to cargo ``j`` of env ``b`` is
+            ``table[cargo_row[b, j] * cells_per_env + c]``.
+        cargo_row: ``(B, k)`` each cargo's field in ``table`` (None with ``table``).
     """
 
     layer: np.ndarray
@@ -61,6 +81,8 @@ class ObsArrays:
     near_idx: np.ndarray
     near_dist: np.ndarray
     cargo_left: np.ndarray
+    table: np.ndarray | None
+    cargo_row: np.ndarray | None
 
 
 class Observer:
@@ -73,6 +95,7 @@ class Observer:
         obs_radius: window radius, which is also the padding of the engine's grids.
         n_cargo: cargoes per env.
         nearest_cargo: nearest cargoes described per vehicle (the vector's length).
+        guidance: append the shortest-path move flags of each nearest cargo.
     """
 
     extra = 0
@@ -80,7 +103,7 @@ class Observer:
 
     def __init__(
         self, num_envs: int, rows: int, cols: int, obs_radius: int, n_cargo: int,
-        nearest_cargo: int,
+        nearest_cargo: int, guidance: bool = False,
     ):
         self.rows, self.cols, self.pad, self.n_cargo = rows, cols, obs_radius, n_cargo
         self.padded_cols = cols + 2 * obs_radius
@@ -88,10 +111,12 @@ class Observer:
         self.window = (span[:, None] * self.padded_cols + span[None, :]).ravel()
         self.area = self.window.size
         self.centre = self.area // 2
-        self.nearest = nearest_cargo
-        self.base_size = observation_size(obs_radius, nearest_cargo)
+        self.nearest, self.guidance = nearest_cargo, guidance
+        self.base_size = observation_size(obs_radius, nearest_cargo, guidance)
         self.size = self.base_size + self.extra
-        cells_per_env = (rows + 2 * obs_radius) * self.padded_cols
+        cells_per_env = self.cells_per_env = (rows + 2 * obs_radius) * self.padded_cols
+        # offsets of the cell itself and of its four neighbours, in action order
+        self.moves = MOVES[:, 1] * self.padded_cols + MOVES[:, 0]
         env_start = np.arange(num_envs) * cells_per_env
         self.window_at = env_start[:, None, None] + self.window
 
@@ -119,13 +144,30 @@ class Observer:
         vec[..., 1] = dy * present
         vec[..., 2] = np.minimum(near_dist * present / self.distance_scale(rows), 1.0)
         vec[..., 3] = present
-        end = self.base_size
-        out[:, :, start + 4 * m : end - 3] = 0.0
-        own = out[:, :, end - 3 : end]
+        end = start + 4 * self.nearest
+        out[:, :, start + 4 * m : end] = 0.0
+        own = out[:, :, end : end + 3]
         own[:, :, 0] = own_x
         own[:, :, 1] = own_y
         own[:, :, 2] = (state.cargo_left[rows] / self.n_cargo)[:, None]
+        if self.guidance:
+            guide = out[:, :, end + 3 : self.base_size]
+            guide[:, :, 4 * m :] = 0.0
+            guide[:, :, : 4 * m] = self.guide(state, rows, cell, near_idx, present).reshape(
+                b, n, 4 * m)
         return out
+
+    def guide(
+        self, state: ObsArrays, rows: slice | np.ndarray, cell: np.ndarray,
+        near_idx: np.ndarray, present: np.ndarray,
+    ) -> np.ndarray:
+        """``(b, n, m, 4)`` flags: action ``j + 1`` steps onto a shortest path to the cargo."""
+        if state.table is None or state.cargo_row is None:
+            raise AssertionError("guidance needs the engine's geodesic distance fields")
+        field = np.take_along_axis(state.cargo_row[rows][:, None, :], near_idx, axis=2)
+        index = (field * self.cells_per_env + cell[:, :, None])[..., None] + self.moves
+        dist = state.table[index]
+        return (dist[..., 1:] < dist[..., :1]) & present[..., None]
 
     def distance_scale(self, rows: slice | np.ndarray) -> int | np.ndarray:
         """What distances are divided by: ``rows + cols`` of the layout."""

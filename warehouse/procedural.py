@@ -74,8 +74,8 @@ class ProceduralObserver(Observer):
     """The lattice observation with each env's own size in the normalisations."""
 
     def __init__(self, num_envs: int, rows: int, cols: int, obs_radius: int, n_cargo: int,
-                 nearest_cargo: int, shapes: np.ndarray):
-        super().__init__(num_envs, rows, cols, obs_radius, n_cargo, nearest_cargo)
+                 nearest_cargo: int, shapes: np.ndarray, guidance: bool = False):
+        super().__init__(num_envs, rows, cols, obs_radius, n_cargo, nearest_cargo, guidance)
         self.shapes = shapes
 
     def distance_scale(self, rows: slice | np.ndarray) -> np.ndarray:
@@ -156,7 +156,7 @@ class ProceduralCore(WarehouseCore):
 
     def _make_observer(self) -> Observer:
         return ProceduralObserver(self.num_envs, self.rows, self.cols, self.pad, self.n_cargo,
-                                  self.config.nearest_cargo, self.shapes)
+                                  self.config.nearest_cargo, self.shapes, self.config.guidance)
 
     def _install(self, env: int, sourced: SourcedLayout) -> None:
         """Make ``sourced`` env ``env``'s world."""

@@ -71,6 +71,9 @@ class EnvConfig:
     nearest_cargo: int = 3
     """Number of nearest uncollected cargoes described in the observation vector (1 to
     256)."""
+    guidance: bool = False
+    """Append, for each of the nearest cargoes, which of the four moves start a shortest
+    path to it (read from the geodesic distance fields; :mod:`warehouse.observe`)."""
     n_vehicles: int | None = None
     """Vehicles per episode, drawn from the layout's start zone (needs ``randomize``); None:
     the layout's own vehicles."""
@@ -131,8 +134,9 @@ _OPTIONS: dict[ScenarioName, EnvConfig] = {
     "dynamic": EnvConfig(randomize=True, reset_on_collision=False, max_steps=200),
     "simple-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=100),
     "complex-fixed": EnvConfig(randomize=False, reset_on_collision=True, max_steps=200),
+    # Guidance on: measured to speed up learning on unseen layouts (docs/training.md).
     "procedural": EnvConfig(randomize=True, reset_on_collision=False, n_vehicles=8,
-                            n_cargo=24),
+                            n_cargo=24, guidance=True),
 }
 SCENARIOS: tuple[ScenarioName, ...] = get_args(ScenarioName)
 """Names of the built-in scenarios."""

@@ -13,7 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -86,6 +86,15 @@ class EnvSpec:
         if layout is not None:
             return cls(scenario=None, layout=str(layout), motion=motion, options=options or {})
         return cls(scenario=scenario or "dynamic", motion=motion, options=options or {})
+
+    @property
+    def held_out(self) -> EnvSpec:
+        """The env to evaluate a policy trained on this one: for ``procedural``, the same
+        worlds from the evaluation split of layout seeds (never a training layout); any
+        other env is its own."""
+        if self.scenario != "procedural" or self.layout is not None:
+            return self
+        return replace(self, options={**self.options, "split": "eval"})
 
     @property
     def name(self) -> str:

@@ -22,6 +22,15 @@ terminal transitions, and a terminal transition bootstraps with
 As a bonus, a constant shift of w_in then shifts every return equally, which makes the
 running mean/std normalisation of w_in harmless.
 
+**Action centring** (``centre_actions``): at the optimum ``f(s, a) = log p_E(s) / p_pi(s)
++ log pi_E(a | s) / pi(a | s)``, a state-occupancy term plus an action term. Early in
+training the state term dominates (measured: its spread over states is twice its spread
+over actions after 15k env steps on ``dynamic``, where D ranks the expert's action first
+in only half the expert states), and it is a moving target: it pays for being where the
+expert is, through whatever the current policy happens to do there. Subtracting each
+state's mean of w_in over the five actions removes the state term exactly and keeps the
+action term, ``log pi_E(a | s) / pi(a | s)`` up to a per-state constant.
+
 Training is regularised by a gradient penalty on interpolates between expert and policy
 inputs (Gulrajani et al. 2017, as in DAC), ``lambda * E[(||grad f|| - 1)^2]``.
 """
@@ -33,7 +42,7 @@ import torch
 import torch.nn.functional as F
 
 from sdrl.algos.buffers import RunningMeanStd
-from sdrl.algos.nets import Discriminator
+from sdrl.algos.nets import Discriminator, draw_uniform
 from sdrl.config import GAILConfig, RewardForm
 from sdrl.experts.data import ExpertTransitions
 from warehouse.actions import NUM_ACTIONS
@@ -46,6 +55,7 @@ GAIL_LOG_KEYS = (
     "gail/d_absorbing",
     "gail/w_in_mean",
     "gail/w_in_std",
+    "gail/eta",
 )
 
 
@@ -76,7 +86,7 @@ def gradient_penalty(
     disc: Discriminator, expert: torch.Tensor, policy: torch.Tensor, generator: torch.Generator
 ) -> torch.Tensor:
     """``E[(||grad_x f(x)|| - 1)^2]`` at random interpolates of expert and policy inputs."""
-    alpha = torch.rand(len(expert), 1, generator=generator, device=expert.device)
+    alpha = draw_uniform((len(expert), 1), generator, expert.device)
     mixed = (alpha * expert + (1 - alpha) * policy).requires_grad_(True)
     (grad,) = torch.autograd.grad(disc(mixed).sum(), mixed, create_graph=True)
     return ((grad.norm(2, dim=1) - 1.0) ** 2).mean()
@@ -131,21 +141,34 @@ class GAIL:
         absorbing = np.concatenate([np.zeros(len(actions) - ends, bool), np.ones(ends, bool)])
         return self._inputs(obs, actions, absorbing)
 
-    def update(self, policy: torch.Tensor, rng: np.random.Generator) -> dict[str, float]:
-        """Train D for ``config.epochs`` passes over the policy inputs, each minibatch paired
-        with as many expert inputs drawn uniformly.
+    def update(self, policy: torch.Tensor, rng: np.random.Generator,
+               epochs: int | None = None, labelled: torch.Tensor | None = None
+               ) -> dict[str, float]:
+        """Train D for ``epochs`` (default ``config.epochs``) passes over the policy inputs,
+        each minibatch paired with as many expert inputs drawn uniformly.
+
+        ``labelled`` (inputs of the planner oracle's labels of states the policy visited,
+        :mod:`sdrl.algos.oracle`) joins the expert side: expert inputs are then drawn
+        uniformly from the fixed experts and ``labelled`` together.
 
         Returns:
             Mean discriminator loss, gradient penalty and D on expert and policy samples.
         """
         cfg = self.config
         stats: dict[str, list[float]] = {"d_loss": [], "grad_penalty": [], "d_e": [], "d_p": []}
-        for _ in range(cfg.epochs):
+        fixed = len(self.expert_inputs)
+        extra = labelled if labelled is not None and len(labelled) else None
+        experts = fixed + (len(extra) if extra is not None else 0)
+        for _ in range(cfg.epochs if epochs is None else epochs):
             order = rng.permutation(len(policy))
             for start in range(0, len(order), cfg.minibatch_size):
                 pol = policy[torch.as_tensor(order[start : start + cfg.minibatch_size])]
-                pick = rng.integers(0, len(self.expert_inputs), size=len(pol))
-                exp = self.expert_inputs[torch.as_tensor(pick)]
+                pick = rng.integers(0, experts, size=len(pol))
+                if extra is None:
+                    exp = self.expert_inputs[torch.as_tensor(pick)]
+                else:
+                    exp = torch.cat([self.expert_inputs[torch.as_tensor(pick[pick < fixed])],
+                                     extra[torch.as_tensor(pick[pick >= fixed] - fixed)]])
                 logit_e, logit_p = self.disc(torch.cat([exp, pol])).split([len(exp), len(pol)])
                 bce = F.binary_cross_entropy_with_logits(
                     logit_e, torch.ones_like(logit_e)
@@ -185,6 +208,10 @@ class GAIL:
             ``(w_in (N,), w_in of the absorbing state, stats)``.
         """
         raw = self.raw_rewards(self.policy_inputs(obs, actions, 0))
+        if self.config.centre_actions and not self.config.state_only:
+            every = np.stack([self.raw_rewards(self.policy_inputs(
+                obs, np.full(len(obs), a, np.int64), 0)) for a in range(NUM_ACTIONS)])
+            raw = raw - every.mean(axis=0)
         raw_absorbing = self.raw_rewards(self.absorbing_input)
         stats = {
             "gail/d_absorbing": float(torch.sigmoid(self.disc(self.absorbing_input))[0]),

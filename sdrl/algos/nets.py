@@ -51,10 +51,18 @@ def _linear(in_dim: int, out_dim: int, gain: float, generator: torch.Generator) 
     return layer
 
 
+def draw_uniform(shape: tuple[int, ...], generator: torch.Generator,
+                 device: torch.device) -> torch.Tensor:
+    """Uniforms in [0, 1) of ``shape`` from ``generator`` (on its own device), on ``device``."""
+    return torch.rand(shape, generator=generator, device=generator.device).to(device)
+
+
 def _inverse_cdf(probs: torch.Tensor, generator: torch.Generator) -> torch.Tensor:
     """One index per row of ``probs``: one uniform against the cumulative probabilities,
-    several times cheaper than ``torch.multinomial`` for the small batches of a rollout."""
-    u = torch.rand(len(probs), 1, generator=generator, device=probs.device)
+    several times cheaper than ``torch.multinomial`` for the small batches of a rollout.
+    The uniforms are drawn where ``generator`` lives (the run's CPU generator) and moved
+    to the device of ``probs``: the same draws on every device."""
+    u = draw_uniform((len(probs), 1), generator, probs.device)
     return (probs.cumsum(-1) < u).sum(-1).clamp_(max=probs.shape[-1] - 1)
 
 

@@ -16,6 +16,7 @@ has already replaced the observation.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
@@ -197,6 +198,7 @@ class PPO:
         returns: np.ndarray,
         progress: float,
         rng: np.random.Generator,
+        extra_loss: Callable[[], torch.Tensor] | None = None,
     ) -> dict[str, float]:
         """Minibatch epochs of the clipped objective on one rollout.
 
@@ -206,6 +208,8 @@ class PPO:
             returns: ``(T, A)`` value targets.
             progress: fraction of the run done before this update (anneals the step size).
             rng: shuffles the minibatches.
+            extra_loss: called once per minibatch; its value is added to the loss before
+                the gradient step (the planner oracle's BC term, :mod:`sdrl.algos.oracle`).
 
         Returns:
             The ``PPO_LOG_KEYS`` statistics of the last epoch run (epochs stop early once
@@ -227,8 +231,9 @@ class PPO:
                     logprobs, entropy, values, mb.logprobs, mb.values, mb.advantages,
                     mb.returns, cfg,
                 )
+                loss = out.loss if extra_loss is None else out.loss + extra_loss()
                 self.optimizer.zero_grad()
-                out.loss.backward()
+                loss.backward()
                 nn.utils.clip_grad_norm_(self.agent.parameters(), cfg.max_grad_norm)
                 self.optimizer.step()
                 for key in ("policy_loss", "value_loss", "entropy", "old_approx_kl",

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 import zlib
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -109,7 +110,8 @@ def _grid(env: WarehouseEnv, cache: dict[str, Any] | None) -> GridMap:
 
 
 def plan_and_replay(
-    spec: ExpertSpec, index: int, seed: int, state: dict[str, Any], record: bool = True
+    spec: ExpertSpec, index: int, seed: int, state: dict[str, Any], record: bool = True,
+    observe: Callable[[dict[str, Any]], None] | None = None,
 ) -> Attempt:
     """Plan the episode reset with ``seed`` and keep it if its replay is a clean success.
 
@@ -119,6 +121,8 @@ def plan_and_replay(
         seed: the env reset seed.
         state: a per-process cache (holds the env between attempts).
         record: store observations and the other arrays (False: only verify).
+        observe: called with the ``info`` of every replayed step (e.g. to measure the
+            episode as a policy's is measured, :mod:`sdrl.benchmark`).
     """
     env = _env(spec, state)
     obs, _ = env.reset(seed=seed)
@@ -134,6 +138,8 @@ def plan_and_replay(
     truncated = False
     for joint in actions:
         obs, reward, terminated, truncated, info = env.step(joint)
+        if observe is not None:
+            observe(info)
         if record:
             observations.append(obs)
             rewards.append(reward)

@@ -13,7 +13,7 @@ from typing import Any, Literal, get_args
 from planners.grid.tours import TourSolver
 from planners.sampling import SAMPLING_PLANNERS
 from sdrl.errors import GenerationError
-from warehouse.scenarios import Motion, scenario_options
+from warehouse.scenarios import EnvConfig, Motion, scenario_options
 from warehouse.spec import EnvSpec
 from warehouse.worlds import WorldParams
 
@@ -47,7 +47,8 @@ def safe_name(name: str) -> str:
 def world_label(env: EnvSpec) -> str:
     """The scenario or layout name (:func:`safe_name`), with the counts and world sizes that
     differ from its defaults: ``k<vehicles>``, ``c<cargo>``, ``s<size>`` (or
-    ``s<min>-<max>``), and a procedural world's non-default family and split, e.g.
+    ``s<min>-<max>``), a procedural world's non-default family and split, and ``guided`` /
+    ``unguided`` where the observation's guidance differs from the world's default, e.g.
     ``procedural-k64-c128-s64``."""
     options = env.options
     # a layout file's own counts are its vehicles and cargo; a scenario's are its options
@@ -66,7 +67,17 @@ def world_label(env: EnvSpec) -> str:
             parts.append(f"s{world.min_size}" if same else f"s{world.min_size}-{world.max_size}")
         parts += [name for name, usual in ((world.family, default.family),
                                            (world.split, default.split)) if name != usual]
+    guidance = options.get("guidance")
+    usual = (scenario_options(env.scenario) if env.scenario else EnvConfig()).guidance
+    if guidance is not None and guidance != usual:
+        parts.append("guided" if guided(env) else "unguided")
     return "-".join(parts)
+
+
+def guided(env: EnvSpec) -> bool:
+    """Whether the env's observations carry the guidance (its option, or its scenario's)."""
+    usual = (scenario_options(env.scenario) if env.scenario else EnvConfig()).guidance
+    return bool(env.options.get("guidance", usual))
 
 
 def default_planner(motion: Motion) -> Planner:
@@ -139,4 +150,6 @@ class ExpertSpec:
         """Hash of everything that changes the dataset (not the worker count)."""
         data = {**self.to_dict(), "layout_hash": self.env.layout_hash(),
                 "version": GENERATOR_VERSION}
+        if guided(self.env):  # observations of another layout (unguided keys as before)
+            data["guidance"] = True
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]

@@ -12,7 +12,10 @@ import pytest
 import torch
 
 from sdrl.experts.data import ExpertTransitions
+from sdrl.experts.generate import generate
+from sdrl.experts.spec import ExpertSpec
 from warehouse.geometry import FREE
+from warehouse.spec import EnvSpec
 from warehouse.vector import WarehouseVectorEnv
 
 
@@ -92,6 +95,15 @@ def random_samples() -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
 _TINY_RUN = ["--algo", "ppo", "--scenario", "simple-fixed", "--total-steps", "2000",
             "--num-envs", "4", "--eval.episodes", "2", "--eval.no-optimality-gap"]
 """Trainer flags of the shared run (a few seconds of PPO on simple-fixed)."""
+
+
+@pytest.fixture(scope="module")
+def experts(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A small planner-made simple-fixed dataset (a Minari directory)."""
+    out = tmp_path_factory.mktemp("experts")
+    spec = ExpertSpec(env=EnvSpec("simple-fixed"), episodes=3)
+    generate(spec, out, show_progress=False)
+    return out / spec.dataset_id
 
 
 @pytest.fixture(scope="session")

@@ -85,14 +85,50 @@ def test_discriminator_separates_expert_from_random_samples(dynamic_experts, ran
     w_random, _, _ = gail.internal_rewards(obs[held], actions[held])
     w_expert, _, _ = gail.internal_rewards(dynamic_experts.observations,
                                            dynamic_experts.actions)
-    assert w_expert.mean() > w_random.mean() + 0.5
+    # Action-centred w_in: uniform-random actions average to about zero at any state, the
+    # expert's actions score above it.
+    assert abs(float(w_random.mean())) < 0.05
+    assert w_expert.mean() > w_random.mean() + 0.15
 
 
 def test_internal_rewards_are_normalised_and_include_the_absorbing_state(simple_experts):
-    gail = make_gail(simple_experts, reward_clip=5.0)
+    gail = make_gail(simple_experts, reward_clip=5.0, normalize_reward=True,
+                     centre_actions=False)
     w_in, w_absorbing, stats = gail.internal_rewards(simple_experts.observations,
                                                      simple_experts.actions)
     assert w_in.shape == (len(simple_experts),)
     assert abs(float(w_in.mean())) < 0.1 and abs(float(w_in.std()) - 1.0) < 0.1
     assert -5.0 <= w_absorbing <= 5.0
     assert 0.0 < stats["gail/d_absorbing"] < 1.0
+
+
+def test_action_centring_keeps_the_preference_among_actions_and_drops_the_state_term(
+        dynamic_experts, random_samples):
+    obs, actions, dones, _ = random_samples
+    rng = np.random.default_rng(0)
+    plain = make_gail(dynamic_experts, normalize_reward=False, centre_actions=False)
+    centred = make_gail(dynamic_experts, normalize_reward=False, centre_actions=True)
+    policy = plain.policy_inputs(obs, actions, int(dones.sum()))
+    for _ in range(4):
+        plain.update(policy, rng)
+    centred.disc.load_state_dict(plain.disc.state_dict())
+    states = dynamic_experts.observations[:200]
+    every = {a: centred.internal_rewards(states, np.full(len(states), a))[0] for a in range(5)}
+    raw = {a: plain.internal_rewards(states, np.full(len(states), a))[0] for a in range(5)}
+    total = sum(every.values())
+    assert np.abs(total).max() < 1e-4  # each state's mean over the actions is removed
+    for a in range(5):  # the same differences between actions, state by state
+        np.testing.assert_allclose(every[a] - every[0], raw[a] - raw[0], atol=1e-5)
+    state_term = sum(raw.values()) / 5  # what centring removes: it varies from state to state
+    assert float(np.std(state_term)) > 1e-3
+
+
+def test_discriminator_warm_up_trains_only_the_first_iteration(dynamic_experts, random_samples):
+    obs, actions, dones, _ = random_samples
+    policy_inputs = make_gail(dynamic_experts).policy_inputs(obs, actions, int(dones.sum()))
+    cold, warm = make_gail(dynamic_experts), make_gail(dynamic_experts)
+    cold_stats = cold.update(policy_inputs, np.random.default_rng(0))
+    warm.update(policy_inputs, np.random.default_rng(0), epochs=20)
+    warm_stats = warm.update(policy_inputs, np.random.default_rng(0))
+    assert warm_stats["gail/d_loss"] < cold_stats["gail/d_loss"] - 0.05
+    assert warm_stats["gail/d_expert"] > cold_stats["gail/d_expert"]

@@ -48,8 +48,16 @@ def test_ppo_improves_completion_over_the_random_policy(tmp_path):
     assert summary["completion_rate"] > baseline + 0.2
 
 
-def test_sdrl_imitates_the_expert_path(tmp_path, simple_experts):
-    actor = train_tiny(tmp_path, algo="sdrl", experts=simple_experts, total_steps=10_240)
+def test_sdrl_without_a_warm_start_improves_completion_over_the_random_policy(
+        tmp_path, simple_experts):
+    actor = train_tiny(tmp_path, algo="sdrl", experts=simple_experts)
+    summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=40), show_progress=False)
+    assert summary["completion_rate"] > random_completion() + 0.2
+
+
+def test_sdrl_after_the_warm_start_imitates_the_expert_path(tmp_path, simple_experts):
+    actor = train_tiny(tmp_path, algo="sdrl", experts=simple_experts, total_steps=10_240,
+                       bc_warm_start=True)
     summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=20),
                               show_progress=False)
     assert summary["completion_rate"] > 0.9

@@ -42,15 +42,6 @@ def run(*args: str, env: dict[str, str] | None = None) -> subprocess.CompletedPr
                           env={**os.environ, **(env or {})})
 
 
-@pytest.fixture(scope="module")
-def experts(tmp_path_factory) -> Path:
-    """A small planner-made simple-fixed dataset."""
-    out = tmp_path_factory.mktemp("experts")
-    spec = ExpertSpec(env=EnvSpec("simple-fixed"), episodes=3)
-    generate(spec, out, show_progress=False)
-    return out / spec.dataset_id
-
-
 def rows(path: Path, drop: tuple[str, ...] = ("wall_time",)) -> list[dict[str, str]]:
     with path.open() as handle:
         return [{k: v for k, v in r.items() if k not in drop} for r in csv.DictReader(handle)]
@@ -82,6 +73,40 @@ def test_each_algorithm_writes_the_documented_files(algo, experts, tmp_path):
     again = json.loads((tmp_path / "eval.json").read_text())
     assert again["completion_rate"] == summary["completion_rate"]
     assert again["steps"] == summary["steps"]
+
+
+PROCEDURAL = ["--scenario", "procedural", "--n-vehicles", "3", "--n-cargo", "4",
+              "--min-size", "12", "--max-size", "14"]
+
+
+@pytest.fixture(scope="module")
+def procedural_experts(tmp_path_factory) -> Path:
+    """Planner-made experts over the same small generated-layout distribution."""
+    out = tmp_path_factory.mktemp("procedural-experts")
+    options = {"n_vehicles": 3, "n_cargo": 4, "min_size": 12, "max_size": 14}
+    spec = ExpertSpec(env=EnvSpec("procedural", options=options), episodes=4)
+    generate(spec, out, show_progress=False)
+    return out / spec.dataset_id
+
+
+@pytest.mark.parametrize("algo", list(ALGO_FLAGS))
+def test_each_algorithm_trains_on_generated_layouts(algo, procedural_experts, tmp_path):
+    out = tmp_path / algo
+    flags = {"sac": ["--sac.learning-starts", "100"], "bc": ["--bc.epochs", "1"]}.get(algo, [])
+    code = train_main(["--algo", algo, *PROCEDURAL, "--total-steps", "256", "--num-envs", "2",
+                       "--ppo.num-steps", "64", "--eval.episodes", "1",
+                       "--eval.no-optimality-gap", "--experts", str(procedural_experts),
+                       "--torch-threads", "1", "--out", str(out), *flags])
+    assert code == 0
+    config = json.loads((out / "config.json").read_text())
+    assert (config["n_vehicles"], config["min_size"], config["max_size"]) == (3, 12, 14)
+    summary = json.loads((out / "summary.json").read_text())
+    # evaluated on the same distribution's held-out layouts (the eval split)
+    assert summary["env"]["options"] == {"n_vehicles": 3, "n_cargo": 4, "min_size": 12,
+                                         "max_size": 14, "split": "eval"}
+    code = evaluate_main([str(out / "checkpoints" / "latest.pt"), "--eval.episodes", "1",
+                          "--eval.no-optimality-gap"])
+    assert code == 0
 
 
 def test_experts_are_generated_when_not_given(tmp_path):
@@ -134,6 +159,8 @@ def test_killed_run_resumes_to_the_same_metrics(tmp_path):
         (["--resume"], "--resume needs --out"),
         (["--layout", "/no/such/layout.yaml", "--algo", "ppo"], "layout"),
         (["--out", "/no/such/run", "--resume"], "not a run directory"),
+        (["--min-size", "20"], "need --scenario procedural"),
+        (["--scenario", "procedural", "--n-vehicles", "0"], "--n-vehicles must be >= 1"),
     ],
 )
 def test_bad_inputs_get_a_clear_error(args, message, capsys):

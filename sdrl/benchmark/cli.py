@@ -1,0 +1,190 @@
+"""``python -m sdrl.benchmark``: score a checkpoint, a planner or the random baseline on
+held-out instances (see :mod:`sdrl.benchmark` and docs/benchmark.md)."""
+
+from __future__ import annotations
+
+import json
+import re
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Literal
+
+import torch
+
+from sdrl.benchmark.report import format_tables, write_out, write_recordings
+from sdrl.benchmark.run import Method, PlannerName, benchmark
+from sdrl.benchmark.suites import (
+    DEFAULT_SEED,
+    InstanceGroup,
+    SuiteName,
+    layout_group,
+    observation_options,
+    suite_groups,
+    with_options,
+)
+from sdrl.checkpoint import load_checkpoint
+from sdrl.cli import run_cli
+from sdrl.errors import TrainConfigError
+from sdrl.policy import Policy
+
+PROG = "python -m sdrl.benchmark"
+_NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
+
+
+@dataclass(frozen=True)
+class BenchmarkArgs:
+    """Score a checkpoint, a planner or a random policy on instances it was not trained on.
+
+    Give one method (--checkpoint, --planner or --policy random) and one set of instances
+    (--suite, or --layout / --map with --vehicles, --cargo, --episodes, --seed).
+    """
+
+    checkpoint: Path | None = None
+    """A checkpoint of ``python -m sdrl.train`` (RUN/checkpoints/best.pt); it runs with its
+    own observation options on the suite's layouts and fleets."""
+    planner: PlannerName | None = None
+    """A tour planner: pp (prioritized SIPP), lacam, cbs (CBS up to 32 vehicles, then
+    prioritized, then LaCAM)."""
+    policy: Literal["random"] | None = None
+    """A baseline policy: random (uniform over the five actions)."""
+    suite: SuiteName | None = None
+    """Built-in instances (default procedural-32 unless --layout or --map is given): small,
+    procedural-32, procedural-64, movingai, fleet, paper."""
+    layout: Path | None = None
+    """A layout file (YAML/JSON) instead of a suite."""
+    map: Path | None = None
+    """A MovingAI .map file instead of a suite (needs --vehicles and --cargo)."""
+    vehicles: int | None = None
+    """With --layout / --map: vehicles per instance, drawn from the start zone."""
+    cargo: int | None = None
+    """With --layout / --map: cargoes per instance, drawn from the cargo zone."""
+    max_steps: int | None = None
+    """With --layout / --map: the step limit (default 4 x (rows + cols))."""
+    episodes: int | None = None
+    """Instances per group (default: the suite's; 10 for --layout / --map)."""
+    seed: int = DEFAULT_SEED
+    """First env seed of every group: instance i is the env reset with seed + i."""
+    data: Path | None = None
+    """MovingAI folder of the movingai suite (default $MAPF_BENCHMARK_DIR, else
+    shared/data/mapf-benchmark beside the repository)."""
+    reference: bool = True
+    """Also plan every instance with --reference-planner for the cost ratio."""
+    reference_planner: PlannerName = "pp"
+    """The planner whose sum of costs divides the method's (cost_ratio)."""
+    time_limit: float = 10.0
+    """Planning seconds per instance."""
+    greedy: bool = False
+    """A checkpoint's most likely action instead of sampling (seeded by --seed)."""
+    name: str | None = None
+    """The method's label (default: the planner, random, or the checkpoint's run label)."""
+    json: bool = False
+    """Print exactly one JSON object to stdout (no progress bar, no table)."""
+    out: Path | None = None
+    """Write results/<method>.json, the tables, plots and recordings here; results of
+    earlier invocations of the same suite are kept and drawn too."""
+    record: int = 1
+    """With --out: instances per group recorded to DIR/rrd (0: none)."""
+    torch_threads: int = 1
+    """Torch intra-op threads."""
+
+
+def method_of(args: BenchmarkArgs) -> Method:
+    """The method the flags name.
+
+    Raises:
+        TrainConfigError: none or several methods, a bad --name.
+        CheckpointError: the checkpoint is missing or unreadable.
+    """
+    given = [flag for flag, value in (("--checkpoint", args.checkpoint),
+                                      ("--planner", args.planner), ("--policy", args.policy))
+             if value is not None]
+    if len(given) != 1:
+        raise TrainConfigError("give one method: --checkpoint CKPT, --planner "
+                               "pp|lacam|cbs or --policy random" +
+                               (f" (got {' and '.join(given)})" if given else ""))
+    if args.name is not None and not _NAME.match(args.name):
+        raise TrainConfigError(f"--name {args.name!r}: use letters, digits and _ . + - only")
+    if args.planner is not None:
+        return Method(args.name or args.planner, planner=args.planner)
+    if args.checkpoint is None:
+        return Method(args.name or "random")
+    checkpoint = load_checkpoint(args.checkpoint)
+    config = checkpoint.config
+    policy = Policy(actor=checkpoint.actor(), env=config.env)
+    info = {"checkpoint": str(args.checkpoint), "global_step": checkpoint.global_step,
+            "trained_env": config.env.to_dict(), "greedy": args.greedy}
+    return Method(args.name or config.label, policy=policy, greedy=args.greedy, info=info)
+
+
+def groups_of(args: BenchmarkArgs) -> tuple[str, list[InstanceGroup]]:
+    """The suite's name and its groups, or the one group of --layout / --map.
+
+    Raises:
+        TrainConfigError: conflicting or missing flags, bad counts.
+    """
+    if args.episodes is not None and args.episodes < 1:
+        raise TrainConfigError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        raise TrainConfigError(f"--seed must be >= 0 (env reset seeds are), got {args.seed}")
+    if not 0 < args.time_limit <= 1e6:
+        raise TrainConfigError(f"--time-limit must be in (0, 1e6] seconds, got {args.time_limit}")
+    if args.record < 0:
+        raise TrainConfigError(f"--record must be >= 0, got {args.record}")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise TrainConfigError(f"--out {args.out} is a file; give a directory")
+    files = [(flag, path) for flag, path in (("--layout", args.layout), ("--map", args.map))
+             if path is not None]
+    if len(files) > 1 or (files and args.suite is not None):
+        raise TrainConfigError("give --suite, --layout or --map, only one of them")
+    if not files:
+        if (args.vehicles, args.cargo, args.max_steps) != (None, None, None):
+            raise TrainConfigError("--vehicles, --cargo and --max-steps go with --layout or "
+                                   "--map; a suite fixes its own")
+        suite = args.suite or "procedural-32"
+        return suite, suite_groups(suite, args.episodes, args.seed, args.data)
+    flag, path = files[0]
+    if flag == "--map" and path.suffix != ".map":
+        raise TrainConfigError(f"--map {path}: not a MovingAI .map file; use --layout")
+    for name, value in (("--vehicles", args.vehicles), ("--cargo", args.cargo),
+                        ("--max-steps", args.max_steps)):
+        if value is not None and value < 1:
+            raise TrainConfigError(f"{name} must be >= 1, got {value}")
+    group = layout_group(path, args.vehicles, args.cargo, args.episodes or 10, args.seed,
+                         args.max_steps)
+    return path.stem, [group]
+
+
+def run(args: BenchmarkArgs) -> int:
+    """The command: benchmark, then print the JSON or the table, and write ``--out``."""
+    torch.set_num_threads(args.torch_threads)
+    method = method_of(args)
+    suite, groups = groups_of(args)
+    if method.policy is not None:
+        options = observation_options(method.policy.env)
+        groups = [with_options(g, options) for g in groups]
+    reference = args.reference_planner if args.reference else None
+    record = args.record if args.out is not None else 0
+    result, actions = benchmark(method, groups, suite=suite, reference=reference,
+                                time_limit=args.time_limit, record=record,
+                                show_progress=not args.json)
+    results = [result]
+    if args.out is not None:
+        results = write_out(args.out, result)
+        if record:
+            write_recordings(args.out, method, groups, actions, reference, args.time_limit,
+                             record)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(format_tables(results))
+        if args.out is not None:
+            print(f"\nwrote {args.out}/table.md, table.csv, instances.csv, "
+                  f"success_vs_fleet.png, cost_ratio_vs_fleet.png, results/{method.name}.json"
+                  + (", rrd/" if record else ""))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Parse the flags and run; 2 with a one-line message on bad input."""
+    return run_cli(BenchmarkArgs, sys.argv[1:] if argv is None else argv, PROG, run)

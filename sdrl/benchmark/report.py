@@ -1,0 +1,238 @@
+"""Benchmark output: tables (terminal, markdown, CSV), the fleet-size plots, Rerun recordings.
+
+``--out DIR`` accumulates: each method's result is saved as ``DIR/results/<method>.json``
+and the tables and plots are drawn from every result there of the same suite, so several
+invocations (a planner, then a checkpoint) end in one table and one plot::
+
+    DIR/results/<method>.json      the --json object of each method
+    DIR/table.md                   per method (all instances), then per method and group
+    DIR/table.csv                  the same numbers, one row per method and group ("all")
+    DIR/instances.csv              every method's instance rows
+    DIR/success_vs_fleet.png       success rate against fleet size, a line per method
+    DIR/cost_ratio_vs_fleet.png    cost over the reference planner's against fleet size
+    DIR/rrd/<method>-<group>-<seed>.rrd   a few instances: the method beside the reference
+
+Text files are written atomically (:func:`sdrl.runfiles.write_atomic`), figures through a
+temporary file and a rename.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+import sys
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sdrl import viz
+from sdrl.benchmark.metrics import AGGREGATES
+from sdrl.benchmark.run import EXPERT_PLANNER, Method, PlannerName
+from sdrl.benchmark.suites import InstanceGroup
+from sdrl.figures import plt
+from sdrl.replay import EpisodeTrace, TraceRecorder, log_pairs, play_expert
+from sdrl.runfiles import write_atomic
+
+LABELS = {"success_rate": "success", "completion_rate": "completion",
+          "collisions_per_vehicle": "collisions / vehicle", "steps": "steps",
+          "sum_of_costs": "sum of costs", "time_per_step_ms": "ms / step",
+          "cost_ratio": "cost ratio"}
+"""Column titles of the aggregates."""
+METHOD_COLOURS = {"pp": (20, 20, 20), "lacam": (120, 80, 40), "cbs": (0, 150, 150),
+                  "random": (160, 160, 160)}
+"""Line colours of the planners and the random baseline (learned methods: sdrl.viz's)."""
+
+
+def cell(value: Mapping[str, Any]) -> str:
+    """``mean [lo, hi]`` of an aggregate (``-`` when it has no value)."""
+    if value["mean"] is None:
+        return "-"
+    mean, (low, high) = value["mean"], value["ci95"]
+    digits = 3 if abs(mean) < 10 else 1
+    return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
+    return "\n".join([*lines, *("| " + " | ".join(r) + " |" for r in rows)])
+
+
+def summary_rows(results: Sequence[Mapping[str, Any]], by_group: bool) -> list[list[str]]:
+    """Table rows: per method (all instances), or per method and group."""
+    rows = []
+    for result in results:
+        parts = result["groups"] if by_group else [result]
+        for part in parts:
+            n = str(part["episodes"] if by_group else len(result["instances"]))
+            lead = [result["method"], part["group"]] if by_group else [result["method"]]
+            rows.append([*lead, n, *(cell(part[key]) for key in AGGREGATES)])
+    return rows
+
+
+def format_tables(results: Sequence[Mapping[str, Any]]) -> str:
+    """The markdown tables of ``results`` (one suite): overall, then per group. Intervals
+    are 95% percentile-bootstrap intervals of the mean."""
+    titles = [LABELS[k] for k in AGGREGATES]
+    suite = results[0]["suite"] if results else "?"
+    reference = next((r["reference"] for r in results if r.get("reference")), None)
+    note = f"cost ratio: sum of costs over {reference}'s" if reference else "no reference"
+    return "\n\n".join([
+        f"suite {suite}: mean [95% bootstrap interval]; {note}",
+        markdown_table(["method", "instances", *titles], summary_rows(results, False)),
+        markdown_table(["method", "group", "instances", *titles], summary_rows(results, True)),
+    ])
+
+
+def _csv(header: Sequence[str], rows: Sequence[Sequence[Any]]) -> str:
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(header)
+    writer.writerows(rows)
+    return out.getvalue()
+
+
+def table_csv(results: Sequence[Mapping[str, Any]]) -> str:
+    """One row per method and group (group ``all``: every instance), mean and interval of
+    every aggregate."""
+    header = ["method", "suite", "group", "vehicles", "instances"]
+    for key in AGGREGATES:
+        header += [f"{key}_mean", f"{key}_ci95_low", f"{key}_ci95_high"]
+    rows = []
+    for result in results:
+        parts = [{**result, "group": "all", "vehicles": "",
+                  "episodes": len(result["instances"])}, *result["groups"]]
+        for part in parts:
+            row: list[Any] = [result["method"], result["suite"], part["group"],
+                              part["vehicles"], part["episodes"]]
+            for key in AGGREGATES:
+                value = part[key]
+                row += [value["mean"], *(value["ci95"] or ("", ""))]
+            rows.append(["" if v is None else v for v in row])
+    return _csv(header, rows)
+
+
+def instances_csv(results: Sequence[Mapping[str, Any]]) -> str:
+    """Every instance row of every method, with a ``method`` column first."""
+    keys: list[str] = []
+    for result in results:
+        for row in result["instances"]:
+            keys += [k for k in row if k not in keys]
+    rows = [[result["method"], *("" if row.get(k) is None else row[k] for k in keys)]
+            for result in results for row in result["instances"]]
+    return _csv(["method", *keys], rows)
+
+
+def colour(method: str) -> np.ndarray:
+    """The method's line colour as RGB fractions."""
+    return np.array(METHOD_COLOURS.get(method, viz.algo_colour(method))) / 255
+
+
+def plot_against_fleet(results: Sequence[Mapping[str, Any]], key: str, path: Path) -> None:
+    """``key``'s group means (with their 95% intervals) against the groups' fleet sizes, a
+    line per method, written to ``path`` (PNG) through a temporary file."""
+    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
+    for result in results:
+        points = sorted((g["vehicles"], g[key]) for g in result["groups"]
+                        if g[key]["mean"] is not None and g["vehicles"] is not None)
+        if not points:
+            continue
+        x = np.array([p[0] for p in points], dtype=float)
+        y = np.array([p[1]["mean"] for p in points])
+        ci = np.array([p[1]["ci95"] for p in points]).reshape(-1, 2)
+        ax.errorbar(x, y, yerr=np.abs(ci.T - y), color=colour(result["method"]), marker="o",
+                    capsize=3, linewidth=2, label=result["method"])
+    ax.set_xscale("log", base=2)
+    sizes = sorted({g["vehicles"] for r in results for g in r["groups"] if g["vehicles"]})
+    ax.set_xticks(sizes, [str(k) for k in sizes])
+    ax.minorticks_off()
+    ax.set_xlabel("fleet size (vehicles)")
+    ax.set_ylabel(LABELS[key])
+    ax.set_title(f"{LABELS[key]} ({results[0]['suite'] if results else ''})")
+    ax.grid(alpha=0.3)
+    if ax.lines:
+        ax.legend(loc="best", fontsize="small")
+    fig.tight_layout()
+    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(temp)
+        os.replace(temp, path)
+    finally:
+        plt.close(fig)
+        temp.unlink(missing_ok=True)
+
+
+def saved_results(out_dir: Path, suite: str) -> list[dict[str, Any]]:
+    """The results saved in ``out_dir/results`` of ``suite`` (others are named on stderr
+    and left out), ordered by method name."""
+    results = []
+    for path in sorted((out_dir / "results").glob("*.json")):
+        result = json.loads(path.read_text())
+        if result.get("suite") == suite:
+            results.append(result)
+        else:
+            print(f"note: {path} is of suite {result.get('suite')!r}, not {suite!r}; left out "
+                  "of the tables and plots (use one --out directory per suite)", file=sys.stderr)
+    return results
+
+
+def write_out(out_dir: Path, result: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Save ``result`` and redraw the tables and plots from every result of its suite in
+    ``out_dir``; returns those results."""
+    (out_dir / "results").mkdir(parents=True, exist_ok=True)
+    write_atomic(out_dir / "results" / f"{result['method']}.json", json.dumps(result, indent=1))
+    results = saved_results(out_dir, result["suite"])
+    write_atomic(out_dir / "table.md", format_tables(results) + "\n")
+    write_atomic(out_dir / "table.csv", table_csv(results))
+    write_atomic(out_dir / "instances.csv", instances_csv(results))
+    plot_against_fleet(results, "success_rate", out_dir / "success_vs_fleet.png")
+    plot_against_fleet(results, "cost_ratio", out_dir / "cost_ratio_vs_fleet.png")
+    return results
+
+
+def replay_actions(group: InstanceGroup, seed: int, actions: np.ndarray) -> EpisodeTrace:
+    """The trace of a policy's episode: its recorded joint actions replayed in the single
+    env reset with the instance's seed (step for step env ``i`` of the batched run)."""
+    env = group.env.make()
+    _, info = env.reset(seed=seed)
+    recorder = TraceRecorder(env.current_layout(), info)
+    for joint in actions:
+        _, _, terminated, truncated, info = env.step(joint)
+        recorder.observe(info)
+        if terminated or truncated:
+            break
+    return recorder.trace()
+
+
+def write_recordings(
+    out_dir: Path, method: Method, groups: Sequence[InstanceGroup],
+    actions: Mapping[str, Sequence[np.ndarray]], reference: PlannerName | None,
+    time_limit: float, count: int,
+) -> list[Path]:
+    """``DIR/rrd/<method>-<group>-<seed>.rrd`` for the first ``count`` instances of every
+    group: a policy (tree ``policy``) beside the reference planner (tree ``expert``), or a
+    planner's own plan (tree ``expert``)."""
+    written = []
+    for group in groups:
+        env = group.env.make()
+        for k, seed in enumerate(list(group.seeds)[:count]):
+            planner = method.planner or reference
+            expert = (play_expert(env, seed, time_limit, EXPERT_PLANNER[planner])
+                      if planner is not None else None)
+            policy = (replay_actions(group, seed, actions[group.name][k])
+                      if method.planner is None else None)
+            path = out_dir / "rrd" / f"{method.name}-{group.name}-{seed}.rrd"
+            recording = viz.open_recording(path)
+            if policy is not None:
+                log_pairs(recording, [(expert, policy)])
+            elif expert is not None:
+                viz.log_layout(recording, expert.layout)
+                viz.log_episode(recording, expert.layout, expert.positions, expert.cargo,
+                                tree="expert", episode=0, events=expert.events,
+                                planned=expert.planned)
+            viz.close_recording(recording)
+            written.append(path)
+    return written

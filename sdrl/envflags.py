@@ -1,0 +1,50 @@
+"""The env flags every sdrl command shares, as :class:`~warehouse.spec.EnvSpec` options.
+
+``python -m sdrl.train`` and ``tools/gen_experts.py`` both take ``--n-vehicles``,
+``--n-cargo``, ``--min-size``, ``--max-size``, ``--max-steps`` and ``--guidance``; this one
+function turns them into the spec's options, so a trainer's env, the expert dataset it
+asks for (and that dataset's cache key), the checkpoint's saved config, the evaluation and
+the replay all describe the same worlds. A flag left unset (None) is not an option at all:
+the scenario's own value applies and the spec (and its cache key) stays as before.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from sdrl.errors import SdrlError
+
+
+def env_options(
+    scenario: str | None,
+    *,
+    n_vehicles: int | None = None,
+    n_cargo: int | None = None,
+    min_size: int | None = None,
+    max_size: int | None = None,
+    max_steps: int | None = None,
+    guidance: bool | None = None,
+    error: type[SdrlError] = SdrlError,
+) -> dict[str, Any]:
+    """The :class:`EnvSpec` options the flags set.
+
+    Counts imply ``randomize`` outside procedural worlds (vehicles and cargo are then drawn
+    from the layout's zones at every reset); world sizes need ``scenario="procedural"``.
+
+    Raises:
+        error: world sizes given for another scenario.
+    """
+    procedural = scenario == "procedural"
+    sizes = {k: v for k, v in (("min_size", min_size), ("max_size", max_size)) if v is not None}
+    if sizes and not procedural:
+        raise error("--min-size and --max-size need --scenario procedural")
+    options: dict[str, Any] = {
+        k: v for k, v in (("n_vehicles", n_vehicles), ("n_cargo", n_cargo)) if v is not None
+    }
+    if options and not procedural:
+        options["randomize"] = True  # counts are drawn at every reset
+    if max_steps is not None:
+        options["max_steps"] = max_steps
+    if guidance is not None:
+        options["guidance"] = guidance
+    return {**options, **sizes}
