@@ -22,6 +22,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from sdrl.cli import run_cli
+from sdrl.results import update_readme
+from sdrl.runfiles import write_atomic
 
 SUITES = ("procedural-32", "procedural-64", "movingai", "fleet")
 """The suites every method is scored on (``sdrl.benchmark.suites``)."""
@@ -42,6 +44,8 @@ class GeneralisationArgs:
     """Suites to score on."""
     record: int = 0
     """Instances per group recorded to Rerun (``OUT/<suite>/rrd``)."""
+    readme: Path | None = None
+    """Put ``OUT/summary.md`` into this README between its generalisation markers."""
 
 
 def methods(runs: tuple[Path, ...]) -> list[tuple[str, list[str]]]:
@@ -62,9 +66,22 @@ def score(args: GeneralisationArgs) -> int:
         if done.returncode != 0:
             print(f"{' '.join(command)} failed:\n{done.stderr[-2000:]}", file=sys.stderr)
             return 1
-    for suite in args.suites:
-        print(f"## {suite}\n\n{(args.out / suite / 'table.md').read_text()}")
+    summary = args.out / "summary.md"
+    write_atomic(summary, "\n".join(overview(args.out, args.suites)) + "\n")
+    print(summary.read_text())
+    if args.readme is not None:
+        update_readme(args.readme, summary, "generalisation")
+        print(f"updated {args.readme}")
     return 0
+
+
+def overview(out: Path, suites: tuple[str, ...]) -> list[str]:
+    """Every suite's method table (the aggregate over its instances), one after another."""
+    lines = []
+    for suite in suites:
+        table = (out / suite / "table.md").read_text().split("\n\n")
+        lines += [f"**{suite}** ({table[0].split(': ', 1)[1]})", "", table[1], ""]
+    return lines
 
 
 def main(argv: list[str] | None = None) -> int:

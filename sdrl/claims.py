@@ -12,6 +12,10 @@ where it ran, else ``gail``. Definitions, over a run's ``metrics.csv`` (training
   that never does counts with its whole budget.
 * **stability**: the standard deviation of that rolling completion after a seed first
   reaches 0.9 (smaller is more stable), mean over the seeds that reach it.
+* speed and stability leave BC out: its env steps are a monitoring schedule (an epoch of
+  cloning per slice of the budget), not samples it learns from.
+* **tied**: SDRL is best but the runner-up is within 5% (:data:`TIE`).
+* **SAC fails**: its final evaluation completes less than 0.9 of the cargo.
 * **average reward**: the mean return of all training episodes.
 * **degrades**: the best binned return (20 bins) in the first half of training exceeds
   the last bin by more than a tenth of the curve's range.
@@ -30,12 +34,15 @@ from sdrl.figures import bin_curve
 
 WINDOW = 20
 """Training episodes in the rolling completion mean (as ``sdrl.compare``)."""
+TIE = 0.05
+"""Relative margin within which the best and the runner-up are called tied."""
 
 
 @dataclass(frozen=True)
 class RunData:
-    """One finished run: its evaluation summary and its training episodes."""
+    """One finished run: its training seed, evaluation summary and training episodes."""
 
+    seed: int
     summary: Mapping[str, Any]
     metrics: Sequence[Mapping[str, float]]
 
@@ -137,25 +144,33 @@ def _fmt(value: float) -> str:
 
 
 def _best(scenario: str, sdrl: str, results: Results,
-          score: Callable[[Sequence[RunData]], float], lower: bool, what: str) -> Verdict:
+          score: Callable[[Sequence[RunData]], float], lower: bool, what: str,
+          learners_only: bool = False) -> Verdict:
     group = peers(results, scenario, sdrl)
+    if learners_only:
+        group.pop("bc", None)
     if sdrl not in group or len(group) < 2:
         return NOT_RUN
     scores = {name: score(runs) for name, runs in group.items()}
     ranked = sorted(scores, key=lambda n: scores[n] if lower else -scores[n])
     evidence = f"{scenario} {what}: " + ", ".join(f"{n} {_fmt(scores[n])}" for n in ranked)
-    return Verdict("held" if ranked[0] == sdrl else "did not hold", evidence)
+    if ranked[0] != sdrl:
+        return Verdict("did not hold", evidence)
+    best, runner_up = scores[ranked[0]], scores[ranked[1]]
+    tied = abs(best - runner_up) <= TIE * max(abs(best), abs(runner_up))
+    return Verdict("tied" if tied else "held", evidence)
 
 
 def fastest(results: Results, sdrl: str) -> Verdict:
     verdicts = [_best(s, sdrl, results, lambda runs: mean_reach(runs)[0], True,
-                      "env steps to 0.9") for s in ("dynamic", "simple-fixed", "complex-fixed")]
+                      "env steps to 0.9", learners_only=True)
+                for s in ("dynamic", "simple-fixed", "complex-fixed")]
     return combine(verdicts)
 
 
 def most_stable(results: Results, sdrl: str) -> Verdict:
-    verdicts = [_best(s, sdrl, results, stability, True, "spread after 0.9")
-                for s in ("dynamic", "simple-fixed", "complex-fixed")]
+    verdicts = [_best(s, sdrl, results, stability, True, "spread after 0.9",
+                      learners_only=True) for s in ("dynamic", "simple-fixed", "complex-fixed")]
     return combine(verdicts)
 
 
@@ -166,12 +181,16 @@ def highest_reward(results: Results, sdrl: str) -> Verdict:
 
 
 def combine(verdicts: Sequence[Verdict]) -> Verdict:
-    """One verdict over scenarios: held everywhere it ran, nowhere, or in part."""
+    """One verdict over scenarios: held everywhere it ran (tied where it tied everywhere),
+    nowhere, or in part."""
     ran = [v for v in verdicts if v.status != "not run"]
     if not ran:
         return NOT_RUN
-    held = sum(v.status == "held" for v in ran)
-    status = "held" if held == len(ran) else "did not hold" if held == 0 else "held in part"
+    held = sum(v.status in ("held", "tied") for v in ran)
+    if held == len(ran):
+        status = "tied" if all(v.status == "tied" for v in ran) else "held"
+    else:
+        status = "did not hold" if held == 0 else "held in part"
     return Verdict(status, "; ".join(v.evidence for v in ran))
 
 
@@ -182,7 +201,8 @@ def ppo_slower(results: Results, sdrl: str) -> Verdict:
         return NOT_RUN
     (p_steps, p_ok), (s_steps, _) = mean_reach(group[ppo]), mean_reach(group[sdrl])
     held = p_ok == len(group[ppo]) and p_steps > s_steps
-    return Verdict("held" if held else "did not hold",
+    tied = held and p_steps - s_steps <= TIE * p_steps
+    return Verdict("tied" if tied else "held" if held else "did not hold",
                    f"dynamic env steps to 0.9: {ppo} {_fmt(p_steps)} ({p_ok}/{len(group[ppo])} "
                    f"seeds), {sdrl} {_fmt(s_steps)}")
 
@@ -222,9 +242,10 @@ def sac_fails(results: Results, sdrl: str) -> Verdict:
         runs = results.get(scenario, {}).get("sac")
         if runs:
             _, ok = mean_reach(runs)
-            verdicts.append(Verdict("held" if ok == 0 else "did not hold",
-                                    f"{scenario}: sac reaches 0.9 on {ok}/{len(runs)} seeds, "
-                                    f"eval completion {final(runs, 'completion_rate'):.2f}"))
+            completion = final(runs, "completion_rate")
+            verdicts.append(Verdict("held" if completion < 0.9 else "did not hold",
+                                    f"{scenario}: sac eval completion {completion:.2f} (training "
+                                    f"reaches 0.9 on {ok}/{len(runs)} seeds)"))
     return combine(verdicts)
 
 
@@ -292,7 +313,7 @@ def ppo_complete_complex(results: Results, sdrl: str) -> Verdict:
     full = sum(v >= 1.0 - 1e-9 for v in last)
     return Verdict("held" if full == len(runs) else "did not hold" if not full else
                    "held in part", f"{ppo} on complex-fixed: last {WINDOW} training episodes "
-                   f"at 100% on {full}/{len(runs)} seeds (mean {np.mean(last):.2f}); budget "
+                   f"at 100% on {full}/{len(runs)} seeds (mean {np.mean(last):.3f}); budget "
                    f"{int(runs[0].summary['global_step']):,} env steps")
 
 

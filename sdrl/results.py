@@ -9,8 +9,9 @@ directory (``docs/results`` for the README):
     results.md                                  the evaluation table and the claims table
 
 and can put the same tables into a README between ``<!-- results:begin -->`` and
-``<!-- results:end -->``. The tables and figures are drawn from the published files, so the
-committed data regenerate them (:func:`load_published`).
+``<!-- results:end -->`` (:func:`update_readme`, which other generated blocks use too).
+The tables and figures are drawn from the published files, so the committed data
+regenerate them (:func:`load_published`).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import gzip
 import io
 import json
 import shutil
+import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -30,8 +32,20 @@ from sdrl.errors import SdrlError
 from sdrl.figures import write_figures
 from sdrl.runfiles import read_metrics, write_atomic
 
-BEGIN, END = "<!-- results:begin -->", "<!-- results:end -->"
-"""The markers of the generated block in a README."""
+SCENARIO_ORDER = ("dynamic", "simple-fixed", "complex-fixed")
+"""The paper's order of its scenarios (others follow by name)."""
+LABEL_ORDER = ("sdrl", "sdrl+bc", "sdrl+oracle", "ppo", "ppo+bc", "gail", "gail+bc", "bc",
+               "sac")
+"""The order of the rows of a scenario (other labels follow by name)."""
+
+
+def _rank(order: tuple[str, ...], name: str) -> tuple[int, str]:
+    return (order.index(name) if name in order else len(order), name)
+
+
+def markers(block: str) -> tuple[str, str]:
+    """The lines that open and close a generated block of a README."""
+    return f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
 
 
 def load_compare(out: Path, labels: Sequence[str], seeds: int) -> dict[str, list[RunData]]:
@@ -42,7 +56,7 @@ def load_compare(out: Path, labels: Sequence[str], seeds: int) -> dict[str, list
             run = out / "runs" / f"{label}-seed{seed}"
             summary = json.loads((run / "summary.json").read_text())
             loaded.setdefault(summary.get("label", label), []).append(
-                RunData(summary, read_metrics(run)))
+                RunData(seed, summary, read_metrics(run)))
     return loaded
 
 
@@ -54,15 +68,16 @@ def publish(results: Results, directory: Path) -> Path:
             shutil.rmtree(target)
         for label, runs in labels.items():
             for run in runs:
-                run_dir = target / f"{label}-seed{run.summary['seed']}"
+                run_dir = target / f"{label}-seed{run.seed}"
                 run_dir.mkdir(parents=True)
                 write_atomic(run_dir / "summary.json", json.dumps(dict(run.summary), indent=2))
                 write_atomic(run_dir / "metrics.csv.gz", _gzip_csv(run.metrics))
     published = load_published(directory)
     for scenario, labels in published.items():
-        figures = write_figures({k: [r.metrics for r in v] for k, v in labels.items()},
-                                directory / "figures" / scenario, scenario)
-        shutil.copyfile(figures["all"], directory / f"{scenario}.png")
+        with tempfile.TemporaryDirectory() as scratch:
+            figures = write_figures({k: [r.metrics for r in v] for k, v in labels.items()},
+                                    Path(scratch), scenario)
+            write_atomic(directory / f"{scenario}.png", figures["all"].read_bytes())
     path = directory / "results.md"
     write_atomic(path, "\n".join(tables(published)) + "\n")
     return path
@@ -90,11 +105,13 @@ def load_published(directory: Path) -> dict[str, dict[str, list[RunData]]]:
             metrics = [{k: float(v) for k, v in row.items()} for row in csv.DictReader(handle)]
         scenario = summary_path.parent.parent.name
         results.setdefault(scenario, {}).setdefault(summary["label"], []).append(
-            RunData(summary, metrics))
+            RunData(int(summary_path.parent.name.rsplit("-seed", 1)[1]), summary, metrics))
     for labels in results.values():
         for runs in labels.values():
-            runs.sort(key=lambda r: int(r.summary["seed"]))
-    return results
+            runs.sort(key=lambda r: r.seed)
+    return {scenario: {label: results[scenario][label]
+                       for label in sorted(results[scenario], key=lambda n: _rank(LABEL_ORDER, n))}
+            for scenario in sorted(results, key=lambda n: _rank(SCENARIO_ORDER, n))}
 
 
 def _spread(values: Sequence[float], digits: int = 2) -> str:
@@ -134,17 +151,19 @@ def tables(results: Results) -> list[str]:
         "does counted with its budget.", "", *evaluation_rows(results), "",
         "The paper's claims, judged from the same files by `sdrl.claims` (definitions in its "
         "docstring); `sdrl` is Algorithm 1 against the baselines without a warm start, "
-        "`sdrl+bc` the warm-started SDRL against `ppo+bc` and `gail+bc`:", "",
+        "`sdrl+bc` the warm-started SDRL against `ppo+bc` (GAIL, BC and SAC have no warm "
+        "start here; claims about them read the same runs in both columns):", "",
         *claims_table(results),
     ]
 
 
-def update_readme(readme: Path, results_md: Path) -> None:
-    """Replace the block between the markers of ``readme`` with ``results_md``."""
+def update_readme(readme: Path, results_md: Path, block: str = "results") -> None:
+    """Replace the block between the ``block`` markers of ``readme`` with ``results_md``."""
+    begin, end = markers(block)
     text = readme.read_text()
-    if text.count(BEGIN) != 1 or text.count(END) != 1 or text.index(BEGIN) > text.index(END):
-        raise SdrlError(f"{readme}: needs one {BEGIN} line and one {END} line after it")
-    head, rest = text.split(BEGIN)
-    _, tail = rest.split(END)
-    block = results_md.read_text().rstrip("\n")
-    write_atomic(readme, f"{head}{BEGIN}\n{block}\n{END}{tail}")
+    if text.count(begin) != 1 or text.count(end) != 1 or text.index(begin) > text.index(end):
+        raise SdrlError(f"{readme}: needs one {begin} line and one {end} line after it")
+    head, rest = text.split(begin)
+    _, tail = rest.split(end)
+    content = results_md.read_text().rstrip("\n")
+    write_atomic(readme, f"{head}{begin}\n{content}\n{end}{tail}")

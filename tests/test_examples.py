@@ -312,14 +312,19 @@ def test_reproduce_paper_publishes_the_files_behind_the_tables(paper) -> None:
 @pytest.mark.slow
 def test_generalisation_scores_every_method_and_reuses_their_results(tmp_path: Path) -> None:
     out = tmp_path / "gen"
-    stdout = run_example("generalisation", "--suites", "small", "--out", str(out)).stdout
+    readme = tmp_path / "README.md"
+    readme.write_text(README_STUB.replace("results:", "generalisation:"))
+    stdout = run_example("generalisation", "--suites", "small", "--out", str(out),
+                         "--readme", str(readme)).stdout
     results = out / "small" / "results"
     assert sorted(p.stem for p in results.glob("*.json")) == ["lacam", "pp", "random"]
     pp = json.loads((results / "pp.json").read_text())
     assert pp["success_rate"]["mean"] == 1.0
     assert json.loads((results / "random.json").read_text())["success_rate"]["mean"] < 0.5
     table = (out / "small" / "table.md").read_text()
-    assert table in stdout and "| pp |" in table
+    assert "| pp |" in table and table.split("\n\n")[1] in stdout
+    summary = (out / "summary.md").read_text()
+    assert summary.startswith("**small**") and summary.strip() in readme.read_text()
     stamp = (results / "pp.json").stat().st_mtime_ns
     run_example("generalisation", "--suites", "small", "--out", str(out))
     assert (results / "pp.json").stat().st_mtime_ns == stamp

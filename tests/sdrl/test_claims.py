@@ -17,7 +17,7 @@ def run(completions: list[float], seed: int = 1, steps_per_episode: float = 100.
     summary = {"seed": seed, "completion_rate": eval_completion, "return": 1.0, "steps": 10.0,
                "collisions_per_episode": collisions, "optimality_gap": 1.0,
                "global_step": metrics[-1]["global_step"]}
-    return RunData(summary, metrics)
+    return RunData(seed, summary, metrics)
 
 
 def ramp(reach_at: int, episodes: int = 100) -> list[float]:
@@ -50,7 +50,8 @@ def test_fastest_is_judged_on_equal_footing_per_column() -> None:
 
 def test_claims_about_baselines_read_their_own_runs() -> None:
     results = {"dynamic": {"sdrl": [run(ramp(10))], "gail": [run([0.5] * 100)],
-                           "sac": [run([0.2] * 100)], "bc": [run(ramp(5), eval_completion=0.1)]}}
+                           "sac": [run([0.2] * 100, eval_completion=0.3)],
+                           "bc": [run(ramp(5), eval_completion=0.1)]}}
     assert CLAIM["R5"].judge(results, "sdrl").status == "held"  # GAIL never reaches 0.9
     assert CLAIM["R7"].judge(results, "sdrl").status == "held"
     assert CLAIM["R8"].judge(results, "sdrl").status == "held"  # BC's eval is the lowest
