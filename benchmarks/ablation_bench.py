@@ -14,7 +14,6 @@ runs are reused, so an interrupted ablation resumes.
 from __future__ import annotations
 
 import json
-import math
 import os
 import sys
 import time
@@ -25,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 import tyro
 
-from benchmarks.train_bench import first_reach, run_jobs, spread, train_run
+from benchmarks.train_bench import first_reach, run_jobs, spread, train_run, write_results
 
 ROWS: dict[str, tuple[str, list[str]]] = {
     "ppo": ("ppo", []),
@@ -127,9 +126,4 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     results = measure(args)
     lines = report(results, args)
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps(results, indent=2))
-    (args.out / "results.md").write_text("\n".join(lines) + "\n")
-    print("\n".join(lines))
-    print(f"\n({math.ceil(time.perf_counter() - started)} s; runs in {args.out})")
-    return 0
+    return write_results(args.out, results, lines, started)

@@ -36,6 +36,7 @@ import numpy as np
 import tyro
 from tqdm import tqdm
 
+from sdrl.runfiles import write_atomic
 from sdrl.sb3 import WarehouseSB3VecEnv
 from sdrl.variants import check_labels, variant_flags
 from warehouse.vector import WarehouseVectorEnv
@@ -309,11 +310,16 @@ def main(argv: list[str] | None = None) -> int:
         lines += report(results, args)
     if args.throughput:
         lines += ["", *throughput(args)]
-    args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "results.json").write_text(json.dumps(results, indent=2))
-    (args.out / "results.md").write_text("\n".join(lines) + "\n")
+    return write_results(args.out, results, lines, started)
+
+
+def write_results(out: Path, results: dict[str, Any], lines: list[str], started: float) -> int:
+    """Write ``OUT/results.json`` and ``OUT/results.md``, print the table and the time."""
+    out.mkdir(parents=True, exist_ok=True)
+    write_atomic(out / "results.json", json.dumps(results, indent=2))
+    write_atomic(out / "results.md", "\n".join(lines) + "\n")
     print("\n".join(lines))
-    print(f"\n({math.ceil(time.perf_counter() - started)} s; runs in {args.out})")
+    print(f"\n({math.ceil(time.perf_counter() - started)} s; runs in {out})")
     return 0
 
 
