@@ -20,7 +20,9 @@ from collections.abc import Sequence
 
 from planners.grid.spacetime import SearchTimeout, Task
 
-_CHECK_EVERY = 1024
+_CHECK_EVERY = 128
+"""Expansions between deadline checks: an expansion can scan many safe intervals in a
+crowded reservation table, so the check is frequent (it costs a clock read)."""
 INF = 1 << 60
 
 
