@@ -21,6 +21,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from sdrl.benchmark.report import method_table, saved_results, table_note
 from sdrl.cli import run_cli
 from sdrl.results import update_readme
 from sdrl.runfiles import write_atomic
@@ -79,8 +80,8 @@ def overview(out: Path, suites: tuple[str, ...]) -> list[str]:
     """Every suite's method table (the aggregate over its instances), one after another."""
     lines = []
     for suite in suites:
-        table = (out / suite / "table.md").read_text().split("\n\n")
-        lines += [f"**{suite}** ({table[0].split(': ', 1)[1]})", "", table[1], ""]
+        results = saved_results(out / suite, suite)
+        lines += [f"**{suite}** ({table_note(results)})", "", method_table(results), ""]
     return lines
 
 

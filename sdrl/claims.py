@@ -126,7 +126,8 @@ def final(runs: Sequence[RunData], key: str) -> float:
 
 
 def binned(runs: Sequence[RunData], metric: str, bins: int = 20) -> np.ndarray | None:
-    """Mean over seeds of the binned training curve of ``metric`` (None: no episodes)."""
+    """Mean over seeds of the binned training curve of ``metric`` (None: no run, or no
+    episodes)."""
     runs = [run for run in runs if run.metrics]
     if not runs:
         return None
@@ -222,10 +223,7 @@ def gail_degrades(results: Results, sdrl: str) -> Verdict:
     verdicts = []
     for scenario in ("dynamic", "simple-fixed"):
         gail = gail_of(results, scenario, sdrl)
-        runs = results.get(scenario, {}).get(gail)
-        if not runs:
-            continue
-        curve = binned(runs, "return")
+        curve = binned(results.get(scenario, {}).get(gail, []), "return")
         if curve is None:
             continue
         early, last = float(np.nanmax(curve[: len(curve) // 2])), float(curve[-1])
@@ -320,10 +318,7 @@ def ppo_complete_complex(results: Results, sdrl: str) -> Verdict:
 def steps_fall(results: Results, sdrl: str) -> Verdict:
     verdicts = []
     for scenario in ("dynamic", "simple-fixed", "complex-fixed"):
-        runs = results.get(scenario, {}).get(sdrl)
-        if not runs:
-            continue
-        curve = binned(runs, "steps")
+        curve = binned(results.get(scenario, {}).get(sdrl, []), "steps")
         if curve is None:
             continue
         first, last = float(curve[0]), float(curve[-1])

@@ -14,7 +14,6 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import torch
 import tyro
 
@@ -26,7 +25,6 @@ from sdrl.cli import run_cli  # noqa: E402
 from sdrl.envs import obs_dim_of  # noqa: E402
 from sdrl.errors import CheckpointError  # noqa: E402
 from sdrl.train import load_experts  # noqa: E402
-from warehouse.actions import NUM_ACTIONS  # noqa: E402
 
 
 @dataclass(frozen=True)
@@ -52,8 +50,7 @@ def probe(args: ProbeArgs) -> int:
                 torch.device("cpu"))
     gail.load_state_dict(state)
     obs, actions = experts.observations, experts.actions
-    scores = np.stack([gail.raw_rewards(gail.policy_inputs(
-        obs, np.full(len(obs), a, np.int64), 0)) for a in range(NUM_ACTIONS)], axis=1)
+    scores = gail.action_rewards(obs)
     print(f"expert states: {len(obs)}")
     print(f"D ranks the expert's action first: {(scores.argmax(1) == actions).mean():.3f}")
     print(f"w_in spread over states (mean over actions): {scores.mean(1).std():.3f}")

@@ -195,6 +195,11 @@ class GAIL:
         """Unnormalised w_in of assembled inputs."""
         return reward_from_logits(self.disc(inputs), self.config.reward_form).cpu().numpy()
 
+    def action_rewards(self, obs: np.ndarray) -> np.ndarray:
+        """``(N, NUM_ACTIONS)`` unnormalised w_in of every action at each observation."""
+        return np.stack([self.raw_rewards(self.policy_inputs(
+            obs, np.full(len(obs), a, np.int64), 0)) for a in range(NUM_ACTIONS)], axis=1)
+
     @torch.no_grad()
     def internal_rewards(
         self, obs: np.ndarray, actions: np.ndarray
@@ -207,11 +212,11 @@ class GAIL:
         Returns:
             ``(w_in (N,), w_in of the absorbing state, stats)``.
         """
-        raw = self.raw_rewards(self.policy_inputs(obs, actions, 0))
         if self.config.centre_actions and not self.config.state_only:
-            every = np.stack([self.raw_rewards(self.policy_inputs(
-                obs, np.full(len(obs), a, np.int64), 0)) for a in range(NUM_ACTIONS)])
-            raw = raw - every.mean(axis=0)
+            every = self.action_rewards(obs)
+            raw = every[np.arange(len(obs)), actions] - every.mean(axis=1)
+        else:
+            raw = self.raw_rewards(self.policy_inputs(obs, actions, 0))
         raw_absorbing = self.raw_rewards(self.absorbing_input)
         stats = {
             "gail/d_absorbing": float(torch.sigmoid(self.disc(self.absorbing_input))[0]),

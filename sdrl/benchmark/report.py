@@ -73,16 +73,26 @@ def summary_rows(results: Sequence[Mapping[str, Any]], by_group: bool) -> list[l
     return rows
 
 
+def table_note(results: Sequence[Mapping[str, Any]]) -> str:
+    """What the tables of ``results`` (one suite) show: intervals and the cost reference."""
+    reference = next((r["reference"] for r in results if r.get("reference")), None)
+    note = f"cost ratio: sum of costs over {reference}'s" if reference else "no reference"
+    return f"mean [95% bootstrap interval]; {note}"
+
+
+def method_table(results: Sequence[Mapping[str, Any]]) -> str:
+    """One row per method over all the suite's instances."""
+    titles = [LABELS[k] for k in AGGREGATES]
+    return markdown_table(["method", "instances", *titles], summary_rows(results, False))
+
+
 def format_tables(results: Sequence[Mapping[str, Any]]) -> str:
     """The markdown tables of ``results`` (one suite): overall, then per group. Intervals
     are 95% percentile-bootstrap intervals of the mean."""
     titles = [LABELS[k] for k in AGGREGATES]
     suite = results[0]["suite"] if results else "?"
-    reference = next((r["reference"] for r in results if r.get("reference")), None)
-    note = f"cost ratio: sum of costs over {reference}'s" if reference else "no reference"
     return "\n\n".join([
-        f"suite {suite}: mean [95% bootstrap interval]; {note}",
-        markdown_table(["method", "instances", *titles], summary_rows(results, False)),
+        f"suite {suite}: {table_note(results)}", method_table(results),
         markdown_table(["method", "group", "instances", *titles], summary_rows(results, True)),
     ])
 
