@@ -60,7 +60,7 @@ class Chromium:
              f"--user-data-dir={profile}", f"--window-size={WIDTH},{HEIGHT}",
              "--remote-debugging-pipe", "about:blank"],
             preexec_fn=wire, close_fds=False, stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL)
+            stderr=subprocess.DEVNULL, start_new_session=True)
         os.close(to_browser)
         os.close(from_browser)
         self._buffer, self._id = b"", 0
@@ -93,7 +93,9 @@ class Chromium:
                                           format="png")["data"])
 
     def close(self) -> None:
-        self.process.terminate()
+        """End Chromium and every process it started (its renderer and GPU processes would
+        otherwise outlive it and keep drawing, starving the tests that follow)."""
+        os.killpg(self.process.pid, signal.SIGTERM)
         self.process.wait(timeout=10)
         os.close(self._write)
         os.close(self._read)
