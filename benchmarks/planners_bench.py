@@ -1,5 +1,5 @@
 """Grid planner benchmark: CBS (with each improvement switched off) against pymapf's CBS, and
-the large-fleet solvers on warehouse-10-20-10-2-1.
+the large-fleet solvers on warehouse-10-20-10-2-1, and how closely short time limits hold.
 
 ``python tools/bench.py planners`` or ``python benchmarks/planners_bench.py``; the defaults
 are the full protocol (every map of the MovingAI data, the first 5 random scenarios,
@@ -15,10 +15,16 @@ counts as the time limit in medians and totals; every solver is warmed up once p
 first. pymapf runs in the same process, on the same instances, in the same run, so the time
 ratio (over the instances both solve) compares like with like; when both solve an
 instance their costs must agree (both are optimal), and any mismatch is printed.
+
+The deadline section runs each solver with a short limit on 400 agents, beside a heap that
+grows by 150k objects per round (as in a long test session or a trainer), once as shipped
+(cyclic collector paused, :mod:`planners.gc_pause`) and once with the collector on,
+interleaved: the worst overrun of the limit and the nodes expanded in it.
 """
 
 from __future__ import annotations
 
+import gc
 import os
 import statistics
 import sys
@@ -32,8 +38,12 @@ import numpy as np
 import tyro
 from tqdm import tqdm
 
-from planners.grid.cbs import CBSConfig
+from planners.grid.cbs import CBSConfig, solve_cbs
+from planners.grid.ecbs import solve_ecbs
+from planners.grid.fleet import solve_lacam
 from planners.grid.graph import GridMap
+from planners.grid.instance import Instance
+from planners.grid.prioritized import solve_prioritized
 from planners.scen import load_grid, load_scen
 from planners.solvers import solve
 
@@ -61,6 +71,10 @@ TARGET_RATIO = 0.5
 """Our CBS time over pymapf's CBS time to reach."""
 FLEET_TARGET = (200, 10.0, 1.5)
 """Agents, seconds and cost over the lower bound the large-fleet solver must meet."""
+DEADLINE_SOLVERS = {"cbs": solve_cbs, "ecbs": solve_ecbs, "pp": solve_prioritized,
+                    "lacam": solve_lacam}
+DEADLINE_SLACK = 0.05
+"""Seconds past a short limit a shipped solver may return after."""
 
 
 @dataclass
@@ -105,7 +119,13 @@ class PlannersBenchArgs:
     """Random scenario numbers of the large-fleet section."""
     fleet_time_limit: float = 10.0
     """Seconds per large-fleet instance."""
-    sections: tuple[Literal["cbs", "fleet"], ...] = ("cbs", "fleet")
+    deadline_agents: int = 400
+    """Agents of the deadline section (the first K of random scenario 1)."""
+    deadline_limit: float = 0.2
+    """Seconds each solver gets in the deadline section."""
+    deadline_rounds: int = 10
+    """Rounds of the deadline section (each grows the heap, then runs both ways)."""
+    sections: tuple[Literal["cbs", "fleet", "deadline"], ...] = ("cbs", "fleet", "deadline")
     """Sections to run."""
 
 
@@ -270,6 +290,46 @@ def run_fleet(args: PlannersBenchArgs) -> bool:
     return ok
 
 
+def run_deadline(args: PlannersBenchArgs) -> bool:
+    """Short limits with the collector paused and on; True if paused overruns stay in slack."""
+    agents = load_scen(args.data / f"{FLEET_MAP}-random-1.scen")[:args.deadline_agents]
+    grid = load_grid(args.data / f"{FLEET_MAP}.map")
+    instance = Instance(grid, np.array([a.start for a in agents]),
+                        [np.array([a.goal]) for a in agents])
+    ways = {"paused": lambda f: f, "collector on": lambda f: f.__wrapped__}
+    runs = {(name, way): Runs() for name in DEADLINE_SOLVERS for way in ways}
+    heap: list[list[dict]] = []
+    bar = tqdm(total=args.deadline_rounds * len(runs), desc="deadline", unit="run",
+               file=sys.stderr)
+    for _ in range(args.deadline_rounds):
+        heap.append([{"cell": (i, str(i))} for i in range(150_000)])
+        for (name, way), run in runs.items():
+            result = ways[way](DEADLINE_SOLVERS[name])(instance, time_limit=args.deadline_limit)
+            run.times.append(result.runtime_s)
+            run.ratios.append(result.nodes_expanded)
+            bar.update(1)
+    bar.close()
+    heap.clear()
+    gc.collect()
+    print(f"\nDeadlines on {FLEET_MAP}, {len(agents)} agents, "
+          f"{args.deadline_limit:g} s limit, {args.deadline_rounds} rounds")
+    print(f"{'solver':<8}{'collector':>14}{'max overrun s':>15}{'mean nodes':>12}"
+          f"{'nodes paused/on':>17}")
+    ok = True
+    for name in DEADLINE_SOLVERS:
+        for way in ways:
+            run = runs[(name, way)]
+            overrun = max(run.times) - args.deadline_limit
+            nodes = statistics.mean(run.ratios)
+            base = statistics.mean(runs[(name, "collector on")].ratios)
+            ratio = f"{nodes / base:.2f}" if base else "-"
+            print(f"{name:<8}{way:>14}{overrun:>15.3f}{nodes:>12.0f}{ratio:>17}")
+            if way == "paused":
+                ok &= overrun <= DEADLINE_SLACK
+    print(f"  target: paused overrun <= {DEADLINE_SLACK:g} s: {'met' if ok else 'MISSED'}")
+    return ok
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; 0 when every target was met, 1 otherwise, 2 on bad arguments."""
     args = tyro.cli(PlannersBenchArgs, args=sys.argv[1:] if argv is None else argv,
@@ -288,6 +348,8 @@ def main(argv: list[str] | None = None) -> int:
         ok &= print_cbs(args, table, mismatches)
     if "fleet" in args.sections:
         ok &= run_fleet(args)
+    if "deadline" in args.sections:
+        ok &= run_deadline(args)
     return 0 if ok else 1
 
 

@@ -8,6 +8,7 @@ weights and seeds (API and CLI), and the solvers' time limit with hundreds of ag
 
 from __future__ import annotations
 
+import gc
 import math
 import time
 from pathlib import Path
@@ -328,3 +329,29 @@ def test_every_solver_honours_a_short_limit_with_hundreds_of_agents(mapf_data):
         # Before issue 16 CBS took 2.3 s here and ECBS 0.54 s.
         assert result.runtime_s < LIMIT + 0.3, (solver.__name__, result.runtime_s)
         assert time.perf_counter() - began < LIMIT + 0.3
+
+
+def test_searches_run_without_collector_pauses_and_restore_it(mapf_data):
+    """A full collection in a large process once overran a 0.2 s limit by 0.32 s."""
+    name = "warehouse-10-20-10-2-1"
+    problem = load_problem(mapf_data / f"{name}.map", mapf_data / f"{name}-random-1.scen", 400)
+    instance = Instance(problem.grid, problem.starts, [g[None] for g in problem.goals])
+    collections: list[int] = []
+
+    def count(phase: str, info: dict) -> None:
+        if phase == "start":
+            collections.append(info["generation"])
+
+    gc.callbacks.append(count)
+    try:
+        for solver in (solve_cbs, solve_prioritized, solve_lacam):
+            collections.clear()
+            solver(instance, time_limit=LIMIT)
+            assert collections == [], solver.__name__
+            assert gc.isenabled()
+        gc.disable()
+        solve_prioritized(instance, time_limit=0.05)
+        assert not gc.isenabled()  # a caller's paused collector stays paused
+    finally:
+        gc.enable()
+        gc.callbacks.remove(count)

@@ -13,6 +13,7 @@ import time
 from collections.abc import Sequence
 
 from planners.errors import InstanceError
+from planners.gc_pause import without_gc
 from planners.grid.graph import SQRT2, GridMap
 from planners.result import PlanResult, PlanStatus
 
@@ -72,6 +73,7 @@ def astar_ids(
     return None, 0.0, expansions, False
 
 
+@without_gc
 def astar(
     grid: GridMap,
     start: Sequence[int],

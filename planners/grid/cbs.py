@@ -39,6 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from planners.checks import check_budget
+from planners.gc_pause import without_gc
 from planners.grid.conflicts import EDGE, VERTEX, IdConflict, pair_conflicts
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance, infeasible_result, make_result
@@ -351,6 +352,7 @@ class _Search:
         return False
 
 
+@without_gc
 def solve_cbs(
     instance: Instance, *, time_limit: float = 60.0, config: CBSConfig | None = None
 ) -> PlanResult:

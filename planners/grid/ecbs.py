@@ -18,6 +18,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from planners.checks import check_budget, check_weight
+from planners.gc_pause import without_gc
 from planners.grid.cbs import (
     Constraint,
     CTNode,
@@ -267,6 +268,7 @@ class _Ecbs:
                                lower_bound=lower, message="time limit reached", stats=self.stats)
 
 
+@without_gc
 def solve_ecbs(instance: Instance, *, time_limit: float = 10.0, weight: float = 1.5) -> PlanResult:
     """ECBS on a prepared :class:`Instance`: cost at most ``weight`` times the optimum.
 

@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from planners.gc_pause import without_gc
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance, infeasible_result, make_result
 from planners.result import PlanResult, PlanStatus
@@ -151,6 +152,7 @@ def _status(cost: int, lower: float) -> PlanStatus:
     return PlanStatus.OPTIMAL if cost == lower else PlanStatus.SOLVED
 
 
+@without_gc
 def solve_pibt(instance: Instance, *, time_limit: float = 10.0, max_steps: int | None = None,
                rng: np.random.Generator | None = None) -> PlanResult:
     """PIBT rollout until every agent is on its goal, ``max_steps`` or the time limit."""
@@ -208,6 +210,7 @@ class _HighNode:
         self.tree: deque[_LowNode] = deque([_LowNode(None, _NONE, _NONE)])
 
 
+@without_gc
 def solve_lacam(instance: Instance, *, time_limit: float = 10.0,
                 rng: np.random.Generator | None = None) -> PlanResult:
     """LaCAM: complete, suboptimal; the first plan found is returned."""

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from planners.gc_pause import without_gc
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance, infeasible_result, make_result
 from planners.grid.sipp import Reservations, sipp
@@ -60,6 +61,7 @@ def prioritized(
     return solve_prioritized(instance, time_limit=time_limit, rng=rng)
 
 
+@without_gc
 def solve_prioritized(
     instance: Instance,
     *,

@@ -24,6 +24,7 @@ from typing import Literal
 import numpy as np
 
 from planners.errors import InstanceError
+from planners.gc_pause import without_gc
 from planners.grid.assign import TourAssignment, assign_tours
 from planners.grid.cbs import CBSConfig, solve_cbs
 from planners.grid.fleet import solve_lacam
@@ -57,6 +58,7 @@ class TourResult(PlanResult):
     assignment: TourAssignment | None = None
 
 
+@without_gc
 def plan_cargo_tours(
     layout: Layout,
     *,

@@ -19,18 +19,20 @@ def _bench():
     return module
 
 
-def test_quick_benchmark_prints_both_tables(mapf_data, capsys):
+def test_quick_benchmark_prints_every_table(mapf_data, capsys):
     code = _bench().main([
         "--data", str(mapf_data), "--maps", "empty-8-8", "--scens", "1", "--agents", "4", "8",
         "--time-limit", "5", "--variants", "full", "plain", "--fleet-agents", "30",
-        "--fleet-scens", "1", "--fleet-solvers", "pp", "lacam",
+        "--fleet-scens", "1", "--fleet-solvers", "pp", "lacam", "--deadline-agents", "50",
+        "--deadline-limit", "0.05", "--deadline-rounds", "1",
     ])
     out = capsys.readouterr().out
     assert code in (0, 1)
     assert "time ours/pymapf on the" in out
     assert "cost mismatches between optimal solvers: 0" in out
     assert "Large fleet on warehouse-10-20-10-2-1" in out
-    assert out.count("100%") >= 6
+    assert "Deadlines on warehouse-10-20-10-2-1" in out
+    assert out.count("100%") >= 7
 
 
 def test_missing_data_is_exit_2(tmp_path):
