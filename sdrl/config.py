@@ -397,7 +397,8 @@ class TrainConfig:
         """What ran, as tables and figures show it: the algorithm and its additions
         (``sdrl``, ``sdrl+bc``, ...; see :mod:`sdrl.variants`)."""
         return (self.algo + ("+bc" if self.bc_warm_start else "")
-                + ("+oracle" if self.oracle.kind == "planner" else ""))
+                + ("+oracle" if self.oracle.kind == "planner" else "")
+                + ("+anneal" if self.eta_final is not None else ""))
 
     @property
     def needs_experts(self) -> bool:

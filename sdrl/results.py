@@ -34,8 +34,8 @@ from sdrl.runfiles import read_metrics, write_atomic
 
 SCENARIO_ORDER = ("dynamic", "simple-fixed", "complex-fixed")
 """The paper's order of its scenarios (others follow by name)."""
-LABEL_ORDER = ("sdrl", "sdrl+bc", "sdrl+oracle", "ppo", "ppo+bc", "gail", "gail+bc", "bc",
-               "sac")
+LABEL_ORDER = ("sdrl", "sdrl+bc", "sdrl+oracle", "sdrl+anneal", "ppo", "ppo+bc", "gail",
+               "gail+bc", "bc", "sac")
 """The order of the rows of a scenario (other labels follow by name)."""
 
 

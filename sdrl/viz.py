@@ -43,7 +43,7 @@ TREE_COLOURS = {"expert": (30, 120, 255), "policy": (255, 140, 0)}
 ALGO_COLOURS = {
     "sdrl": (220, 40, 40), "ppo": (40, 110, 220), "gail": (40, 170, 70), "bc": (150, 70, 200),
     "sac": (230, 150, 20), "sdrl+bc": (130, 20, 20), "ppo+bc": (20, 50, 130),
-    "gail+bc": (20, 100, 40), "sdrl+oracle": (240, 120, 170),
+    "gail+bc": (20, 100, 40), "sdrl+oracle": (240, 120, 170), "sdrl+anneal": (250, 90, 20),
 }
 """Line colour of each run label's curves (figures and Rerun alike)."""
 OTHER_COLOUR = (110, 110, 110)

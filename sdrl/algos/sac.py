@@ -110,11 +110,11 @@ class SAC:
                 for p, tp in zip(net.parameters(), target_net.parameters(), strict=True):
                     tp.mul_(1 - cfg.tau).add_(p, alpha=cfg.tau)
         return {
-            "losses/qf1_loss": float(qf1_loss),
-            "losses/qf2_loss": float(qf2_loss),
-            "losses/actor_loss": float(actor_loss),
+            "losses/qf1_loss": qf1_loss.item(),
+            "losses/qf2_loss": qf2_loss.item(),
+            "losses/actor_loss": actor_loss.item(),
             "losses/alpha": alpha,
-            "losses/alpha_loss": float(alpha_loss),
+            "losses/alpha_loss": alpha_loss.item(),
         }
 
     def state_dict(self) -> dict[str, object]:

@@ -24,19 +24,25 @@ def test_sdrl_is_algorithm_1_without_a_warm_start() -> None:
     assert TrainConfig(bc_warm_start=True).label == "sdrl+bc"
     assert TrainConfig(algo="ppo", bc_warm_start=True).label == "ppo+bc"
     assert TrainConfig(algo="gail").label == "gail"
+    assert TrainConfig(eta_final=0.0).label == "sdrl+anneal"
+    assert TrainConfig(eta_final=0.2, bc_warm_start=True).label == "sdrl+bc+anneal"
 
 
 def test_labels_round_trip_to_flags() -> None:
-    for label in ("sdrl", "sdrl+bc", "ppo", "ppo+bc", "gail+bc", "bc", "sac"):
+    for label in ("sdrl", "sdrl+bc", "sdrl+anneal", "sdrl+bc+anneal", "ppo", "ppo+bc",
+                  "gail+bc", "bc", "sac"):
         flags = variant_flags(label)
         algo = flags[1]
-        config = TrainConfig(algo=algo, bc_warm_start="--bc-warm-start" in flags)  # type: ignore[arg-type]
+        config = TrainConfig(algo=algo, bc_warm_start="--bc-warm-start" in flags,  # type: ignore[arg-type]
+                             eta_final=0.0 if "--eta-final" in flags else None)
         assert config.label == label
 
 
 @pytest.mark.parametrize(("label", "message"), [
     ("dqn", "algorithm must be one of"), ("bc+bc", "only sdrl, ppo, gail"),
     ("sdrl+warm", "unknown addition 'warm'"), ("", "algorithm must be one of"),
+    ("ppo+anneal", "only sdrl takes \\+anneal"),
+    ("sdrl+anneal+bc", "write it 'sdrl\\+bc\\+anneal'"),
 ])
 def test_bad_labels_say_what_is_wrong(label: str, message: str) -> None:
     with pytest.raises(TrainConfigError, match=message):
