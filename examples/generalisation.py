@@ -8,7 +8,7 @@ methods: each checkpoint given with ``--runs`` (``runs/procedural/<label>-seed<k
 uniform-random policy. Train the checkpoints first, e.g. ``python -m sdrl.train
 --scenario procedural --algo sdrl --seed 1 --out runs/procedural/sdrl-seed1``.
 
-Run: ``python examples/generalisation.py --runs runs/procedural/*-seed*
+Run: ``python examples/generalisation.py --runs runs/procedural/*-seed*/
 --out docs/results/generalisation``.
 """
 
@@ -21,8 +21,9 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from sdrl.benchmark.report import method_table, saved_results, table_note
+from sdrl.benchmark.report import method_table, redraw, table_note
 from sdrl.cli import run_cli
+from sdrl.errors import SdrlError
 from sdrl.results import update_readme
 from sdrl.runfiles import write_atomic
 
@@ -50,7 +51,16 @@ class GeneralisationArgs:
 
 
 def methods(runs: tuple[Path, ...]) -> list[tuple[str, list[str]]]:
-    """(name, flags) of every method: the checkpoints, then the planners and random."""
+    """(name, flags) of every method: the checkpoints, then the planners and random.
+
+    Raises:
+        SdrlError: a ``--runs`` entry without ``checkpoints/best.pt`` (a log file a glob
+            caught, an unfinished run), before anything is scored.
+    """
+    missing = [str(run) for run in runs if not (run / "checkpoints" / "best.pt").is_file()]
+    if missing:
+        raise SdrlError(f"--runs {', '.join(missing)}: no checkpoints/best.pt (give run "
+                        "directories, e.g. runs/procedural/*-seed*/)")
     found = [(run.name, ["--checkpoint", str(run / "checkpoints" / "best.pt")])
              for run in sorted(runs)]
     return [*found, *((name, list(flags)) for name, flags in PLANNERS)]
@@ -77,10 +87,11 @@ def score(args: GeneralisationArgs) -> int:
 
 
 def overview(out: Path, suites: tuple[str, ...]) -> list[str]:
-    """Every suite's method table (the aggregate over its instances), one after another."""
+    """Every suite's method table (the aggregate over its instances), one after another;
+    each suite's tables and plots are redrawn from its saved results on the way."""
     lines = []
     for suite in suites:
-        results = saved_results(out / suite, suite)
+        results = redraw(out / suite, suite)
         lines += [f"**{suite}** ({table_note(results)})", "", method_table(results), ""]
     return lines
 

@@ -44,8 +44,9 @@ def load(name: str) -> ModuleType:
     return module
 
 
-def run_example(name: str, *args: str) -> subprocess.CompletedProcess[str]:
-    """``python examples/<name>.py ARGS`` from the repository root; fails on a non-zero exit."""
+def run_example(name: str, *args: str, check: bool = True) -> subprocess.CompletedProcess[str]:
+    """``python examples/<name>.py ARGS`` from the repository root; fails on a non-zero exit
+    unless ``check`` is off."""
     done = subprocess.run(
         [sys.executable, str(EXAMPLES / f"{name}.py"), *args],
         cwd=REPO,
@@ -53,7 +54,9 @@ def run_example(name: str, *args: str) -> subprocess.CompletedProcess[str]:
         text=True,
         timeout=600,
     )
-    assert done.returncode == 0, f"{name} exited {done.returncode}:\n{done.stdout}\n{done.stderr}"
+    if check:
+        assert done.returncode == 0, (
+            f"{name} exited {done.returncode}:\n{done.stdout}\n{done.stderr}")
     return done
 
 
@@ -328,3 +331,13 @@ def test_generalisation_scores_every_method_and_reuses_their_results(tmp_path: P
     stamp = (results / "pp.json").stat().st_mtime_ns
     run_example("generalisation", "--suites", "small", "--out", str(out))
     assert (results / "pp.json").stat().st_mtime_ns == stamp
+
+
+def test_generalisation_refuses_runs_without_a_checkpoint(tmp_path: Path) -> None:
+    log = tmp_path / "sdrl-seed1.log"
+    log.write_text("a log a glob caught\n")
+    done = run_example("generalisation", "--runs", str(log), "--out", str(tmp_path / "gen"),
+                       check=False)
+    assert done.returncode == 2
+    assert f"--runs {log}: no checkpoints/best.pt" in done.stderr
+    assert not (tmp_path / "gen").exists()

@@ -8,7 +8,7 @@ invocations (a planner, then a checkpoint) end in one table and one plot::
     DIR/table.md                   per method (all instances), then per method and group
     DIR/table.csv                  the same numbers, one row per method and group ("all")
     DIR/instances.csv              every method's instance rows
-    DIR/success_vs_fleet.png       success rate against fleet size, a line per method
+    DIR/success_vs_fleet.png       success rate against fleet size, a line per label
     DIR/cost_ratio_vs_fleet.png    cost over the reference planner's against fleet size
     DIR/rrd/<method>-<group>-<seed>.rrd   a few instances: the method beside the reference
 
@@ -22,8 +22,10 @@ import csv
 import io
 import json
 import os
+import re
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -136,39 +138,80 @@ def instances_csv(results: Sequence[Mapping[str, Any]]) -> str:
     return _csv(["method", *keys], rows)
 
 
+SEED_SUFFIX = re.compile(r"-seed\d+$")
+"""How the benchmark names a checkpoint's seed (``sdrl-seed2``)."""
+
+
+def method_label(method: str) -> str:
+    """A method's name without its ``-seed<k>``: the label its seeds share."""
+    return SEED_SUFFIX.sub("", method)
+
+
 def colour(method: str) -> np.ndarray:
-    """The method's line colour as RGB fractions."""
-    return np.array(METHOD_COLOURS.get(method, viz.algo_colour(method))) / 255
+    """The method's line colour (its label's) as RGB fractions."""
+    label = method_label(method)
+    return np.array(METHOD_COLOURS.get(label, viz.algo_colour(label))) / 255
+
+
+@dataclass(frozen=True)
+class FleetLine:
+    """One label's points against fleet size: means over its seeds, and the error bars."""
+
+    name: str
+    label: str
+    sizes: tuple[int, ...]
+    mean: np.ndarray
+    low: np.ndarray
+    high: np.ndarray
+
+
+def fleet_lines(results: Sequence[Mapping[str, Any]], key: str) -> list[FleetLine]:
+    """``key`` against fleet size, a line per label: the mean over the label's seeds of their
+    group means, from the lowest to the highest seed (one seed: its 95% interval), at the
+    fleet sizes every seed has."""
+    by_label: dict[str, list[Mapping[str, Any]]] = {}
+    for result in results:
+        by_label.setdefault(method_label(result["method"]), []).append(result)
+    lines = []
+    for label, runs in by_label.items():
+        per_run = [{g["vehicles"]: g[key] for g in run["groups"]
+                    if g[key]["mean"] is not None and g["vehicles"] is not None} for run in runs]
+        sizes = sorted(set.intersection(*(set(groups) for groups in per_run)))
+        if not sizes:
+            continue
+        means = np.array([[groups[k]["mean"] for k in sizes] for groups in per_run])
+        if len(runs) == 1:
+            low, high = np.array([per_run[0][k]["ci95"] for k in sizes]).reshape(-1, 2).T
+        else:
+            low, high = means.min(axis=0), means.max(axis=0)
+        name = f"{label} ({len(runs)} seeds)" if len(runs) > 1 else label
+        lines.append(FleetLine(name, label, tuple(sizes), means.mean(axis=0), low, high))
+    return lines
 
 
 def plot_against_fleet(results: Sequence[Mapping[str, Any]], key: str, path: Path) -> None:
-    """``key``'s group means (with their 95% intervals) against the groups' fleet sizes, a
-    line per method, written to ``path`` (PNG) through a temporary file."""
-    fig, ax = plt.subplots(figsize=(6, 4), dpi=100)
-    for result in results:
-        points = sorted((g["vehicles"], g[key]) for g in result["groups"]
-                        if g[key]["mean"] is not None and g["vehicles"] is not None)
-        if not points:
-            continue
-        x = np.array([p[0] for p in points], dtype=float)
-        y = np.array([p[1]["mean"] for p in points])
-        ci = np.array([p[1]["ci95"] for p in points]).reshape(-1, 2)
-        ax.errorbar(x, y, yerr=np.abs(ci.T - y), color=colour(result["method"]), marker="o",
-                    capsize=3, linewidth=2, label=result["method"])
+    """:func:`fleet_lines` of ``key`` drawn to ``path`` (PNG) through a temporary file."""
+    fig, ax = plt.subplots(figsize=(7.5, 4), dpi=100)
+    for line in fleet_lines(results, key):
+        ax.errorbar(np.array(line.sizes, dtype=float), line.mean,
+                    yerr=np.abs(np.stack([line.low, line.high]) - line.mean),
+                    color=colour(line.label), marker="o", capsize=3, linewidth=2,
+                    label=line.name)
     ax.set_xscale("log", base=2)
     sizes = sorted({g["vehicles"] for r in results for g in r["groups"] if g["vehicles"]})
     ax.set_xticks(sizes, [str(k) for k in sizes])
     ax.minorticks_off()
     ax.set_xlabel("fleet size (vehicles)")
     ax.set_ylabel(LABELS[key])
-    ax.set_title(f"{LABELS[key]} ({results[0]['suite'] if results else ''})")
+    ax.set_title(f"{LABELS[key]} ({results[0]['suite'] if results else ''}; bars: seeds' "
+                 "range, or one seed's 95% interval)", fontsize="medium")
     ax.grid(alpha=0.3)
     if ax.lines:
-        ax.legend(loc="best", fontsize="small")
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
     fig.tight_layout()
     temp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
     try:
-        fig.savefig(temp)
+        fig.savefig(temp, bbox_inches="tight")
         os.replace(temp, path)
     finally:
         plt.close(fig)
@@ -194,7 +237,13 @@ def write_out(out_dir: Path, result: Mapping[str, Any]) -> list[dict[str, Any]]:
     ``out_dir``; returns those results."""
     (out_dir / "results").mkdir(parents=True, exist_ok=True)
     write_atomic(out_dir / "results" / f"{result['method']}.json", json.dumps(result, indent=1))
-    results = saved_results(out_dir, result["suite"])
+    return redraw(out_dir, result["suite"])
+
+
+def redraw(out_dir: Path, suite: str) -> list[dict[str, Any]]:
+    """Draw the tables and plots of ``out_dir`` from every saved result of ``suite``;
+    returns those results."""
+    results = saved_results(out_dir, suite)
     write_atomic(out_dir / "table.md", format_tables(results) + "\n")
     write_atomic(out_dir / "table.csv", table_csv(results))
     write_atomic(out_dir / "instances.csv", instances_csv(results))

@@ -12,6 +12,7 @@ import torch
 from sdrl.algos.nets import Actor
 from sdrl.benchmark.cli import main as benchmark_main
 from sdrl.benchmark.metrics import AGGREGATES, mean_ci
+from sdrl.benchmark.report import colour, fleet_lines
 from sdrl.benchmark.suites import SUITES, observation_options, suite_groups
 from sdrl.checkpoint import load_checkpoint, save_checkpoint
 from sdrl.train import main as train_main
@@ -170,3 +171,20 @@ def test_bad_inputs_are_one_line_errors(checkpoint, tmp_path, capsys):
     save_checkpoint(continuous, tmp_path / "continuous.pt")
     assert "lattice" in refused(capsys, "--checkpoint", str(tmp_path / "continuous.pt"),
                                 "--suite", "small")
+
+
+def _result(method: str, means: dict[int, float]) -> dict:
+    groups = [{"vehicles": k, "success_rate": {"mean": m, "ci95": [m - 0.1, m + 0.05]}}
+              for k, m in means.items()]
+    return {"method": method, "groups": groups}
+
+
+def test_fleet_plots_draw_a_line_per_label_over_its_seeds():
+    results = [_result("sdrl-seed1", {4: 0.2, 8: 1.0}), _result("sdrl-seed2", {4: 0.6, 8: 0.8}),
+               _result("sdrl-seed3", {4: 1.0}), _result("pp", {4: 1.0, 8: 1.0})]
+    sdrl, pp = fleet_lines(results, "success_rate")
+    assert (sdrl.name, sdrl.sizes) == ("sdrl (3 seeds)", (4,))  # the sizes every seed has
+    assert sdrl.mean == pytest.approx([0.6]) and (sdrl.low, sdrl.high) == (0.2, 1.0)
+    assert pp.name == "pp" and pp.low == pytest.approx([0.9, 0.9])  # one run: its interval
+    assert (colour("sdrl-seed2") == colour("sdrl")).all()
+    assert not (colour("sdrl") == colour("unknown-method")).all()
