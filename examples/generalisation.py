@@ -47,7 +47,9 @@ class GeneralisationArgs:
     record: int = 0
     """Instances per group recorded to Rerun (``OUT/<suite>/rrd``)."""
     readme: Path | None = None
-    """Put ``OUT/summary.md`` into this README between its generalisation markers."""
+    """Put ``OUT/summary.md`` into this README between its ``--block`` markers."""
+    block: str = "generalisation"
+    """The README block (``<!-- BLOCK:begin -->`` to ``<!-- BLOCK:end -->``) it replaces."""
 
 
 def methods(runs: tuple[Path, ...]) -> list[tuple[str, list[str]]]:
@@ -81,7 +83,7 @@ def score(args: GeneralisationArgs) -> int:
     write_atomic(summary, "\n".join(overview(args.out, args.suites)) + "\n")
     print(summary.read_text())
     if args.readme is not None:
-        update_readme(args.readme, summary, "generalisation")
+        update_readme(args.readme, summary, args.block)
         print(f"updated {args.readme}")
     return 0
 
