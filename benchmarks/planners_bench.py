@@ -297,16 +297,18 @@ def run_deadline(args: PlannersBenchArgs) -> bool:
     instance = Instance(grid, np.array([a.start for a in agents]),
                         [np.array([a.goal]) for a in agents])
     ways = {"paused": lambda f: f, "collector on": lambda f: f.__wrapped__}
-    runs = {(name, way): Runs() for name in DEADLINE_SOLVERS for way in ways}
+    keys = [(name, way) for name in DEADLINE_SOLVERS for way in ways]
+    runtimes: dict[tuple[str, str], list[float]] = {key: [] for key in keys}
+    nodes: dict[tuple[str, str], list[int]] = {key: [] for key in keys}
     heap: list[list[dict]] = []
-    bar = tqdm(total=args.deadline_rounds * len(runs), desc="deadline", unit="run",
+    bar = tqdm(total=args.deadline_rounds * len(keys), desc="deadline", unit="run",
                file=sys.stderr)
     for _ in range(args.deadline_rounds):
         heap.append([{"cell": (i, str(i))} for i in range(150_000)])
-        for (name, way), run in runs.items():
+        for name, way in keys:
             result = ways[way](DEADLINE_SOLVERS[name])(instance, time_limit=args.deadline_limit)
-            run.times.append(result.runtime_s)
-            run.ratios.append(result.nodes_expanded)
+            runtimes[(name, way)].append(result.runtime_s)
+            nodes[(name, way)].append(result.nodes_expanded)
             bar.update(1)
     bar.close()
     heap.clear()
@@ -317,13 +319,12 @@ def run_deadline(args: PlannersBenchArgs) -> bool:
           f"{'nodes paused/on':>17}")
     ok = True
     for name in DEADLINE_SOLVERS:
+        base = statistics.mean(nodes[(name, "collector on")])
         for way in ways:
-            run = runs[(name, way)]
-            overrun = max(run.times) - args.deadline_limit
-            nodes = statistics.mean(run.ratios)
-            base = statistics.mean(runs[(name, "collector on")].ratios)
-            ratio = f"{nodes / base:.2f}" if base else "-"
-            print(f"{name:<8}{way:>14}{overrun:>15.3f}{nodes:>12.0f}{ratio:>17}")
+            overrun = max(runtimes[(name, way)]) - args.deadline_limit
+            mean_nodes = statistics.mean(nodes[(name, way)])
+            ratio = f"{mean_nodes / base:.2f}" if base else "-"
+            print(f"{name:<8}{way:>14}{overrun:>15.3f}{mean_nodes:>12.0f}{ratio:>17}")
             if way == "paused":
                 ok &= overrun <= DEADLINE_SLACK
     print(f"  target: paused overrun <= {DEADLINE_SLACK:g} s: {'met' if ok else 'MISSED'}")

@@ -318,10 +318,15 @@ def test_solve_cli_refuses_a_binary_map(capsys, tmp_path, mapf_data):
 LIMIT = 0.2
 
 
-def test_every_solver_honours_a_short_limit_with_hundreds_of_agents(mapf_data):
+def crowded_warehouse(mapf_data: Path) -> Instance:
+    """400 agents of a MovingAI warehouse scenario, too many to plan within ``LIMIT``."""
     name = "warehouse-10-20-10-2-1"
     problem = load_problem(mapf_data / f"{name}.map", mapf_data / f"{name}-random-1.scen", 400)
-    instance = Instance(problem.grid, problem.starts, [g[None] for g in problem.goals])
+    return Instance(problem.grid, problem.starts, [g[None] for g in problem.goals])
+
+
+def test_every_solver_honours_a_short_limit_with_hundreds_of_agents(mapf_data):
+    instance = crowded_warehouse(mapf_data)
     for solver in (solve_cbs, solve_ecbs, solve_prioritized, solve_lacam, solve_pibt):
         began = time.perf_counter()
         result = solver(instance, time_limit=LIMIT)
@@ -333,9 +338,7 @@ def test_every_solver_honours_a_short_limit_with_hundreds_of_agents(mapf_data):
 
 def test_searches_run_without_collector_pauses_and_restore_it(mapf_data):
     """A full collection in a large process once overran a 0.2 s limit by 0.32 s."""
-    name = "warehouse-10-20-10-2-1"
-    problem = load_problem(mapf_data / f"{name}.map", mapf_data / f"{name}-random-1.scen", 400)
-    instance = Instance(problem.grid, problem.starts, [g[None] for g in problem.goals])
+    instance = crowded_warehouse(mapf_data)
     collections: list[int] = []
 
     def count(phase: str, info: dict) -> None:

@@ -77,7 +77,7 @@ class SAC:
     def update(self, batch: ReplaySamples) -> dict[str, float]:
         """One gradient step of the critics, the actor and the temperature."""
         cfg = self.config
-        alpha = float(self.log_alpha.detach().exp())
+        alpha = self.log_alpha.exp().item()
         with torch.no_grad():
             next_probs, next_log_probs = self._policy(batch.next_obs)
             next_q = torch.min(self.qf1_target(batch.next_obs), self.qf2_target(batch.next_obs))
