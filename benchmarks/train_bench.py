@@ -36,9 +36,9 @@ import numpy as np
 import tyro
 from tqdm import tqdm
 
-from sdrl.runfiles import write_atomic
-from sdrl.sb3 import WarehouseSB3VecEnv
-from sdrl.variants import check_labels, variant_flags
+from sdrl.common.runfiles import write_atomic
+from sdrl.deploy.sb3 import WarehouseSB3VecEnv
+from sdrl.learners.variants import check_labels, variant_flags
 from warehouse.vector import WarehouseVectorEnv
 
 TARGETS = {
@@ -58,7 +58,7 @@ class TrainBenchArgs:
 
     algos: tuple[str, ...] = ("sdrl", "ppo")
     """Benchmark rows, as run labels (``sdrl``: Algorithm 1; ``sdrl+bc``, ``ppo+bc``: after
-    the BC warm start; see sdrl.variants)."""
+    the BC warm start; see sdrl.learners.variants)."""
     scenarios: tuple[BenchScenario, ...] = ("simple-fixed", "dynamic")
     """Scenarios of the learning runs."""
     seeds: int = 3
@@ -275,7 +275,7 @@ def throughput(args: TrainBenchArgs) -> list[str]:
             step, wall = first_reach(out / "metrics.csv", 0.9, None, args.window)
             ours.append({"steps_to_target": step, "seconds_to_target": wall,
                          "sps": last_sps(out / "losses.csv")})
-        rows = [("sdrl.algos.ppo", ours)]
+        rows = [("sdrl.learners.ppo", ours)]
         if args.sb3:
             sb3 = [sb3_ppo(seed, args.throughput_steps, args.window, num_envs)
                    for seed in tqdm(args.seed_list, desc=f"throughput: SB3, {num_envs} envs",

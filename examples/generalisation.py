@@ -22,10 +22,10 @@ from pathlib import Path
 from tqdm import tqdm
 
 from sdrl.benchmark.report import method_table, redraw, table_note
-from sdrl.cli import run_cli
+from sdrl.common.commands import run_cli
+from sdrl.common.runfiles import write_atomic
 from sdrl.errors import SdrlError
-from sdrl.results import update_readme
-from sdrl.runfiles import write_atomic
+from sdrl.reporting.results import update_readme
 
 SUITES = ("procedural-32", "procedural-64", "movingai", "fleet")
 """The suites every method is scored on (``sdrl.benchmark.suites``)."""

@@ -27,7 +27,7 @@ import torch
 import tyro
 
 import sdrl
-from sdrl.cli import run_cli
+from sdrl.common.commands import run_cli
 from sdrl.export import INPUT_NAME, export_onnx
 
 

@@ -9,7 +9,7 @@ reused, so an interrupted reproduction continues where it stopped. With ``--resu
 it then publishes the runs' ``summary.json`` and ``metrics.csv.gz`` under ``DIR``, draws
 ``DIR/<scenario>.png`` from them, and writes ``DIR/results.md``: the evaluation table and
 every claim of the paper's Section 3 judged for ``sdrl`` and ``sdrl+bc``
-(:mod:`sdrl.claims`); ``--readme README.md`` puts those tables into the README.
+(:mod:`sdrl.reporting.claims`); ``--readme README.md`` puts those tables into the README.
 
 The default budgets (200k env steps on ``dynamic``, 100k on ``simple-fixed``, 150k on
 ``complex-fixed``, 3 seeds, 2 workers) take about an hour on a 2-core CPU; the paper's own
@@ -25,9 +25,9 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
-from sdrl.cli import run_cli
+from sdrl.common.commands import run_cli
 from sdrl.compare import CompareConfig, compare
-from sdrl.results import load_compare, publish, update_readme
+from sdrl.reporting.results import load_compare, publish, update_readme
 
 PAPER_RUNS = {
     "dynamic": ("sdrl", "sdrl+bc", "ppo", "ppo+bc", "gail", "bc", "sac", "sdrl+oracle"),

@@ -1,8 +1,8 @@
 """Train Stable-Baselines3's PPO on ``simple-fixed`` and evaluate it as ``sdrl.evaluate`` does.
 
-The batched engine goes to SB3 through :class:`sdrl.sb3.WarehouseSB3VecEnv` (one SB3 env per
+The batched engine goes to SB3 through :class:`sdrl.deploy.sb3.WarehouseSB3VecEnv` (one SB3 env per
 vehicle, rewards scaled by 0.1 as our learners scale them); after training, the SB3 policy
-becomes an sdrl actor (:func:`sdrl.sb3.actor_from_sb3`) and is evaluated on the same fixed
+becomes an sdrl actor (:func:`sdrl.deploy.sb3.actor_from_sb3`) and is evaluated on the same fixed
 seeds as every ``python -m sdrl.train`` run, in the paper's raw units. The default budget is
 a smoke run; PPO needs about 50k env steps to clear ``simple-fixed`` (docs/training.md).
 
@@ -19,12 +19,12 @@ import numpy as np
 import torch
 from stable_baselines3 import PPO
 
-from sdrl.cli import run_cli
-from sdrl.config import EvalConfig
-from sdrl.evaluate import evaluate_policy, format_summary
+from sdrl.common.commands import run_cli
+from sdrl.deploy.policy import Policy
+from sdrl.deploy.sb3 import WarehouseSB3VecEnv, actor_from_sb3
 from sdrl.export import export_onnx
-from sdrl.policy import Policy
-from sdrl.sb3 import WarehouseSB3VecEnv, actor_from_sb3
+from sdrl.training.config import EvalConfig
+from sdrl.training.evaluation import evaluate_policy, format_summary
 from warehouse.spec import EnvSpec
 
 

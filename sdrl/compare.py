@@ -1,6 +1,6 @@
 """``python -m sdrl.compare``: several algorithms x seeds on one scenario, side by side.
 
-An algorithm is given by its run label (:mod:`sdrl.variants`: ``sdrl`` is Algorithm 1,
+An algorithm is given by its run label (:mod:`sdrl.learners.variants`: ``sdrl`` is Algorithm 1,
 ``sdrl+bc`` and ``ppo+bc`` add the BC warm start). Every run is ``python -m sdrl.train
 <the label's flags> --scenario S --seed k --out DIR/runs/LABEL-seedk``
 in its own subprocess (``--workers`` at a time; its output goes to ``DIR/logs/A-seedk.log``).
@@ -14,7 +14,7 @@ leftover unfinished run is trained afresh there). Then::
                           of the final evaluation (return, steps, completion, collisions
                           per episode, optimality gap) and of the env steps to reach 0.9
                           completion
-    DIR/figures/*.png     the paper's four metrics against env steps (sdrl.figures)
+    DIR/figures/*.png     the paper's four metrics against env steps (sdrl.reporting.figures)
     DIR/compare.rrd       every run's curves under curves/<scenario>/<label>/seed<k>/...
 
 Example::
@@ -32,7 +32,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,14 +41,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from sdrl import viz
-from sdrl.cli import run_cli
+from sdrl.common.commands import run_cli
+from sdrl.common.progress import bar_disabled
+from sdrl.common.runfiles import read_losses, read_metrics, write_atomic
 from sdrl.errors import SdrlError, TrainConfigError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
-from sdrl.figures import write_figures
-from sdrl.progress import bar_disabled
-from sdrl.runfiles import read_losses, read_metrics, write_atomic
-from sdrl.variants import check_labels, variant_flags
+from sdrl.learners.variants import check_labels, variant_flags
+from sdrl.reporting import viz
+from sdrl.reporting.figures import steps_to_completion, write_figures
 from warehouse.scenarios import SCENARIOS, ScenarioName
 
 
@@ -60,7 +60,7 @@ class CompareConfig:
     """Built-in scenario every run trains on."""
     algos: tuple[str, ...] = ("sdrl", "ppo", "gail", "bc", "sac")
     """Run labels to compare: sdrl, ppo, gail, bc, sac, and the warm-started sdrl+bc,
-    ppo+bc, gail+bc (see sdrl.variants)."""
+    ppo+bc, gail+bc (see sdrl.learners.variants)."""
     seeds: int = 3
     """Seeds per algorithm: 1, 2, ..., seeds."""
     total_steps: int | None = None
@@ -223,18 +223,6 @@ def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
     if failed:
         raise SdrlError(f"{len(failed)} run(s) failed: {'; '.join(failed)}")
     return todo
-
-
-def steps_to_completion(rows: Sequence[Mapping[str, float]], threshold: float = 0.9,
-                        window: int = 20) -> int | None:
-    """First env step at which the mean completion of the last ``window`` episodes reaches
-    ``threshold`` (None if it never does, or the run has fewer episodes)."""
-    if len(rows) < window:
-        return None
-    completion = np.array([r["completion_rate"] for r in rows])
-    rolling = np.convolve(completion, np.ones(window) / window, mode="valid")
-    hits = np.flatnonzero(rolling >= threshold - 1e-9)
-    return None if not len(hits) else int(rows[hits[0] + window - 1]["global_step"])
 
 
 def _mean_std(values: list[float]) -> str:

@@ -39,9 +39,9 @@ from typing import Annotated
 import torch
 import tyro
 
-from sdrl.cli import run_cli
+from sdrl.common.commands import run_cli
+from sdrl.deploy.policy import Policy, load_policy
 from sdrl.errors import SdrlError
-from sdrl.policy import Policy, load_policy
 from warehouse.actions import ACTION_NAMES, CONTINUOUS_ACTION_NAMES, NUM_ACTIONS
 
 INPUT_NAME = "obs"

@@ -20,8 +20,8 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
-from sdrl.cli import run_cli
-from sdrl.envflags import env_options
+from sdrl.common.commands import run_cli
+from sdrl.common.envflags import env_options
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName
 from sdrl.experts.generate import Backend, generate
@@ -83,7 +83,7 @@ class GenExpertsArgs:
     """No progress bar."""
 
     def env_options(self) -> dict[str, Any]:
-        """The :class:`EnvSpec` options the flags set (:func:`sdrl.envflags.env_options`)."""
+        """The :class:`EnvSpec` options the flags set (:func:`sdrl.common.envflags.env_options`)."""
         return env_options(self.scenario, n_vehicles=self.n_vehicles, n_cargo=self.n_cargo,
                            min_size=self.min_size, max_size=self.max_size,
                            max_steps=self.max_steps, guidance=self.guidance,

@@ -3,13 +3,14 @@
 With no arguments it trains SDRL (the paper's Algorithm 1) on the ``dynamic`` scenario,
 generating the expert dataset with the planners first if none is cached, shows progress
 (env steps/s, recent completion rate), and ends by printing the evaluation summary. Flags
-are generated from :class:`sdrl.config.TrainConfig` (``--help`` lists them all)::
+are generated from :class:`sdrl.training.config.TrainConfig` (``--help`` lists them all)::
 
     python -m sdrl.train --algo ppo --scenario simple-fixed --total-steps 200000
     python -m sdrl.train --algo sdrl --eta 0.3 --experts DATA_DIR/warehouse/dynamic-cbs-v0
     python -m sdrl.train --out runs/mine --resume        # continue a killed run
 
-The run directory is described in :mod:`sdrl.run`; the evaluation in :mod:`sdrl.evaluate`.
+The run directory is described in :mod:`sdrl.training.rundir`; the evaluation in
+:mod:`sdrl.training.evaluation`.
 """
 
 from __future__ import annotations
@@ -21,24 +22,24 @@ from typing import Any
 
 import torch
 
-from sdrl.algos.bc import BehaviourCloning
-from sdrl.algos.nets import Actor
-from sdrl.algos.onpolicy import OnPolicy
-from sdrl.algos.sac import SACLearner
-from sdrl.callbacks import EvalCallback, StopOnCompletion
-from sdrl.checkpoint import Checkpoint, check_resumable, one_line
-from sdrl.cli import check_output_file, run_cli
-from sdrl.config import Algo, TrainConfig, to_dict
-from sdrl.envs import obs_dim_of
+from sdrl.common.commands import check_output_file, run_cli
+from sdrl.common.envs import obs_dim_of
+from sdrl.common.runfiles import write_atomic
 from sdrl.errors import CheckpointError, DataError, TrainConfigError
-from sdrl.evaluate import evaluate_policy, format_summary
 from sdrl.experts.cache import ensure_expert_dataset, planner_steps_for
 from sdrl.experts.data import ExpertTransitions, load_expert_transitions, resolve_dataset
-from sdrl.loop import Callback, Learner, loss_columns, train_loop
-from sdrl.replay import record_training_run
-from sdrl.run import Run, check_new_run_dir, default_out, read_config
-from sdrl.runfiles import write_atomic
-from sdrl.session import Session
+from sdrl.learners.bc import BehaviourCloning
+from sdrl.learners.onpolicy import OnPolicy
+from sdrl.learners.sac import SACLearner
+from sdrl.nn.networks import Actor
+from sdrl.reporting.recording import record_training_run
+from sdrl.training.callbacks import EvalCallback, StopOnCompletion
+from sdrl.training.checkpoint import Checkpoint, check_resumable, one_line
+from sdrl.training.config import Algo, TrainConfig, to_dict
+from sdrl.training.evaluation import evaluate_policy, format_summary
+from sdrl.training.loop import Callback, Learner, loss_columns, train_loop
+from sdrl.training.rundir import Run, check_new_run_dir, default_out, read_config
+from sdrl.training.session import Session
 from warehouse.vector import WarehouseVectorEnv
 
 LEARNERS: dict[Algo, type[OnPolicy] | type[BehaviourCloning] | type[SACLearner]] = {

@@ -256,7 +256,7 @@ def test_reproduce_paper_quick_training_episodes_obey_the_episode_rules(paper, s
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario", SCENARIOS)
 def test_reproduce_paper_quick_draws_the_figures_and_the_recording(paper, scenario) -> None:
-    from sdrl.viz import algo_colour
+    from sdrl.reporting.viz import algo_colour
 
     out, _ = paper
     figures = out / scenario / "figures"

@@ -321,6 +321,80 @@ def test_module_level_imports_are_acyclic(refs: list[ImportRef]) -> None:
     assert not cycles, "import cycles:\n" + "\n".join(describe_cycle(refs, c) for c in cycles)
 
 
+SDRL_FLOORS = (
+    ("sdrl.errors",),
+    ("sdrl.common",),
+    ("sdrl.experts",),
+    ("sdrl.nn",),
+    ("sdrl.training",),
+    ("sdrl.learners",),
+    ("sdrl.deploy",),
+    ("sdrl.reporting",),
+    ("sdrl.benchmark",),
+    ("sdrl",),
+)
+"""The floors of ``sdrl``, bottom first: shared errors; command-line, file and progress
+helpers; the torch-free expert pipeline; networks and buffers; the training machinery
+(configs, run directory, checkpoints, session, loop, evaluation); the learners; the trained
+policy for users; reports (compare, claims, figures, Rerun); the held-out benchmark; and the
+entry points directly under ``sdrl/`` (``sdrl.train``, ``sdrl.compare``, ...). A module may
+import its own floor and the floors below it, never one above."""
+SDRL_TOP_LEVEL_LIMIT = 12
+"""Modules directly under ``sdrl/`` (entry points, ``errors``, the package files)."""
+
+
+def floor_of(module: str, floors: Sequence[tuple[str, ...]]) -> int | None:
+    """Index of the floor whose longest matching prefix names ``module`` (None: none)."""
+    best: tuple[int, int] | None = None
+    for index, prefixes in enumerate(floors):
+        for prefix in prefixes:
+            if module == prefix or module.startswith(prefix + "."):
+                if best is None or len(prefix) > best[0]:
+                    best = (len(prefix), index)
+    return None if best is None else best[1]
+
+
+def upward_imports(refs: Iterable[ImportRef], floors: Sequence[tuple[str, ...]]) -> list[str]:
+    """``file:line`` of every import of a module on a higher floor than its importer."""
+    found = []
+    for ref in refs:
+        low, high = floor_of(ref.importer, floors), floor_of(ref.target, floors)
+        if low is not None and high is not None and high > low:
+            found.append(f"{ref.location}: {ref.importer} (floor {low}) imports "
+                         f"{ref.target} (floor {high})")
+    return found
+
+
+def test_sdrl_imports_run_down_its_floors(refs: list[ImportRef]) -> None:
+    found = upward_imports(refs, SDRL_FLOORS)
+    assert not found, "imports that run up the floors of sdrl:\n" + "\n".join(found)
+
+
+def test_every_sdrl_module_has_a_floor_and_a_name_of_its_own() -> None:
+    modules = find_modules(REPO, ("sdrl",))
+    top = sorted(path.name for path in (REPO / "sdrl").glob("*.py"))
+    assert len(top) <= SDRL_TOP_LEVEL_LIMIT, f"{len(top)} modules under sdrl/: {top}"
+    for module in modules:
+        assert floor_of(module, SDRL_FLOORS) is not None, module
+    names: dict[str, str] = {}
+    for module, path in modules.items():
+        if path.name in ("__init__.py", "__main__.py"):
+            continue
+        leaf = module.rsplit(".", 1)[-1]
+        assert leaf not in names, f"{module} and {names[leaf]} share the name {leaf!r}"
+        names[leaf] = module
+
+
+def test_checker_finds_an_import_that_runs_up() -> None:
+    floors = (("low",), ("high",))
+    ref = ImportRef("low.a", "high.b", "low/a.py:3", None, False)
+    assert upward_imports([ref], floors) == ["low/a.py:3: low.a (floor 0) imports high.b (floor 1)"]
+    down = ImportRef("high.b", "low.a", "high/b.py:1", None, False)
+    assert upward_imports([down], floors) == []
+    assert floor_of("sdrl.training.config", SDRL_FLOORS) == 4
+    assert floor_of("sdrl.train", SDRL_FLOORS) == len(SDRL_FLOORS) - 1
+
+
 # -- the checker itself, on a tree with known faults ---------------------------------------
 
 

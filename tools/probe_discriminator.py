@@ -19,12 +19,12 @@ import tyro
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from sdrl.algos.gail import GAIL  # noqa: E402
-from sdrl.checkpoint import load_checkpoint  # noqa: E402
-from sdrl.cli import run_cli  # noqa: E402
-from sdrl.envs import obs_dim_of  # noqa: E402
+from sdrl.common.commands import run_cli  # noqa: E402
+from sdrl.common.envs import obs_dim_of  # noqa: E402
 from sdrl.errors import CheckpointError  # noqa: E402
+from sdrl.learners.gail import GAIL  # noqa: E402
 from sdrl.train import load_experts  # noqa: E402
+from sdrl.training.checkpoint import load_checkpoint  # noqa: E402
 
 
 @dataclass(frozen=True)

@@ -12,8 +12,8 @@ from typing import Literal
 
 import torch
 
+from sdrl.benchmark.methods import Method, PlannerName, benchmark
 from sdrl.benchmark.report import format_tables, write_out, write_recordings
-from sdrl.benchmark.run import Method, PlannerName, benchmark
 from sdrl.benchmark.suites import (
     DEFAULT_SEED,
     InstanceGroup,
@@ -23,10 +23,10 @@ from sdrl.benchmark.suites import (
     suite_groups,
     with_options,
 )
-from sdrl.checkpoint import load_checkpoint
-from sdrl.cli import run_cli
+from sdrl.common.commands import run_cli
+from sdrl.deploy.policy import Policy
 from sdrl.errors import TrainConfigError
-from sdrl.policy import Policy
+from sdrl.training.checkpoint import load_checkpoint
 
 PROG = "python -m sdrl.benchmark"
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")

@@ -12,7 +12,7 @@ invocations (a planner, then a checkpoint) end in one table and one plot::
     DIR/cost_ratio_vs_fleet.png    cost over the reference planner's against fleet size
     DIR/rrd/<method>-<group>-<seed>.rrd   a few instances: the method beside the reference
 
-Text files are written atomically (:func:`sdrl.runfiles.write_atomic`), figures through a
+Text files are written atomically (:func:`sdrl.common.runfiles.write_atomic`), figures through a
 temporary file and a rename.
 """
 
@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from sdrl import viz
+from sdrl.benchmark.methods import EXPERT_PLANNER, Method, PlannerName
 from sdrl.benchmark.metrics import AGGREGATES
-from sdrl.benchmark.run import EXPERT_PLANNER, Method, PlannerName
 from sdrl.benchmark.suites import InstanceGroup
-from sdrl.figures import plt
-from sdrl.replay import EpisodeTrace, TraceRecorder, log_pairs, play_expert
-from sdrl.runfiles import write_atomic
+from sdrl.common.runfiles import write_atomic
+from sdrl.reporting import viz
+from sdrl.reporting.figures import plt
+from sdrl.reporting.recording import EpisodeTrace, TraceRecorder, log_pairs, play_expert
 
 LABELS = {"success_rate": "success", "completion_rate": "completion",
           "collisions_per_vehicle": "collisions / vehicle", "steps": "steps",
@@ -46,7 +46,7 @@ LABELS = {"success_rate": "success", "completion_rate": "completion",
 """Column titles of the aggregates."""
 METHOD_COLOURS = {"pp": (20, 20, 20), "lacam": (120, 80, 40), "cbs": (0, 150, 150),
                   "random": (160, 160, 160)}
-"""Line colours of the planners and the random baseline (learned methods: sdrl.viz's)."""
+"""Line colours of the planners and the random baseline (learned methods: sdrl.reporting.viz's)."""
 
 
 def cell(value: Mapping[str, Any]) -> str:

@@ -29,13 +29,13 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
+from sdrl.common.progress import bar_disabled
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.experts.episode import Attempt, plan_and_replay
 from sdrl.experts.minari_io import ENV_SPEC_KEY, check_dataset_id, write_dataset
 from sdrl.experts.partial import PartialRun, check_writable
 from sdrl.experts.spec import GENERATOR_VERSION, ExpertSpec
-from sdrl.progress import bar_disabled
 
 
 @dataclass(frozen=True)

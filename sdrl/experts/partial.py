@@ -26,10 +26,10 @@ from typing import Any
 
 import numpy as np
 
+from sdrl.common.runfiles import write_atomic
 from sdrl.errors import GenerationError, PartialLocked
 from sdrl.experts.episode import Attempt
 from sdrl.experts.spec import ExpertSpec
-from sdrl.runfiles import write_atomic
 
 
 def check_writable(out_dir: Path) -> None:

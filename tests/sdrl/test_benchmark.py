@@ -9,13 +9,13 @@ from pathlib import Path
 import pytest
 import torch
 
-from sdrl.algos.nets import Actor
 from sdrl.benchmark.cli import main as benchmark_main
 from sdrl.benchmark.metrics import AGGREGATES, mean_ci
 from sdrl.benchmark.report import colour, fleet_lines
 from sdrl.benchmark.suites import SUITES, observation_options, suite_groups
-from sdrl.checkpoint import load_checkpoint, save_checkpoint
+from sdrl.nn.networks import Actor
 from sdrl.train import main as train_main
+from sdrl.training.checkpoint import load_checkpoint, save_checkpoint
 from warehouse.spec import EnvSpec
 from warehouse.worlds import SPLIT_SEEDS
 

@@ -25,9 +25,9 @@ import numpy as np
 import pytest
 from matplotlib import image
 
-from sdrl import viz
-from sdrl.runfiles import read_metrics
-from sdrl.webview import grpc_url, serve_web, stop_server, viewer_url
+from sdrl.common.runfiles import read_metrics
+from sdrl.reporting import viz
+from sdrl.reporting.webview import grpc_url, serve_web, stop_server, viewer_url
 
 DOCS_SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "replay.png"
 WIDTH, HEIGHT = 1600, 900

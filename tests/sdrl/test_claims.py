@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from sdrl.claims import CLAIMS, RunData, claims_table, mean_reach, stability
+from sdrl.reporting.claims import CLAIMS, RunData, claims_table, mean_reach, stability
 
 CLAIM = {claim.key: claim for claim in CLAIMS}
 

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from matplotlib import image
 
-from sdrl import viz
-from sdrl.compare import main, steps_to_completion
+from sdrl.compare import main
+from sdrl.reporting import viz
+from sdrl.reporting.figures import steps_to_completion
 
 ARGS = ["--scenario", "simple-fixed", "--algos", "ppo", "sac", "--seeds", "1",
         "--total-steps", "2000", "--workers", "2", "--window", "5",

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 import torch
 
-from sdrl.algos.buffers import ReplayBuffer, RunningMeanStd
-from sdrl.algos.nets import Actor, sample_actions
-from sdrl.checkpoint import env_snapshot, restore_env
-from sdrl.config import GAILConfig, TrainConfig, from_dict, to_dict
 from sdrl.errors import CheckpointError, TrainConfigError
+from sdrl.nn.buffers import ReplayBuffer, RunningMeanStd
+from sdrl.nn.networks import Actor, sample_actions
+from sdrl.training.checkpoint import env_snapshot, restore_env
+from sdrl.training.config import GAILConfig, TrainConfig, from_dict, to_dict
 from warehouse.vector import WarehouseVectorEnv
 
 
@@ -41,7 +41,7 @@ def test_invalid_configs_name_the_flag(kwargs, flag):
 
 
 def test_nested_config_errors_name_the_nested_flag():
-    from sdrl.config import PPOConfig
+    from sdrl.training.config import PPOConfig
 
     with pytest.raises(TrainConfigError, match="--ppo.gamma"):
         TrainConfig(ppo=PPOConfig(gamma=1.5))
@@ -125,8 +125,8 @@ def test_env_snapshot_refuses_another_batch_size():
 
 
 def test_a_policy_for_other_observations_is_refused_with_a_clear_error():
-    from sdrl.config import EvalConfig
-    from sdrl.evaluate import evaluate_policy
+    from sdrl.training.config import EvalConfig
+    from sdrl.training.evaluation import evaluate_policy
     from warehouse.spec import EnvSpec
 
     actor = Actor(100, (8,), torch.Generator().manual_seed(0))
@@ -135,7 +135,7 @@ def test_a_policy_for_other_observations_is_refused_with_a_clear_error():
 
 
 def test_optimality_gap_over_completed_instances():
-    from sdrl.evaluate import optimality_gap
+    from sdrl.training.evaluation import optimality_gap
 
     episodes = [{"completion_rate": 1.0, "steps": 30.0}, {"completion_rate": 0.5, "steps": 100.0},
                 {"completion_rate": 1.0, "steps": 50.0}, {"completion_rate": 1.0, "steps": 9.0}]

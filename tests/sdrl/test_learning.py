@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from sdrl.algos.nets import Actor
-from sdrl.config import EvalConfig, PPOConfig, TrainConfig
-from sdrl.evaluate import evaluate_policy
+from sdrl.nn.networks import Actor
 from sdrl.train import fit
+from sdrl.training.config import EvalConfig, PPOConfig, TrainConfig
+from sdrl.training.evaluation import evaluate_policy
 from warehouse.spec import EnvSpec
 
 SIMPLE = EnvSpec("simple-fixed")

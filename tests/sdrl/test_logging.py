@@ -12,11 +12,11 @@ from pathlib import Path
 import pytest
 from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
-from sdrl import viz
-from sdrl.config import TrainConfig
-from sdrl.envs import EPISODE_KEYS
-from sdrl.run import Run
-from sdrl.tensorboard import EPISODE_TAGS
+from sdrl.common.envs import EPISODE_KEYS
+from sdrl.reporting import viz
+from sdrl.training.config import TrainConfig
+from sdrl.training.rundir import Run
+from sdrl.training.tensorboard import EPISODE_TAGS
 
 # 1000 env steps in rollouts of 4 x 64: four iterations, the last one ending at 1024.
 FLAGS = ["--algo", "ppo", "--scenario", "simple-fixed", "--num-envs", "4",

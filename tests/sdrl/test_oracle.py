@@ -27,12 +27,12 @@ from planners.grid.cbs import solve_cbs
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance
 from planners.grid.tours import plan_cargo_tours
-from sdrl.algos.oracle import OracleBuffer
-from sdrl.config import OracleConfig, TrainConfig
 from sdrl.errors import TrainConfigError
 from sdrl.experts.oracle import PlannerOracle, VisitedState, visited_state
+from sdrl.learners.dagger import OracleBuffer
+from sdrl.learners.variants import variant_flags
 from sdrl.train import main as train_main
-from sdrl.variants import variant_flags
+from sdrl.training.config import OracleConfig, TrainConfig
 from warehouse.actions import MOVES
 from warehouse.geometry import FREE, occupancy_grid
 from warehouse.layout import Box, Layout

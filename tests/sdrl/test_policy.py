@@ -14,11 +14,11 @@ import pytest
 import torch
 
 import sdrl
-from sdrl.config import EvalConfig
-from sdrl.envs import EPISODE_KEYS
+from sdrl.common.envs import EPISODE_KEYS
 from sdrl.errors import CheckpointError, SdrlError
-from sdrl.evaluate import evaluate_policy
 from sdrl.export import INPUT_NAME, OUTPUT_NAME, main
+from sdrl.training.config import EvalConfig
+from sdrl.training.evaluation import evaluate_policy
 from warehouse.spec import EnvSpec
 
 REPO = Path(__file__).resolve().parents[2]

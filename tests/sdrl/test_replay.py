@@ -9,8 +9,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sdrl import viz
-from sdrl.replay import main, play_expert, record_training_run
+from sdrl.replay import main
+from sdrl.reporting import viz
+from sdrl.reporting.recording import play_expert, record_training_run
 from warehouse.env import WarehouseEnv
 
 

@@ -1,4 +1,4 @@
-"""sdrl.sb3: the SB3 VecEnv adapter against the vector env it wraps and against SB3's own
+"""sdrl.deploy.sb3: the SB3 VecEnv adapter against the vector env it wraps and against SB3's own
 DummyVecEnv + Monitor, a short SB3 PPO run, actor_from_sb3, and examples/sb3_ppo.py."""
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from stable_baselines3 import DQN, PPO
 from stable_baselines3.common.monitor import Monitor
 from stable_baselines3.common.vec_env import DummyVecEnv, VecCheckNan
 
+from sdrl.deploy.sb3 import WarehouseSB3VecEnv, actor_from_sb3
 from sdrl.errors import SdrlError
-from sdrl.sb3 import WarehouseSB3VecEnv, actor_from_sb3
 from warehouse.spec import EnvSpec
 
 REPO = Path(__file__).resolve().parents[2]

@@ -22,7 +22,6 @@ import numpy as np
 import pytest
 import torch
 
-from sdrl.checkpoint import state_digest
 from sdrl.compare import main as compare_main
 from sdrl.errors import DataError, PartialLocked, TrainConfigError
 from sdrl.evaluate import main as evaluate_main
@@ -34,8 +33,9 @@ from sdrl.experts.partial import PartialRun
 from sdrl.experts.spec import ExpertSpec, safe_name
 from sdrl.gen_experts import main as gen_main
 from sdrl.replay import main as replay_main
+from sdrl.reporting.webview import check_ports
 from sdrl.train import main as train_main
-from sdrl.webview import check_ports
+from sdrl.training.checkpoint import state_digest
 from warehouse.spec import EnvSpec
 
 LAYOUT = Path(__file__).resolve().parents[2] / "warehouse" / "layouts" / "simple-fixed.yaml"

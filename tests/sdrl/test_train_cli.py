@@ -17,8 +17,8 @@ import torch
 from sdrl.evaluate import main as evaluate_main
 from sdrl.experts.generate import generate
 from sdrl.experts.spec import ExpertSpec
-from sdrl.run import METRIC_COLUMNS
 from sdrl.train import main as train_main
+from sdrl.training.rundir import METRIC_COLUMNS
 from warehouse.spec import EnvSpec
 
 TINY = ["--scenario", "simple-fixed", "--num-envs", "4", "--ppo.num-steps", "64",

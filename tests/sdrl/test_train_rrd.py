@@ -6,7 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from sdrl import viz
+from sdrl.reporting import viz
 
 FLAGS = ["--algo", "ppo", "--scenario", "simple-fixed", "--num-envs", "4",
          "--ppo.num-steps", "64", "--total-steps", "1024", "--eval.episodes", "2",

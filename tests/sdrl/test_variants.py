@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 from sdrl.compare import main as compare_main
-from sdrl.config import TrainConfig, from_dict, to_dict
 from sdrl.errors import TrainConfigError
-from sdrl.figures import plot_metric
-from sdrl.variants import check_labels, variant_flags
+from sdrl.learners.variants import check_labels, variant_flags
+from sdrl.reporting.figures import plot_metric
+from sdrl.training.config import TrainConfig, from_dict, to_dict
 
 
 def test_sdrl_is_algorithm_1_without_a_warm_start() -> None:

@@ -1,4 +1,5 @@
-"""The Rerun recordings of sdrl.viz, read back with ``rerun rrd verify`` and ``rrd print``."""
+"""The Rerun recordings of sdrl.reporting.viz, read back with ``rerun rrd verify`` and
+``rrd print``."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sdrl import viz
-from sdrl.replay import log_pairs, play_expert
+from sdrl.reporting import viz
+from sdrl.reporting.recording import log_pairs, play_expert
 from warehouse.env import WarehouseEnv
 
 RERUN = str(Path(sys.executable).with_name("rerun"))

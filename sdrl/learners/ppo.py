@@ -8,7 +8,7 @@ gradient-norm clipping.
 
 Bootstrapping distinguishes the two ways an episode ends. A *terminated* episode reached a
 terminal state: its last transition bootstraps with the terminal value (0, or the
-absorbing state's value under DAC, see :mod:`sdrl.algos.gail`). A *truncated* episode was cut by
+absorbing state's value under DAC, see :mod:`sdrl.learners.gail`). A *truncated* episode was cut by
 the time limit: its last transition bootstraps with the critic's value of the true final
 observation, which the vector env returns in ``info["final_obs"]`` because its autoreset
 has already replaced the observation.
@@ -23,9 +23,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from sdrl.algos.buffers import RolloutBuffer, rollout_minibatches
-from sdrl.algos.nets import ActorCritic, sample_with_log_prob
-from sdrl.config import PPOConfig
+from sdrl.nn.buffers import RolloutBuffer, rollout_minibatches
+from sdrl.nn.networks import ActorCritic, sample_with_log_prob
+from sdrl.training.config import PPOConfig
 
 PPO_LOG_KEYS = (
     "charts/learning_rate",
@@ -209,7 +209,7 @@ class PPO:
             progress: fraction of the run done before this update (anneals the step size).
             rng: shuffles the minibatches.
             extra_loss: called once per minibatch; its value is added to the loss before
-                the gradient step (the planner oracle's BC term, :mod:`sdrl.algos.oracle`).
+                the gradient step (the planner oracle's BC term, :mod:`sdrl.learners.dagger`).
 
         Returns:
             The ``PPO_LOG_KEYS`` statistics of the last epoch run (epochs stop early once

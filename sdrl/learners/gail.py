@@ -41,10 +41,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sdrl.algos.buffers import RunningMeanStd
-from sdrl.algos.nets import Discriminator, draw_uniform
-from sdrl.config import GAILConfig, RewardForm
 from sdrl.experts.data import ExpertTransitions
+from sdrl.nn.buffers import RunningMeanStd
+from sdrl.nn.networks import Discriminator, draw_uniform
+from sdrl.training.config import GAILConfig, RewardForm
 from warehouse.actions import NUM_ACTIONS
 
 GAIL_LOG_KEYS = (
@@ -148,7 +148,7 @@ class GAIL:
         each minibatch paired with as many expert inputs drawn uniformly.
 
         ``labelled`` (inputs of the planner oracle's labels of states the policy visited,
-        :mod:`sdrl.algos.oracle`) joins the expert side: expert inputs are then drawn
+        :mod:`sdrl.learners.dagger`) joins the expert side: expert inputs are then drawn
         uniformly from the fixed experts and ``labelled`` together.
 
         Returns:

@@ -13,7 +13,7 @@ Each iteration of an on-policy learner with ``--oracle planner``:
    policy acted on, label) pairs to a FIFO :class:`OracleBuffer`; a state the planner
    does not solve within ``budget`` is skipped and counted;
 4. the discriminator draws its expert minibatches uniformly from the fixed experts and the
-   buffer together (:meth:`sdrl.algos.gail.GAIL.update`), and with ``bc_coef > 0`` every
+   buffer together (:meth:`sdrl.learners.gail.GAIL.update`), and with ``bc_coef > 0`` every
    PPO minibatch's loss gains ``bc_coef`` times the cross-entropy of the actor on a batch of
    labelled pairs (:meth:`Dagger.bc_loss`).
 
@@ -32,10 +32,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sdrl.algos.buffers import RolloutBuffer
-from sdrl.algos.nets import Actor
-from sdrl.config import OracleConfig
 from sdrl.experts.oracle import PlannerOracle, VisitedState, visited_state
+from sdrl.nn.buffers import RolloutBuffer
+from sdrl.nn.networks import Actor
+from sdrl.training.config import OracleConfig
 from warehouse.core import WarehouseCore
 
 ORACLE_LOG_KEYS = (

@@ -2,14 +2,15 @@
 
 Layout of ``--out DIR``::
 
-    config.json          the TrainConfig (round-trips through sdrl.config.from_dict)
+    config.json          the TrainConfig (round-trips through sdrl.training.config.from_dict)
     metrics.csv          one row per finished training episode (METRIC_COLUMNS)
     losses.csv           one row per update: global_step, wall_time and the algorithm's keys
     checkpoints/latest.pt everything a resume needs (networks, optimisers, generators, env)
     checkpoints/best.pt   the policy with the best recent completion (for evaluation)
     summary.json         the final deterministic evaluation
 
-With ``--tensorboard DIR`` the same scalars also go to TensorBoard (:mod:`sdrl.tensorboard`).
+With ``--tensorboard DIR`` the same scalars also go to TensorBoard
+(:mod:`sdrl.training.tensorboard`).
 
 Crash safety: a checkpoint is written to a temporary file and renamed into place
 (``os.replace`` is atomic), after the CSV files have been flushed and synced; it records
@@ -17,7 +18,7 @@ how many rows each CSV had. ``--resume`` truncates both CSVs back to those count
 killed at any moment (``kill -9``) continues with no duplicated and no lost rows. It checks
 everything first (the checkpoint's keys, the caller's check of what the run restores, both
 CSVs' row counts), so a checkpoint that does not fit leaves every file as it was. What a
-checkpoint holds is :mod:`sdrl.checkpoint`.
+checkpoint holds is :mod:`sdrl.training.checkpoint`.
 
 A fresh run refuses a directory that holds a run with a checkpoint, or files that are not a
 run's (no ``config.json`` of ours): it never writes over someone's own files.
@@ -37,12 +38,12 @@ from typing import Any
 
 from tqdm import tqdm
 
-from sdrl.checkpoint import Checkpoint, RunProgress, load_checkpoint, save_checkpoint
-from sdrl.config import TrainConfig, from_dict, to_dict
-from sdrl.envs import EPISODE_KEYS
+from sdrl.common.envs import EPISODE_KEYS
+from sdrl.common.progress import bar_disabled
 from sdrl.errors import CheckpointError
-from sdrl.progress import bar_disabled
-from sdrl.tensorboard import TensorBoardLog
+from sdrl.training.checkpoint import Checkpoint, RunProgress, load_checkpoint, save_checkpoint
+from sdrl.training.config import TrainConfig, from_dict, to_dict
+from sdrl.training.tensorboard import TensorBoardLog
 
 METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
 
@@ -109,7 +110,7 @@ class Run:
         resume: continue from ``checkpoints/latest.pt`` (if there is none yet, start over).
         check: called with the checkpoint of a resume before any file is touched; raises
             :class:`CheckpointError` when it does not fit the run
-            (:func:`sdrl.checkpoint.check_resumable`).
+            (:func:`sdrl.training.checkpoint.check_resumable`).
         show_progress: draw a progress bar (steps/s and recent completion), unless the
             ``TQDM_DISABLE`` environment variable is set (tqdm's convention: any non-empty
             value).

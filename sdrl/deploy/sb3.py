@@ -3,7 +3,7 @@
 :class:`WarehouseSB3VecEnv` is a ``stable_baselines3.common.vec_env.VecEnv`` over a
 :class:`~warehouse.vector.WarehouseVectorEnv` of ``B`` envs with ``n`` vehicles each: SB3
 sees ``B * n`` envs (env-major: SB3 env ``i * n + v`` is vehicle ``v`` of env ``i``), all
-driven by one shared policy, as the IPPO-style learners of :mod:`sdrl.algos` are.
+driven by one shared policy, as the IPPO-style learners of :mod:`sdrl.learners` are.
 
 - Observation space ``Box(-1, 1, (obs_dim,), float32)``, action space ``Discrete(5)``
   (:mod:`warehouse.actions`).
@@ -17,13 +17,13 @@ driven by one shared policy, as the IPPO-style learners of :mod:`sdrl.algos` are
   "l": length, "t": seconds}`` (the vehicle's return in the paper's raw units, whatever
   ``reward_scale``), so SB3 logs ``rollout/ep_rew_mean`` and ``env_is_wrapped(Monitor)`` is
   True; ``infos[k]["is_success"]`` (all cargo collected) feeds ``rollout/success_rate`` and
-  ``infos[k]["metrics"]`` has the env's metrics (:data:`sdrl.envs.EPISODE_KEYS`).
+  ``infos[k]["metrics"]`` has the env's metrics (:data:`sdrl.common.envs.EPISODE_KEYS`).
 - Seeds: ``seed(s)`` gives SB3 env ``k`` the seed ``s + k`` for the next ``reset()`` (SB3's
   rule); as a warehouse env's vehicles cannot be reset apart, env ``i`` takes the seed of its
   first vehicle, ``s + i * n`` (with one vehicle: the vector env reset with ``seed=s``).
 
-:func:`actor_from_sb3` turns a trained SB3 ``MlpPolicy`` into an :class:`~sdrl.algos.nets.
-Actor`, so that :func:`sdrl.evaluate.evaluate_policy`, :class:`sdrl.policy.Policy` and
+:func:`actor_from_sb3` turns a trained SB3 ``MlpPolicy`` into an :class:`~sdrl.nn.networks.
+Actor`, so that :func:`sdrl.evaluate.evaluate_policy`, :class:`sdrl.deploy.policy.Policy` and
 :mod:`sdrl.export` work on it. ::
 
     envs = WarehouseSB3VecEnv(EnvSpec("simple-fixed").make_vec(8), reward_scale=0.1)
@@ -48,9 +48,9 @@ from stable_baselines3.common.vec_env import VecEnv
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 from torch import nn
 
-from sdrl.algos.nets import Actor
-from sdrl.envs import finished_episodes, obs_dim_of, per_agent
+from sdrl.common.envs import finished_episodes, obs_dim_of, per_agent
 from sdrl.errors import SdrlError
+from sdrl.nn.networks import Actor
 from warehouse.actions import NUM_ACTIONS
 from warehouse.vector import WarehouseVectorEnv
 
@@ -61,7 +61,7 @@ class WarehouseSB3VecEnv(VecEnv):
     Args:
         envs: the vector env; its ``B * n`` vehicles become the SB3 envs.
         reward_scale: factor on the rewards SB3 learns from (Table 1's terms reach +60 in
-            one step; :mod:`sdrl.algos` learn from 0.1 times them). The episode returns in
+            one step; :mod:`sdrl.learners` learn from 0.1 times them). The episode returns in
             the infos stay in raw units.
     """
 
@@ -155,7 +155,7 @@ class WarehouseSB3VecEnv(VecEnv):
 
 
 def actor_from_sb3(model: BaseAlgorithm | ActorCriticPolicy) -> Actor:
-    """An SB3 actor-critic's policy network as an :class:`~sdrl.algos.nets.Actor` with the
+    """An SB3 actor-critic's policy network as an :class:`~sdrl.nn.networks.Actor` with the
     same logits (weights copied).
 
     The policy must be an ``MlpPolicy`` over ``Box(obs_dim)`` observations and

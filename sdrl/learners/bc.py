@@ -16,12 +16,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sdrl.algos.nets import Actor, sample_actions
-from sdrl.config import BCConfig, TrainConfig
-from sdrl.envs import obs_dim_of
+from sdrl.common.envs import obs_dim_of
 from sdrl.errors import DataError
 from sdrl.experts.data import ExpertTransitions
-from sdrl.session import Session
+from sdrl.nn.networks import Actor, sample_actions
+from sdrl.training.config import BCConfig, TrainConfig
+from sdrl.training.session import Session
 from warehouse.vector import WarehouseVectorEnv
 
 BC_LOG_KEYS = ("losses/bc_loss", "losses/bc_accuracy")

@@ -33,9 +33,9 @@ import numpy as np
 import numpy.typing as npt
 import torch
 
-from sdrl.algos.nets import Actor, sample_actions
-from sdrl.checkpoint import load_checkpoint
 from sdrl.errors import CheckpointError, SdrlError
+from sdrl.nn.networks import Actor, sample_actions
+from sdrl.training.checkpoint import load_checkpoint
 from warehouse.spec import EnvSpec
 
 

@@ -23,12 +23,12 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from sdrl.algos.buffers import ReplayBuffer, ReplaySamples
-from sdrl.algos.nets import Actor, QNetwork, sample_actions
-from sdrl.config import SACConfig, TrainConfig
-from sdrl.envs import obs_dim_of
+from sdrl.common.envs import obs_dim_of
 from sdrl.experts.data import ExpertTransitions
-from sdrl.session import Session
+from sdrl.nn.buffers import ReplayBuffer, ReplaySamples
+from sdrl.nn.networks import Actor, QNetwork, sample_actions
+from sdrl.training.config import SACConfig, TrainConfig
+from sdrl.training.session import Session
 from warehouse.actions import NUM_ACTIONS
 from warehouse.vector import WarehouseVectorEnv
 

@@ -29,8 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from sdrl.compare import steps_to_completion
-from sdrl.figures import bin_curve
+from sdrl.reporting.figures import bin_curve, steps_to_completion
 
 WINDOW = 20
 """Training episodes in the rolling completion mean (as ``sdrl.compare``)."""

@@ -11,9 +11,9 @@ from dataclasses import replace
 import numpy as np
 import torch
 
-from sdrl.config import EvalConfig
-from sdrl.evaluate import run_episodes
-from sdrl.loop import IterationEnd
+from sdrl.training.config import EvalConfig
+from sdrl.training.evaluation import run_episodes
+from sdrl.training.loop import IterationEnd
 from warehouse.spec import EnvSpec
 
 EVAL_KEYS = ("eval/completion_rate", "eval/return", "eval/steps", "eval/collisions")

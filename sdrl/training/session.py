@@ -14,17 +14,17 @@ from typing import Any, NamedTuple
 import numpy as np
 import torch
 
-from sdrl.checkpoint import (
+from sdrl.common.envs import finished_episodes, obs_dim_of, per_agent
+from sdrl.errors import CheckpointError
+from sdrl.training.checkpoint import (
     Checkpoint,
     env_snapshot,
     numpy_rng_state,
     restore_env,
     set_numpy_rng_state,
 )
-from sdrl.config import TrainConfig
-from sdrl.envs import finished_episodes, obs_dim_of, per_agent
-from sdrl.errors import CheckpointError
-from sdrl.run import Run
+from sdrl.training.config import TrainConfig
+from sdrl.training.rundir import Run
 from warehouse.vector import WarehouseVectorEnv
 
 

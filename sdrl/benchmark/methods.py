@@ -3,7 +3,7 @@ instance at a time, replayed in the env by the expert generator's own code.
 
 **Policies** (a checkpoint's network, or the uniform-random baseline) are decentralised:
 every vehicle's action comes from its own observation through the shared network
-(:meth:`sdrl.policy.Policy.act`). All ``E`` instances of a group run at once as the ``E``
+(:meth:`sdrl.deploy.policy.Policy.act`). All ``E`` instances of a group run at once as the ``E``
 envs of one vector env; an env's first episode is its instance. Decision time per step is
 the wall time of the batched ``act`` call over all ``E x K`` vehicles, divided by ``E``:
 per-warehouse inference, amortised over the batch.
@@ -29,11 +29,11 @@ from tqdm import tqdm
 
 from sdrl.benchmark.metrics import EpisodeTally, aggregate, join_reference
 from sdrl.benchmark.suites import InstanceGroup
-from sdrl.envs import check_obs_dim
+from sdrl.common.envs import check_obs_dim
+from sdrl.common.progress import bar_disabled
+from sdrl.deploy.policy import Policy
 from sdrl.experts.episode import plan_and_replay
 from sdrl.experts.spec import ExpertSpec, Planner
-from sdrl.policy import Policy
-from sdrl.progress import bar_disabled
 from warehouse.actions import NUM_ACTIONS
 from warehouse.core import WarehouseCore
 from warehouse.procedural import ProceduralCore

@@ -145,7 +145,7 @@ class Discriminator(nn.Module):
     """D(s, a): the logit of the probability that a sample came from the expert.
 
     The input is the observation, an absorbing-state flag (Kostrikov et al. 2019) and,
-    unless ``state_only``, the one-hot action; see :mod:`sdrl.algos.gail`.
+    unless ``state_only``, the one-hot action; see :mod:`sdrl.learners.gail`.
     """
 
     def __init__(
@@ -161,5 +161,5 @@ class Discriminator(nn.Module):
         self.net = mlp(self.in_dim, hidden_sizes, 1, generator, activation=nn.ReLU)
 
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
-        """``(N,)`` logits of already assembled inputs (:func:`sdrl.algos.gail.disc_inputs`)."""
+        """``(N,)`` logits of already assembled inputs (:func:`sdrl.learners.gail.disc_inputs`)."""
         return self.net(inputs).squeeze(-1)

@@ -23,7 +23,7 @@ from typing import Annotated, Any, Literal, get_args
 
 import tyro
 
-from sdrl.envflags import env_options
+from sdrl.common.envflags import env_options
 from sdrl.errors import TrainConfigError
 from warehouse.scenarios import Motion, ScenarioName
 from warehouse.spec import EnvSpec
@@ -96,7 +96,7 @@ class GAILConfig:
     """Discriminate on the observation alone instead of (observation, one-hot action)."""
     centre_actions: bool = True
     """Subtract each state's mean of w_in over the five actions: keeps the discriminator's
-    preference among actions, drops its state-occupancy term (sdrl.algos.gail; measured in
+    preference among actions, drops its state-occupancy term (sdrl.learners.gail; measured in
     docs/training.md, "Making equation 4 pay")."""
     absorbing: bool = False
     """Absorbing-state bootstrap of terminal states (Kostrikov et al. 2019); off by default:
@@ -395,7 +395,7 @@ class TrainConfig:
     @property
     def label(self) -> str:
         """What ran, as tables and figures show it: the algorithm and its additions
-        (``sdrl``, ``sdrl+bc``, ...; see :mod:`sdrl.variants`)."""
+        (``sdrl``, ``sdrl+bc``, ...; see :mod:`sdrl.learners.variants`)."""
         return (self.algo + ("+bc" if self.bc_warm_start else "")
                 + ("+oracle" if self.oracle.kind == "planner" else "")
                 + ("+anneal" if self.eta_final is not None else ""))

@@ -5,7 +5,7 @@ directory (``docs/results`` for the README):
 
     <scenario>/<label>-seed<k>/summary.json     the run's final evaluation
     <scenario>/<label>-seed<k>/metrics.csv.gz   its training episodes (gzip, no timestamp)
-    <scenario>.png                              the four metrics (sdrl.figures)
+    <scenario>.png                              the four metrics (sdrl.reporting.figures)
     results.md                                  the evaluation table and the claims table
 
 and can put the same tables into a README between ``<!-- results:begin -->`` and
@@ -27,10 +27,10 @@ from pathlib import Path
 
 import numpy as np
 
-from sdrl.claims import WINDOW, Results, RunData, claims_table, mean_reach
+from sdrl.common.runfiles import read_metrics, write_atomic
 from sdrl.errors import SdrlError
-from sdrl.figures import write_figures
-from sdrl.runfiles import read_metrics, write_atomic
+from sdrl.reporting.claims import WINDOW, Results, RunData, claims_table, mean_reach
+from sdrl.reporting.figures import write_figures
 
 SCENARIO_ORDER = ("dynamic", "simple-fixed", "complex-fixed")
 """The paper's order of its scenarios (others follow by name)."""
@@ -149,8 +149,8 @@ def tables(results: Results) -> list[str]:
         "actions). \"env steps to 0.9\": the first step at which the mean completion of the "
         f"last {WINDOW} training episodes reaches 0.9, mean over seeds, a seed that never "
         "does counted with its budget.", "", *evaluation_rows(results), "",
-        "The paper's claims, judged from the same files by `sdrl.claims` (definitions in its "
-        "docstring); `sdrl` is Algorithm 1 against the baselines without a warm start, "
+        "The paper's claims, judged from the same files by `sdrl.reporting.claims` (definitions "
+        "in its docstring); `sdrl` is Algorithm 1 against the baselines without a warm start, "
         "`sdrl+bc` the warm-started SDRL against `ppo+bc` (GAIL, BC and SAC have no warm "
         "start here; claims about them read the same runs in both columns):", "",
         *claims_table(results),

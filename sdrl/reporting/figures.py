@@ -19,7 +19,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
 import numpy as np  # noqa: E402
 
-from sdrl.viz import CURVE_METRICS, algo_colour  # noqa: E402
+from sdrl.reporting.viz import CURVE_METRICS, algo_colour  # noqa: E402
 
 TITLES = {
     "return": "Average reward",
@@ -130,3 +130,15 @@ def write_figures(
     fig.savefig(written["all"])
     plt.close(fig)
     return written
+
+
+def steps_to_completion(rows: Sequence[Mapping[str, float]], threshold: float = 0.9,
+                        window: int = 20) -> int | None:
+    """First env step at which the mean completion of the last ``window`` episodes reaches
+    ``threshold`` (None if it never does, or the run has fewer episodes)."""
+    if len(rows) < window:
+        return None
+    completion = np.array([r["completion_rate"] for r in rows])
+    rolling = np.convolve(completion, np.ones(window) / window, mode="valid")
+    hits = np.flatnonzero(rolling >= threshold - 1e-9)
+    return None if not len(hits) else int(rows[hits[0] + window - 1]["global_step"])

@@ -13,8 +13,8 @@ every table, figure legend, curve name, ``summary.md`` and Rerun path shows, and
 
 from __future__ import annotations
 
-from sdrl.config import ALGOS
 from sdrl.errors import TrainConfigError
+from sdrl.training.config import ALGOS
 
 ADDITIONS = {"bc": ["--bc-warm-start"], "oracle": ["--oracle", "planner"],
              "anneal": ["--eta-final", "0"]}

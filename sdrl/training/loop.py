@@ -14,8 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
-from sdrl.algos.nets import Actor
-from sdrl.session import Session
+from sdrl.nn.networks import Actor
+from sdrl.training.session import Session
 
 CHART_KEYS = ("charts/SPS", "charts/episodic_return", "charts/completion_rate")
 """Columns every learner's losses.csv starts with."""

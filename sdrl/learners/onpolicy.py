@@ -5,18 +5,18 @@ Each iteration (one ``episode i`` of Algorithm 1):
 1. roll out the shared policy for ``num_steps`` in every env, recording each vehicle's
    observation, action, log-probability, value and external reward w_ex;
 2. update the discriminator D on the rollout against the expert samples (Ho & Ermon 2016;
-   absorbing states and gradient penalty as in Kostrikov et al. 2019, :mod:`sdrl.algos.gail`);
+   absorbing states and gradient penalty as in Kostrikov et al. 2019, :mod:`sdrl.learners.gail`);
 3. compute the internal reward w_in from D and mix (equation 4 of the paper)
    ``w = eta * w_in + (1 - eta) * reward_scale * w_ex``, with w_in normalised by its
    running statistics and w_ex scaled (Table 1's terms reach +60 in a step);
 4. estimate advantages with GAE on w and update the actor-critic with PPO
-   (Schulman et al. 2017, :mod:`sdrl.algos.ppo`).
+   (Schulman et al. 2017, :mod:`sdrl.learners.ppo`).
 
 The baselines are special cases: PPO is ``eta = 0`` (no discriminator) and GAIL is
 ``eta = 1`` (the internal reward only). Metrics stay in the paper's raw units.
 
 With ``--oracle planner`` the planners also label some of the states each rollout visited
-(:mod:`sdrl.algos.oracle`, DAgger-style): the labels join D's expert side in step 2 and,
+(:mod:`sdrl.learners.dagger`, DAgger-style): the labels join D's expert side in step 2 and,
 with ``--oracle.bc-coef``, a BC term of the PPO loss in step 4.
 """
 
@@ -27,17 +27,17 @@ from typing import Any
 
 import torch
 
-from sdrl.algos.bc import clone
-from sdrl.algos.buffers import RolloutBuffer
-from sdrl.algos.gail import GAIL, GAIL_LOG_KEYS
-from sdrl.algos.nets import Actor
-from sdrl.algos.oracle import Dagger
-from sdrl.algos.ppo import PPO, PPO_LOG_KEYS, compute_gae, next_values
-from sdrl.config import TrainConfig
-from sdrl.envs import obs_dim_of
+from sdrl.common.envs import obs_dim_of
 from sdrl.errors import DataError
 from sdrl.experts.data import ExpertTransitions
-from sdrl.session import Session
+from sdrl.learners.bc import clone
+from sdrl.learners.dagger import Dagger
+from sdrl.learners.gail import GAIL, GAIL_LOG_KEYS
+from sdrl.learners.ppo import PPO, PPO_LOG_KEYS, compute_gae, next_values
+from sdrl.nn.buffers import RolloutBuffer
+from sdrl.nn.networks import Actor
+from sdrl.training.config import TrainConfig
+from sdrl.training.session import Session
 from warehouse.vector import WarehouseVectorEnv
 
 

@@ -5,9 +5,9 @@ A checkpoint is a dict of tensors and JSON-able values, so it loads with
 
 =============== ===============================================================
 ``format``      :data:`CHECKPOINT_FORMAT`
-``config``      the :class:`~sdrl.config.TrainConfig` as a dict (``to_dict``)
+``config``      the :class:`~sdrl.training.config.TrainConfig` as a dict (``to_dict``)
 ``global_step`` env steps trained
-``policy``      the actor (:meth:`~sdrl.algos.nets.Actor.payload`)
+``policy``      the actor (:meth:`~sdrl.nn.networks.Actor.payload`)
 ``progress``    the run directory's bookkeeping (:class:`RunProgress`)
 ``learner``     the learner's state, its iteration and both generators (latest only)
 ``env``         the vector env's engine snapshot, arrays as tensors (latest only)
@@ -36,9 +36,9 @@ from typing import Any
 import numpy as np
 import torch
 
-from sdrl.algos.nets import Actor
-from sdrl.config import TrainConfig, from_dict, to_dict
 from sdrl.errors import CheckpointError
+from sdrl.nn.networks import Actor
+from sdrl.training.config import TrainConfig, from_dict, to_dict
 from warehouse.errors import WarehouseError
 from warehouse.vector import WarehouseVectorEnv
 
