@@ -28,6 +28,8 @@ from warehouse.vector import WarehouseVectorEnv
 
 TARGET = 1_000_000
 """Agent-steps/s the vector engine must reach at B = 1024 on ``dynamic`` (one core)."""
+TARGET_ROW = ("dynamic", "lattice", 1024)
+"""The measurement the target is for: scenario, motion model, batch size."""
 
 
 @dataclass(frozen=True)
@@ -134,10 +136,12 @@ def main(argv: list[str] | None = None) -> int:
         for scenario in args.scenarios:
             fast, fcl_rate = collision_rates(scenario)
             print(f"{scenario:<15}{fast:>22,.0f}{fcl_rate:>14,.0f}{fast / fcl_rate:>7.0f}x")
-    target = [r for r in rows if r[0] == "dynamic" and r[1] == "lattice" and r[2] == 1024]
+    target = [r for r in rows if r[:3] == TARGET_ROW]
     if target:
         verdict = "met" if target[0][3] >= TARGET else "NOT met"
-        print(f"\ntarget >= {TARGET:,} agent-steps/s at B=1024 on dynamic: {verdict}")
+        scenario, motion, batch = TARGET_ROW
+        print(f"\ntarget >= {TARGET:,} agent-steps/s at B={batch} on {scenario} ({motion}): "
+              f"{verdict}")
     return 0
 
 

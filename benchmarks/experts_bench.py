@@ -21,10 +21,13 @@ import time
 from contextlib import ExitStack
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Annotated, Any, Literal
+
+import tyro
 
 from sdrl.experts.backends import BackendName, ray_session
 from sdrl.experts.generate import Backend, GenerationSummary, generate
-from sdrl.experts.spec import ExpertSpec, Planner
+from sdrl.experts.spec import ExpertSpec, lattice_planners
 from warehouse.cli import parse
 from warehouse.scenarios import ScenarioName
 from warehouse.spec import EnvSpec
@@ -33,6 +36,11 @@ TARGETS = {"dynamic": 20.0, "complex-fixed": 2.0}
 """Verified episodes/s to reach on this 2-core machine (lattice)."""
 FLEETS = {"k8-c24-s32": (8, 24, 32, 5.0), "k64-c128-s64": (64, 128, 64, 0.5)}
 """Fleet cases: vehicles, cargo, layout side, and the verified episodes/s to reach."""
+
+
+def planner_choices() -> Any:
+    """``--planners``' choices: the lattice tour planners registered when flags are parsed."""
+    return tuple[Literal[lattice_planners()], ...]
 
 
 @dataclass(frozen=True)
@@ -56,8 +64,9 @@ class ExpertsBenchArgs:
     """Fleet cases to time."""
     fleet_episodes: tuple[int, ...] = (40, 6)
     """Episodes per fleet case (one value per case)."""
-    planners: tuple[Planner, ...] = ("cbs",)
-    """Lattice planners of the fleet cases (``cbs`` is the auto chain)."""
+    planners: Annotated[tuple[str, ...], tyro.conf.arg(constructor_factory=planner_choices)] = (
+        "auto",)
+    """Lattice planners of the fleet cases (planners.registry's)."""
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -32,7 +32,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field, fields
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import tyro
@@ -44,6 +44,7 @@ from planners.grid.fleet import solve_lacam
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance
 from planners.grid.prioritized import solve_prioritized
+from planners.registry import planner_names
 from planners.scen import load_grid, load_scen
 from planners.solvers import solve
 
@@ -54,8 +55,6 @@ FLEET_MAP = "warehouse-10-20-10-2-1"
 Variant = Literal["full", "no-prioritize", "no-bypass", "no-heuristic", "no-cat", "no-target",
                   "plain"]
 """CBS configurations: all improvements, each one switched off, and none."""
-FleetSolver = Literal["pp", "ecbs", "lacam", "pibt"]
-"""The large-fleet solvers."""
 VARIANTS: dict[Variant, CBSConfig] = {
     "full": CBSConfig(),
     "no-prioritize": CBSConfig(prioritize=False),
@@ -73,8 +72,15 @@ FLEET_TARGET = (200, 10.0, 1.5)
 """Agents, seconds and cost over the lower bound the large-fleet solver must meet."""
 DEADLINE_SOLVERS = {"cbs": solve_cbs, "ecbs": solve_ecbs, "pp": solve_prioritized,
                     "lacam": solve_lacam}
+"""The searches of the deadline section by registry name, undecorated: each one's
+``__wrapped__`` is the same search with the collector on."""
 DEADLINE_SLACK = 0.05
 """Seconds past a short limit a shipped solver may return after."""
+
+
+def fleet_choices() -> Any:
+    """``--fleet-solvers``' choices: the registered planners that solve fleets."""
+    return tuple[Literal[planner_names("fleet")], ...]
 
 
 @dataclass
@@ -111,7 +117,8 @@ class PlannersBenchArgs:
     """CBS configurations (each improvement switched off)."""
     pymapf: bool = True
     """Run pymapf's CBS as the baseline."""
-    fleet_solvers: tuple[FleetSolver, ...] = ("pp", "ecbs", "lacam")
+    fleet_solvers: Annotated[tuple[str, ...], tyro.conf.arg(
+        constructor_factory=fleet_choices)] = ("pp", "ecbs", "lacam")
     """Large-fleet solvers; the first one is checked against the 200-vehicle target."""
     fleet_agents: tuple[int, ...] = (50, 100, 150, 200)
     """Agent counts of the large-fleet section."""
@@ -155,7 +162,7 @@ def _attempt(name: str, grid: GridMap, pm: Callable | None, starts: np.ndarray,
         ok, cost = pm(starts, goals, limit)
     else:
         result = solve(grid, starts, goals, solver="cbs", time_limit=limit,
-                       cbs_config=VARIANTS[name])
+                       config=VARIANTS[name])
         ok, cost = result.status.solved, result.sum_of_costs
     return ok, cost, time.perf_counter() - began
 

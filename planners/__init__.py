@@ -2,7 +2,8 @@
 
 Every planner takes a time limit and returns a frozen :class:`PlanResult` (status, paths as
 ``(T, 2)`` ``(col, row)`` arrays, sum of costs, makespan, lower bound, nodes, runtime); bad
-input raises a :class:`PlannerError`. See ``docs/planners.md`` for the guarantees.
+input raises a :class:`PlannerError`. :mod:`planners.registry` names every planner, with
+what it solves and guarantees (rendered in ``docs/planners.md``).
 """
 
 from __future__ import annotations
@@ -25,17 +26,18 @@ from planners.grid import (
     plan_cargo_tours,
     prioritized,
 )
+from planners.registry import PlannerEntry, planner, planner_names, register, tour_planners
 from planners.result import PlanResult, PlanStatus
-from planners.solvers import SOLVERS, solve
+from planners.solvers import solve
 
 __all__ = [
-    "SOLVERS",
     "CBSConfig",
     "GridMap",
     "InstanceError",
     "PathError",
     "PlanResult",
     "PlanStatus",
+    "PlannerEntry",
     "PlannerError",
     "ScenarioFileError",
     "TourAssignment",
@@ -51,6 +53,10 @@ __all__ = [
     "paths_to_actions",
     "pibt",
     "plan_cargo_tours",
+    "planner",
+    "planner_names",
     "prioritized",
+    "register",
     "solve",
+    "tour_planners",
 ]

@@ -25,6 +25,7 @@ import numpy as np
 from planners.checks import check_seed, check_time_limit, check_weight
 from planners.cli import SampleArgs, SolveArgs, fail, parse_args
 from planners.errors import InstanceError, PlannerError
+from planners.registry import planner
 from planners.sampling import plan_path
 from planners.scen import load_problem
 from planners.solvers import solve
@@ -78,9 +79,10 @@ def _solve(args: SolveArgs) -> int:
     try:
         problem = load_problem(args.map, args.scen, args.agents)
         solver = "astar" if args.connectivity == 8 else args.solver
+        config = planner(solver).configure(weight=args.weight, connectivity=args.connectivity)
         result = solve(problem.grid, problem.starts, problem.goals, solver=solver,
-                       time_limit=args.time_limit, connectivity=args.connectivity,
-                       rng=np.random.default_rng(args.seed), weight=args.weight)
+                       time_limit=args.time_limit, rng=np.random.default_rng(args.seed),
+                       config=config)
     except (PlannerError, WarehouseError) as exc:
         fail(str(exc))
     out = result.to_dict()

@@ -2,8 +2,8 @@
 
 tyro generates the parser from :class:`SolveArgs` and :class:`SampleArgs`, so each field's
 docstring is its flag's help. :func:`parse_args` keeps the CLI's contract that bad
-arguments are one line on stderr and exit status 2. The ``Literal`` choices below mirror
-the planners' name tuples; ``tests/planners/test_scen_cli.py`` keeps them equal.
+arguments are one line on stderr and exit status 2. ``--solver``'s choices are the planners of
+:mod:`planners.registry`, read when the command line is parsed (so registered ones count).
 """
 
 from __future__ import annotations
@@ -12,16 +12,21 @@ import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal, NoReturn
+from typing import Annotated, Any, Literal, NoReturn
 
 import tyro
 
+from planners.registry import planner_names
 from planners.sampling import SamplingPlannerName, StateSpace
-from planners.solvers import SolverName
 from warehouse.cli import UsageError, parse
 from warehouse.scenarios import PaperScenario
 
 PROG = "python -m planners"
+
+
+def solver_choices() -> Any:
+    """The ``Literal`` of the registered planners' names, for tyro."""
+    return Literal[planner_names()]
 
 
 _WORLD = tyro.conf.create_mutex_group(required=True, title="world (exactly one)")
@@ -37,8 +42,8 @@ class SolveArgs:
     """MovingAI .scen file."""
     agents: int
     """Number of agents K (the first K lines of the scenario)."""
-    solver: SolverName = "cbs"
-    """cbs (optimal), ecbs (bounded), pp, lacam, pibt (large fleets), astar (K = 1)."""
+    solver: Annotated[str, tyro.conf.arg(constructor_factory=solver_choices)] = "cbs"
+    """A planner of planners.registry (their guarantees: docs/planners.md)."""
     weight: float = 1.5
     """ECBS suboptimality bound w, in [1, 1000]."""
     time_limit: float = 60.0

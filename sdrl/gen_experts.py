@@ -18,16 +18,23 @@ import json
 import sys
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal
+
+import tyro
 
 from sdrl.common.commands import run_cli
 from sdrl.common.envflags import env_options
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName
 from sdrl.experts.generate import Backend, generate
-from sdrl.experts.spec import ExpertSpec, Planner, default_planner
+from sdrl.experts.spec import ExpertSpec, default_planner, expert_planners
 from warehouse.scenarios import Motion, ScenarioName
 from warehouse.spec import EnvSpec
+
+
+def planner_choices() -> Any:
+    """``--planner``'s choices, the expert planners registered when the flags are parsed."""
+    return Literal[expert_planners()] | None
 
 
 @dataclass(frozen=True)
@@ -58,8 +65,8 @@ class GenExpertsArgs:
     the scenario's; see warehouse.observe)."""
     motion: Motion = "lattice"
     """Motion model of the env."""
-    planner: Planner | None = None
-    """Tour planner (default: cbs on the lattice, ompl for continuous)."""
+    planner: Annotated[str | None, tyro.conf.arg(constructor_factory=planner_choices)] = None
+    """Tour planner (default: auto on the lattice, ompl for continuous)."""
     sampler: str = "bitstar"
     """OMPL planner of ``--planner ompl`` (rrtstar, prmstar, bitstar, rrtconnect,
     informed_rrtstar)."""

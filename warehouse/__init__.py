@@ -1,14 +1,13 @@
 """The warehouse world of the SDRL paper: layouts, FCL geometry and fast RL environments.
 
-Importing the package registers the gymnasium ids ``warehouse/Dynamic-v0``,
-``warehouse/SimpleFixed-v0``, ``warehouse/ComplexFixed-v0``, ``warehouse/Procedural-v0``
-(generated layouts) and ``warehouse/Custom-v0`` (``layout=<Layout or path>``), each with the
-batched engine as its vector entry point.
+Importing the package registers the gymnasium id of every world of :mod:`warehouse.worlds`:
+``warehouse/Dynamic-v0``, ``warehouse/SimpleFixed-v0``, ``warehouse/ComplexFixed-v0``,
+``warehouse/Procedural-v0`` (generated layouts) and ``warehouse/Custom-v0``
+(``layout=<Layout or path>``), each with the batched engine as its vector entry point;
+:func:`warehouse.worlds.register` adds a world and its id.
 """
 
 from __future__ import annotations
-
-from gymnasium.envs.registration import register, registry
 
 from warehouse.aec import env as aec_env
 from warehouse.errors import (
@@ -35,16 +34,8 @@ from warehouse.scenarios import (
     get_scenario,
 )
 from warehouse.spec import CUSTOM_ENV_ID, ENV_IDS, EnvSpec
+from warehouse.worlds import World
 from warehouse.writers import save_layout
-
-for _scenario, _env_id in [*ENV_IDS.items(), (None, CUSTOM_ENV_ID)]:
-    if _env_id not in registry:
-        register(
-            id=_env_id,
-            entry_point="warehouse.env:WarehouseEnv",
-            vector_entry_point="warehouse.vector:WarehouseVectorEnv",
-            kwargs={"scenario": _scenario},
-        )
 
 __all__ = [
     "CUSTOM_ENV_ID",
@@ -68,6 +59,7 @@ __all__ = [
     "RewardConfig",
     "StateError",
     "WarehouseError",
+    "World",
     "aec_env",
     "generate_layout",
     "generate_world",

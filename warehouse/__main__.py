@@ -1,7 +1,8 @@
-"""Command line: ``python -m warehouse generate {racks,random} --out L.yaml [flags]``.
+"""Command line: ``python -m warehouse generate {racks,random,...} --out L.yaml [flags]``.
 
-``generate racks`` (or ``random``) builds a layout with :mod:`warehouse.generate`: the family
-is the subcommand (``--family racks`` is the same), its parameters are the flags after it
+``generate racks`` (or ``random``, or any family of :mod:`warehouse.generate.families`)
+builds a layout with :mod:`warehouse.generate`: the family is the subcommand (``--family
+racks`` is the same), one per registered family, and its parameters are the flags after it
 (``--width``, ``--rack-length``, ...), and ``--seed``, ``--out`` and ``--preview`` may stand
 before or after it. The layout is
 written as YAML (atomically); ``--preview PNG`` also draws it (:mod:`warehouse.preview`).
@@ -12,31 +13,31 @@ Exit status: 0 written, 2 bad flags or values (one line on stderr).
 
 from __future__ import annotations
 
+import functools
+import operator
 import sys
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any, Generic, TypeVar
 
 import tyro
 
 from warehouse.cli import UsageError, parse
 from warehouse.errors import ConfigError, WarehouseError
-from warehouse.generate import RackParams, RandomParams, generate_world
+from warehouse.generate import GeneratorParams, families, generate_world
 from warehouse.preview import save_png, zone_image
 from warehouse.writers import save_layout
 
 PROG = "python -m warehouse"
+P = TypeVar("P")
 
 
 @dataclass(frozen=True)
-class GenerateArgs:
+class GenerateArgs(Generic[P]):
     """Generate a warehouse layout with zones and write it as YAML (and a preview PNG)."""
 
-    params: tyro.conf.OmitArgPrefixes[
-        Annotated[RackParams, tyro.conf.subcommand("racks")]
-        | Annotated[RandomParams, tyro.conf.subcommand("random")]
-    ]
+    params: tyro.conf.OmitArgPrefixes[P]
     """The generator family (subcommand) and its parameters."""
     out: Path
     """Layout file to write (.yaml)."""
@@ -52,17 +53,17 @@ class GenerateArgs:
             raise ConfigError(f"--cell-pixels is {self.cell_pixels}; use at least 1")
 
 
-Command = tyro.conf.OmitSubcommandPrefixes[
-    tyro.conf.CascadeSubcommandArgs[
-        Annotated[GenerateArgs, tyro.conf.subcommand("generate")]
-        # A union needs two members; the hidden None leaves "generate" the only command.
-        | Annotated[None, tyro.conf.Suppress]
-    ]
-]
-"""The commands, by name."""
+def command() -> Any:
+    """The commands, by name: ``generate`` with one subcommand per registered family."""
+    choices: Any = functools.reduce(operator.or_, [
+        Annotated[f.params, tyro.conf.subcommand(f.name)] for f in families()])
+    generate: Any = Annotated[GenerateArgs[choices], tyro.conf.subcommand("generate")]  # type: ignore[valid-type]
+    # A union needs two members; the hidden None leaves "generate" the only command.
+    commands: Any = generate | Annotated[None, tyro.conf.Suppress]
+    return tyro.conf.OmitSubcommandPrefixes[tyro.conf.CascadeSubcommandArgs[commands]]  # type: ignore[misc]
 
 
-def _generate(args: GenerateArgs) -> int:
+def _generate(args: GenerateArgs[GeneratorParams]) -> int:
     world = generate_world(args.seed, args.params)
     layout = world.layout
     _write("--out", args.out, lambda: save_layout(layout, args.out))
@@ -101,8 +102,8 @@ def family_as_subcommand(argv: Sequence[str]) -> list[str]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the CLI; returns the exit status (bad arguments: 2 with one line on stderr)."""
     try:
-        args: GenerateArgs = parse(
-            Command, family_as_subcommand(sys.argv[1:] if argv is None else argv), PROG,
+        args: GenerateArgs[GeneratorParams] = parse(
+            command(), family_as_subcommand(sys.argv[1:] if argv is None else argv), PROG,
             description="Tools of the warehouse package: generate layouts.")
         return _generate(args)
     except (UsageError, WarehouseError) as exc:

@@ -17,7 +17,7 @@ from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
 from warehouse.layout import Layout
 from warehouse.parallel import WarehouseParallelEnv
-from warehouse.scenarios import ScenarioName
+from warehouse.worlds import ScenarioName
 
 
 def raw_env(

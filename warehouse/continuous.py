@@ -47,12 +47,12 @@ from warehouse.collide import (
     segment_box_distance,
     wrap_angle,
 )
+from warehouse.config import EnvConfig
 from warehouse.core import WarehouseCore
 from warehouse.distances import FAR
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout, Point
 from warehouse.observe import ObsArrays, Observer
-from warehouse.scenarios import EnvConfig
 
 
 @dataclass(frozen=True, slots=True)

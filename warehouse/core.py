@@ -30,6 +30,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from warehouse.actions import ACTION_NAMES, MOVES, validate_actions
+from warehouse.config import EnvConfig
 from warehouse.conflicts import resolve_conflicts
 from warehouse.distances import FAR, padded_distances
 from warehouse.draws import draw_cells, episode_counts
@@ -45,7 +46,6 @@ from warehouse.observe import (
     nearest_cargo,
 )
 from warehouse.rewards import REWARD_TERMS
-from warehouse.scenarios import EnvConfig
 from warehouse.snapshot import check_snapshot, take_snapshot
 from warehouse.zones import check_counts, drawable_cells
 

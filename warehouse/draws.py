@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from warehouse.config import EnvConfig
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
-from warehouse.scenarios import EnvConfig
 
 
 def episode_counts(layout: Layout, config: EnvConfig) -> tuple[int, int]:

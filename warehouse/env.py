@@ -3,17 +3,13 @@
 from __future__ import annotations
 
 import copy
-import sys
 from collections.abc import Mapping
-from functools import partial
 from pathlib import Path
-from types import FrameType
 from typing import Any
 
 import gymnasium as gym
 import numpy as np
 from gymnasium.envs.registration import EnvSpec
-from gymnasium.wrappers import TimeLimit
 
 from warehouse.actions import NUM_ACTIONS, action_array
 from warehouse.continuous import ContinuousCore
@@ -22,8 +18,7 @@ from warehouse.errors import ActionError, ConfigError
 from warehouse.layout import Layout
 from warehouse.procedural import ProceduralCore
 from warehouse.render import render_ansi, render_rgb
-from warehouse.scenarios import ScenarioName, resolve, scenario_options
-from warehouse.worlds import WORLD_KEYS, GeneratedSource, WorldParams
+from warehouse.worlds import ScenarioName, world
 
 RENDER_MODES = ("rgb_array", "ansi", "human")
 """``human`` prints the ``ansi`` picture to stdout at every reset and step."""
@@ -95,24 +90,6 @@ class StepLimitSpec:
         self._spec = spec
 
 
-def wrapping_time_limit(env: gym.Env) -> int | None:
-    """The tightest ``max_episode_steps`` of the gymnasium ``TimeLimit`` wrappers of ``env``
-    whose reset is running, if any.
-
-    ``gym.make(id, max_episode_steps=N)`` tells only its ``TimeLimit`` wrapper, never the env,
-    and that wrapper truncates without the env's metrics; so the env's reset looks for it in
-    the gymnasium frames that called it.
-    """
-    limits = []
-    frame: FrameType | None = sys._getframe(2)  # the caller of the env's reset
-    while frame is not None and frame.f_globals.get("__name__", "").startswith("gymnasium"):
-        caller = frame.f_locals.get("self")
-        if isinstance(caller, TimeLimit) and caller.unwrapped is env:
-            limits.append(caller._max_episode_steps)
-        frame = frame.f_back
-    return min(limits, default=None)
-
-
 def observation_space(core: WarehouseCore) -> gym.spaces.Box:
     """The per-env observation space: ``(n_vehicles, obs_dim)`` float32 in [-1, 1]."""
     shape = (core.n_vehicles, core.observer.size)
@@ -126,21 +103,11 @@ def make_core(
     options: dict[str, Any],
     num_envs: int,
 ) -> WarehouseCore:
-    """The engine of an env face: checks the render mode, resolves scenario and options."""
-    options = core_options(options)
+    """The engine of an env face: checks the render mode; the scenario's world source
+    (:func:`warehouse.worlds.world`) makes it with the options."""
     if render_mode is not None and render_mode not in RENDER_MODES:
         raise ConfigError(f"render_mode must be one of {RENDER_MODES} or None, got {render_mode!r}")
-    if scenario == "procedural":
-        if layout is not None:
-            raise ConfigError("procedural worlds generate their layouts; drop layout=")
-        world = WorldParams(**{k: v for k, v in options.items() if k in WORLD_KEYS})
-        env_options = {k: v for k, v in options.items() if k not in WORLD_KEYS}
-        config = scenario_options("procedural").with_options(**env_options)
-        source = GeneratedSource(world, env_options.get("max_steps"))
-        return ProceduralCore(source, config, num_envs)
-    chosen, config = resolve(scenario, layout, options)
-    engine = ContinuousCore if config.motion == "continuous" else WarehouseCore
-    return engine(chosen, config, num_envs)
+    return world(scenario).make_core(layout, core_options(options), num_envs)
 
 
 class WarehouseEnv(StepLimitSpec, gym.Env):
@@ -173,13 +140,17 @@ class WarehouseEnv(StepLimitSpec, gym.Env):
     cells, or ``(x, y)`` metres in the continuous model) and ``cargo_left``. Stepping an ended
     episode raises ``ResetNeededError``.
 
-    ``max_steps`` is gymnasium's ``max_episode_steps``: ``env.spec.max_episode_steps`` reports
-    it (None for procedural worlds without ``max_steps``), ``max_episode_steps=N`` is accepted
-    as ``max_steps=N``, and ``gym.make(id, max_episode_steps=N)`` (whose ``TimeLimit`` would
-    cut episodes short of their metrics) sets it to N at reset.
+    ``max_steps`` is the env's own step limit, and the one to set: the env truncates there
+    with the episode's metrics, and ``env.spec.max_episode_steps`` reports it (None for
+    procedural worlds without ``max_steps``, whose limit follows each layout's size).
+    ``max_episode_steps=N`` given to the env (as ``gym.make_vec`` does) is ``max_steps=N``.
+    ``gym.make(id, max_episode_steps=N)`` is gymnasium's own ``TimeLimit`` wrapper: it
+    truncates at N, but the env does not see it, so an episode it cuts short has no
+    ``info["metrics"]``; ``gym.make(id, max_steps=N)`` has both.
 
     ## Arguments
-    ``scenario`` (``dynamic``, ``simple-fixed``, ``complex-fixed``) or ``layout`` (a
+    ``scenario`` (a registered world, :mod:`warehouse.worlds`: ``dynamic``,
+    ``simple-fixed``, ``complex-fixed``, ``procedural``, ...) or ``layout`` (a
     :class:`~warehouse.layout.Layout` or a layout file), ``render_mode`` (``rgb_array``,
     ``ansi``, or ``human``: the ``ansi`` picture printed at every reset and step), and any
     :class:`~warehouse.scenarios.EnvConfig` field (``randomize``, ``reset_on_collision``,
@@ -200,11 +171,9 @@ class WarehouseEnv(StepLimitSpec, gym.Env):
         **options: Any,
     ):
         self.render_mode = render_mode
-        self._options = core_options(options)
-        self._make_core = partial(make_core, scenario, layout, render_mode, num_envs=1)
-        self.core = self._make_core(self._options)
+        self.core = make_core(scenario, layout, render_mode, options, num_envs=1)
         self.config = self.core.config
-        self.max_episode_steps = step_limit(self.core, self._options)
+        self.max_episode_steps = step_limit(self.core, options)
         self.n_vehicles = self.core.n_vehicles
         self.observation_space = observation_space(self.core)
         self.action_space = gym.spaces.MultiDiscrete([NUM_ACTIONS] * self.n_vehicles)
@@ -213,12 +182,6 @@ class WarehouseEnv(StepLimitSpec, gym.Env):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
-        limit = wrapping_time_limit(self)
-        if limit is not None and limit != self.max_episode_steps:
-            # The wrapper truncates there anyway: ending there too puts the metrics in its info.
-            self._options = {**self._options, "max_steps": limit}
-            self.core = self._make_core(self._options)
-            self.config, self.max_episode_steps = self.core.config, limit
         self.core.rngs[0] = self.np_random
         self.core.reset(np.zeros(1, dtype=np.int64))
         info = first_env({"positions": self.core.positions(), "cargo_left": self.core.cargo_left()})

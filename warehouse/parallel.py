@@ -16,7 +16,7 @@ from warehouse.core import WarehouseCore
 from warehouse.env import RENDER_MODES, WarehouseEnv
 from warehouse.layout import Layout
 from warehouse.observe import BLOCKED_BIT, CARGO_BIT, VEHICLE_BIT
-from warehouse.scenarios import ScenarioName
+from warehouse.worlds import ScenarioName
 
 
 def global_state(core: WarehouseCore, env: int = 0) -> np.ndarray:

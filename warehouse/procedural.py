@@ -21,6 +21,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from warehouse.config import EnvConfig
 from warehouse.core import WarehouseCore
 from warehouse.distances import FAR
 from warehouse.draws import draw_cells
@@ -28,7 +29,6 @@ from warehouse.errors import ConfigError
 from warehouse.geometry import FREE, WALL
 from warehouse.layout import Layout
 from warehouse.observe import BLOCKED_BIT, ObsArrays, Observer
-from warehouse.scenarios import EnvConfig
 
 
 @dataclass(frozen=True)

@@ -11,30 +11,20 @@ and :meth:`EnvSpec.gym_make_kwargs` gives the registered id's keywords, so
 from __future__ import annotations
 
 import hashlib
-import json
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
+from warehouse.config import MOTIONS, EnvConfig, Motion
 from warehouse.env import WarehouseEnv
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
-from warehouse.scenarios import MOTIONS, SCENARIOS, EnvConfig, Motion, ScenarioName, resolve
 from warehouse.vector import DEFAULT_NUM_ENVS, WarehouseVectorEnv
-from warehouse.worlds import GENERATOR_VERSION, WORLD_KEYS
+from warehouse.worlds import BUILTIN, CUSTOM_ENV_ID, ScenarioName, World, world
 
-ENV_IDS: dict[ScenarioName, str] = {
-    "dynamic": "warehouse/Dynamic-v0",
-    "simple-fixed": "warehouse/SimpleFixed-v0",
-    "complex-fixed": "warehouse/ComplexFixed-v0",
-    "procedural": "warehouse/Procedural-v0",
-}
-"""The registered gymnasium id of each built-in scenario."""
-CUSTOM_ENV_ID = "warehouse/Custom-v0"
-"""The registered id of a user's layout (``layout=<Layout or path>``)."""
-_OPTION_NAMES = frozenset(f.name for f in fields(EnvConfig)) - {"motion"}
-_PROCEDURAL_OPTION_NAMES = _OPTION_NAMES | WORLD_KEYS
+ENV_IDS: dict[str, str] = {w.name: w.env_id for w in BUILTIN}
+"""The registered gymnasium id of each built-in scenario (``world(name).env_id`` for any)."""
 
 
 @dataclass(frozen=True)
@@ -47,8 +37,9 @@ class EnvSpec:
         motion: the motion model.
         options: further :class:`~warehouse.scenarios.EnvConfig` fields (JSON values:
             ``rewards`` as a dict), e.g. ``{"max_steps": 300}`` or ``{"n_vehicles": 32,
-            "n_cargo": 64, "randomize": True}``; for ``procedural`` also the
-            :class:`~warehouse.worlds.WorldParams` fields (``min_size``, ``split``, ...).
+            "n_cargo": 64, "randomize": True}``; and the scenario's source options (for
+            ``procedural`` the :class:`~warehouse.sources.WorldParams` fields: ``min_size``,
+            ``split``, ...).
     """
 
     scenario: ScenarioName | None = "dynamic"
@@ -59,15 +50,12 @@ class EnvSpec:
     def __post_init__(self) -> None:
         if self.scenario is None and self.layout is None:
             raise ConfigError("an env spec needs a scenario or a layout file")
-        if self.scenario is not None and self.scenario not in SCENARIOS:
-            raise ConfigError(
-                f"unknown scenario {self.scenario!r}; choose one of {', '.join(SCENARIOS)}"
-            )
+        entry = world(self.scenario)  # an unknown scenario fails here
         if self.motion not in MOTIONS:
             raise ConfigError(f"unknown motion {self.motion!r}; choose one of {', '.join(MOTIONS)}")
         if isinstance(self.layout, Path):
             object.__setattr__(self, "layout", str(self.layout))
-        allowed = _PROCEDURAL_OPTION_NAMES if self.scenario == "procedural" else _OPTION_NAMES
+        allowed = entry.option_names - {"motion"}
         unknown = sorted(set(self.options) - allowed)
         if unknown:
             raise ConfigError(
@@ -88,13 +76,18 @@ class EnvSpec:
         return cls(scenario=scenario or "dynamic", motion=motion, options=options or {})
 
     @property
+    def world(self) -> World:
+        """The registry entry of the scenario (a layout file alone: the custom world)."""
+        return world(self.scenario)
+
+    @property
     def held_out(self) -> EnvSpec:
-        """The env to evaluate a policy trained on this one: for ``procedural``, the same
-        worlds from the evaluation split of layout seeds (never a training layout); any
-        other env is its own."""
-        if self.scenario != "procedural" or self.layout is not None:
+        """The env to evaluate a policy trained on this one: the world's held-out options
+        applied (for ``procedural``, the evaluation split of layout seeds, never a training
+        layout); an env without them, or of a layout file, is its own."""
+        if self.layout is not None or not self.world.held_out:
             return self
-        return replace(self, options={**self.options, "split": "eval"})
+        return replace(self, options={**self.options, **self.world.held_out})
 
     @property
     def name(self) -> str:
@@ -104,9 +97,7 @@ class EnvSpec:
     @property
     def env_id(self) -> str:
         """The registered gymnasium id this env is made from."""
-        if self.layout is None and self.scenario is not None:
-            return ENV_IDS[self.scenario]
-        return CUSTOM_ENV_ID
+        return self.world.env_id if self.layout is None else CUSTOM_ENV_ID
 
     def env_kwargs(self) -> dict[str, Any]:
         """Keyword arguments of :class:`WarehouseEnv` / :class:`WarehouseVectorEnv`."""
@@ -137,20 +128,13 @@ class EnvSpec:
 
     def resolve(self) -> tuple[Layout, EnvConfig]:
         """The layout (validated) and the options the env runs with."""
-        return resolve(self.scenario, self.layout, {"motion": self.motion, **self.options})
+        return self.world.resolve(self.layout, {"motion": self.motion, **self.options})
 
     def layout_hash(self) -> str:
         """SHA-256 (16 hex digits) of the layout's content: sizes, obstacles, cargo, starts,
-        zones; for procedural worlds, of the generator's version and parameters."""
-        if self.scenario == "procedural":
-            world = {k: v for k, v in self.options.items() if k in WORLD_KEYS}
-            text = json.dumps({"generator": GENERATOR_VERSION, **world}, sort_keys=True)
-            return hashlib.sha256(text.encode()).hexdigest()[:16]
-        layout, _ = self.resolve()
-        content = (layout.size, layout.cell_size, layout.vehicle_radius, layout.obstacles,
-                   layout.cargo, layout.vehicles, layout.wall_thickness, layout.start_zone,
-                   layout.cargo_zone)
-        return hashlib.sha256(repr(content).encode()).hexdigest()[:16]
+        zones; for generated worlds, of the generator's version and parameters."""
+        text = self.world.source.content(self.layout, self.options)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able dict (:meth:`from_dict` rebuilds the spec)."""

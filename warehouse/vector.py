@@ -23,7 +23,7 @@ from warehouse.env import (
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
 from warehouse.render import render_ansi, render_rgb
-from warehouse.scenarios import ScenarioName
+from warehouse.worlds import ScenarioName
 
 DEFAULT_NUM_ENVS = 10
 """The paper trained on ten replicas of the environment."""

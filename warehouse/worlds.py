@@ -1,103 +1,214 @@
-"""Generated worlds as a scenario: the ``procedural`` layout source and its parameters.
+"""The registry of world sources: scenario name -> :class:`World`.
 
-Every episode of every env of ``warehouse/Procedural-v0`` is a fresh layout from
-:mod:`warehouse.generate`: the env's own generator draws the layout's size (``min_size`` to
-``max_size`` cells a side) and its generator seed, so a reset seed replays the same worlds.
+Every place that takes a scenario name (``WarehouseEnv(scenario=...)``, ``EnvSpec``, the
+gymnasium ids, ``--scenario`` choices, default training budgets, held-out evaluation) reads
+this table, so adding a world is one :func:`register` call: it makes the name valid
+everywhere and registers its gymnasium id.
 
-**Training and evaluation layouts are disjoint by construction**: with ``split="train"``
-(the default) layout seeds are drawn from ``[0, 2**31)``, with ``split="eval"`` from
-``[2**31, 2**32)``; a policy trained on the default split never sees an evaluation layout,
-whatever the env seeds.
+=================== =========================== =========== =================================
+name                source                      budget      notes
+=================== =========================== =========== =================================
+``dynamic``         ``layouts/dynamic.yaml``    1,000,000   positions drawn at every reset
+``simple-fixed``    ``layouts/simple-fixed``    200,000     fixed; reset on collision
+``complex-fixed``   ``layouts/complex-fixed``   3,000,000   fixed; reset on collision
+``procedural``      :class:`GeneratedWorlds`    500,000     held out: ``split="eval"``
+(custom layout)     ``layout=`` (Custom-v0)     1,000,000   :func:`world` of None
+=================== =========================== =========== =================================
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
-from typing import Any, Literal
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, replace
+from importlib import resources
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Literal
 
-import numpy as np
+from gymnasium.envs.registration import register as gym_register
+from gymnasium.envs.registration import registry as gym_registry
 
+from warehouse.config import CONTINUOUS_STEPS_FACTOR, EnvConfig
+from warehouse.core import WarehouseCore
 from warehouse.errors import ConfigError
-from warehouse.generate import RackParams, RandomParams, generate_world
-from warehouse.procedural import SourcedLayout
+from warehouse.layout import Layout
+from warehouse.sources import (
+    SPLIT_SEEDS,
+    FixedLayout,
+    GeneratedWorlds,
+    LayoutArg,
+    WorldParams,
+    WorldSource,
+)
 
-Family = Literal["racks", "random"]
-Split = Literal["train", "eval"]
-GENERATOR_VERSION = "1"
-"""Bumped whenever :mod:`warehouse.generate` makes other layouts from the same seeds."""
-SPLIT_SEEDS: dict[Split, int] = {"train": 0, "eval": 2**31}
-"""First layout seed of each split; each split spans ``2**31`` seeds."""
+__all__ = ["BUILTIN", "CUSTOM", "CUSTOM_ENV_ID", "SCENARIOS", "SPLIT_SEEDS", "ScenarioName",
+           "World", "WorldParams", "register", "unregister", "world", "worlds"]
+
+CUSTOM_ENV_ID = "warehouse/Custom-v0"
+"""The registered id of a user's layout (``layout=<Layout or path>``)."""
+_ENV_OPTIONS = frozenset(f.name for f in fields(EnvConfig))
 
 
 @dataclass(frozen=True)
-class WorldParams:
-    """The generated worlds of a ``procedural`` env (keywords of ``Procedural-v0``)."""
+class World:
+    """A world source under a scenario name, with what an env of it defaults to.
 
-    family: Family = "racks"
-    """Generator family: rack-and-aisle warehouses or POGEMA-style random obstacles."""
-    min_size: int = 16
-    """Smallest side of a layout, cells."""
-    max_size: int = 32
-    """Largest side of a layout, cells (also the engine's frame)."""
-    split: Split = "train"
-    """Layout seeds of training (``[0, 2**31)``) or evaluation (``[2**31, 2**32)``)."""
-    steps_per_cell: float = 4.0
-    """Step limit per episode: this times ``rows + cols`` of its layout (unless the env's
-    ``max_steps`` is given)."""
-    generator: tuple[tuple[str, Any], ...] = ()
-    """Further parameters of the family's generator, as ``(name, value)`` pairs (e.g.
-    ``(("aisle_width", 2),)``); the size is drawn per layout."""
-
-    def __post_init__(self) -> None:
-        if not 12 <= self.min_size <= self.max_size <= 256:
-            raise ConfigError(f"need 12 <= min_size <= max_size <= 256, got {self.min_size} "
-                              f"and {self.max_size}")
-        if self.split not in SPLIT_SEEDS:
-            raise ConfigError(f"split must be 'train' or 'eval', got {self.split!r}")
-        if self.steps_per_cell <= 0:
-            raise ConfigError(f"steps_per_cell must be > 0, got {self.steps_per_cell}")
-        pairs = self.generator.items() if isinstance(self.generator, dict) else self.generator
-        object.__setattr__(self, "generator", tuple(sorted(tuple(p) for p in pairs)))
-        self.params(self.min_size, self.min_size)  # bad generator parameters fail here
-
-    def params(self, rows: int, cols: int) -> RackParams | RandomParams:
-        """The generator parameters of a ``rows x cols`` layout."""
-        kind = RackParams if self.family == "racks" else RandomParams
-        return kind(width=cols, height=rows, **dict(self.generator))
-
-
-WORLD_KEYS = frozenset(f.name for f in fields(WorldParams))
-"""The env keywords that describe the worlds (the rest are :class:`EnvConfig` fields)."""
-
-
-class GeneratedSource:
-    """A :class:`~warehouse.procedural.LayoutSource` over :func:`warehouse.generate`.
-
-    Args:
-        world: the worlds' parameters.
-        max_steps: a fixed step limit for every episode (None: from the layout's size).
+    Attributes:
+        name: the scenario name (``scenario=``, ``--scenario``, ``EnvSpec.scenario``).
+        source: where its layouts come from (:class:`FixedLayout`, :class:`GeneratedWorlds`).
+        env_id: its gymnasium id (``gym.make(env_id)``).
+        defaults: the env options it sets; an env's keywords override them.
+        budget: default training budget in env steps (``sdrl.train`` without
+            ``--total-steps``).
+        held_out: options that turn its env into its evaluation worlds (``{"split":
+            "eval"}`` for generated ones); empty: the env is its own.
+        paper: one of the paper's scenarios (Section 3).
+        summary: one line for listings.
     """
 
-    def __init__(self, world: WorldParams, max_steps: int | None = None):
-        self.world, self.fixed_steps = world, max_steps
+    name: str
+    source: WorldSource
+    env_id: str
+    defaults: EnvConfig = field(default_factory=EnvConfig)
+    budget: int = 1_000_000
+    held_out: Mapping[str, Any] = field(default_factory=dict)
+    paper: bool = False
+    summary: str = ""
+
+    def __post_init__(self) -> None:
+        if not self.name or not isinstance(self.name, str):
+            raise ConfigError(f"a world needs a non-empty name, got {self.name!r}")
+        if not isinstance(self.budget, int) or self.budget < 1:
+            raise ConfigError(f"world {self.name!r}: budget must be >= 1 env steps, "
+                              f"got {self.budget!r}")
+        unknown = sorted(set(self.held_out) - self.option_names)
+        if unknown:
+            raise ConfigError(f"world {self.name!r}: held_out option {unknown[0]!r} is not one "
+                              f"of its options ({', '.join(sorted(self.option_names))})")
 
     @property
-    def max_shape(self) -> tuple[int, int]:
-        return self.world.max_size, self.world.max_size
+    def source_options(self) -> frozenset[str]:
+        """The keywords of the source's own options dataclass (e.g. ``min_size``)."""
+        kind = self.source.options
+        return frozenset(f.name for f in fields(kind)) if kind is not None else frozenset()
 
-    def __call__(self, rng: np.random.Generator) -> SourcedLayout:
-        low, high = self.world.min_size, self.world.max_size + 1
-        rows, cols = int(rng.integers(low, high)), int(rng.integers(low, high))
-        seed = SPLIT_SEEDS[self.world.split] + int(rng.integers(0, 2**31))
-        return self.build((seed, rows, cols))
+    @property
+    def option_names(self) -> frozenset[str]:
+        """Every keyword an env of this world accepts (besides ``render_mode``)."""
+        return _ENV_OPTIONS | self.source_options
 
-    def build(self, key: tuple[int, ...]) -> SourcedLayout:
-        """The layout of a ``(seed, rows, cols)`` key (what a snapshot stores)."""
-        seed, rows, cols = key
-        world = generate_world(seed, self.world.params(rows, cols))
-        steps = self.fixed_steps or max(1, round(self.world.steps_per_cell * (rows + cols)))
-        return SourcedLayout(
-            layout=world.layout, grid=world.grid, key=(seed, rows, cols), max_steps=steps,
-            starts=np.argwhere(world.start_mask)[:, ::-1].astype(np.int64),
-            cargo=np.argwhere(world.cargo_mask)[:, ::-1].astype(np.int64),
-        )
+    @property
+    def fresh_layouts(self) -> bool:
+        """A fresh layout every episode (vehicles and cargo always drawn from its zones)."""
+        return self.source.fresh_layouts
+
+    def config(self, options: Mapping[str, Any]) -> EnvConfig:
+        """The env options of keywords ``options`` (the source's own keywords left out).
+
+        A continuous env's default step limit is ``CONTINUOUS_STEPS_FACTOR`` times the world's.
+        """
+        env = {k: v for k, v in options.items() if k not in self.source_options}
+        base = self.defaults
+        if env.get("motion") == "continuous" and "max_steps" not in env:
+            base = replace(base, max_steps=base.max_steps * CONTINUOUS_STEPS_FACTOR)
+        return base.with_options(**env)
+
+    def resolve(self, layout: LayoutArg, options: Mapping[str, Any]) -> tuple[Layout, EnvConfig]:
+        """The layout (``layout`` or the world's own) and the options an env runs with."""
+        return self.source.layout(layout), self.config(options)
+
+    def make_core(self, layout: LayoutArg, options: Mapping[str, Any],
+                  num_envs: int) -> WarehouseCore:
+        """The engine of ``num_envs`` envs with keywords ``options``."""
+        return self.source.make_core(self.config(options), layout, options, num_envs)
+
+
+def _packaged(name: str) -> Path:
+    return Path(str(resources.files("warehouse") / "layouts" / f"{name}.yaml"))
+
+
+_WORLDS: dict[str, World] = {}
+CUSTOM = World("custom", FixedLayout(), CUSTOM_ENV_ID,
+               summary="a user's layout file or Layout (layout=)")
+"""The world of an env given ``layout=`` and no scenario (:func:`world` of None)."""
+BUILTIN = (
+    World("dynamic", FixedLayout(_packaged("dynamic")), "warehouse/Dynamic-v0",
+          EnvConfig(randomize=True, reset_on_collision=False, max_steps=200), 1_000_000,
+          paper=True, summary="1 vehicle, 10 cargoes, positions drawn at every reset"),
+    World("simple-fixed", FixedLayout(_packaged("simple-fixed")), "warehouse/SimpleFixed-v0",
+          EnvConfig(randomize=False, reset_on_collision=True, max_steps=100), 200_000,
+          paper=True, summary="1 vehicle, 4 cargoes, fixed; reset on collision"),
+    World("complex-fixed", FixedLayout(_packaged("complex-fixed")), "warehouse/ComplexFixed-v0",
+          EnvConfig(randomize=False, reset_on_collision=True, max_steps=200), 3_000_000,
+          paper=True, summary="5 vehicles, 20 cargoes, fixed; reset on collision"),
+    # Guidance on: measured to speed up learning on unseen layouts (docs/training.md).
+    World("procedural", GeneratedWorlds(), "warehouse/Procedural-v0",
+          EnvConfig(randomize=True, reset_on_collision=False, n_vehicles=8, n_cargo=24,
+                    guidance=True), 500_000, held_out={"split": "eval"},
+          summary="a fresh generated layout every episode"),
+)
+"""The worlds that ship with the package."""
+
+
+def _register_id(env_id: str, scenario: str | None) -> None:
+    if env_id not in gym_registry:
+        gym_register(id=env_id, entry_point="warehouse.env:WarehouseEnv",
+                     vector_entry_point="warehouse.vector:WarehouseVectorEnv",
+                     kwargs={"scenario": scenario})
+
+
+def register(entry: World) -> World:
+    """Add a world: its name becomes a scenario everywhere and its gymnasium id is registered.
+
+    Raises:
+        ConfigError: the name or the env id is taken.
+    """
+    if entry.name in _WORLDS:
+        raise ConfigError(f"world {entry.name!r} is registered; unregister it first")
+    taken = {w.env_id for w in (*_WORLDS.values(), CUSTOM)}
+    if entry.env_id in taken or (entry.env_id in gym_registry
+                                 and gym_registry[entry.env_id].kwargs != {"scenario": entry.name}):
+        raise ConfigError(f"gymnasium id {entry.env_id!r} is taken; give the world another")
+    _WORLDS[entry.name] = entry
+    _register_id(entry.env_id, entry.name)
+    return entry
+
+
+def unregister(name: str) -> None:
+    """Remove a world added with :func:`register`, and its gymnasium id (built-ins stay)."""
+    if any(w.name == name for w in BUILTIN):
+        raise ConfigError(f"world {name!r} is built in and cannot be removed")
+    entry = world(name)
+    del _WORLDS[name]
+    gym_registry.pop(entry.env_id, None)
+
+
+def world(name: str | None) -> World:
+    """The world of scenario ``name``; None: a custom layout's (:data:`CUSTOM`).
+
+    Raises:
+        ConfigError: no world has that name.
+    """
+    if name is None:
+        return CUSTOM
+    if name not in _WORLDS:
+        raise ConfigError(f"unknown scenario {name!r}; choose one of {', '.join(_WORLDS)}")
+    return _WORLDS[name]
+
+
+def worlds() -> tuple[World, ...]:
+    """Every registered world, built-ins first."""
+    return tuple(_WORLDS.values())
+
+
+for _entry in BUILTIN:
+    register(_entry)
+_register_id(CUSTOM_ENV_ID, None)
+
+SCENARIOS: tuple[str, ...] = tuple(_WORLDS)
+"""Names of the built-in scenarios."""
+if TYPE_CHECKING:
+    ScenarioName = str
+else:
+    ScenarioName = Literal[SCENARIOS]
+"""A scenario name: at run time the ``Literal`` of the built-in names (command-line choices);
+any registered name is accepted where a name is checked (:func:`world`)."""

@@ -11,6 +11,8 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
 
 from planners.errors import InstanceError
 from planners.gc_pause import without_gc
@@ -18,6 +20,14 @@ from planners.grid.graph import SQRT2, GridMap
 from planners.result import PlanResult, PlanStatus
 
 _CHECK_EVERY = 4096
+
+
+@dataclass(frozen=True)
+class AStarConfig:
+    """The lattice A* searches."""
+
+    connectivity: Literal[4, 8] = 4
+    """4, or 8 for octile moves without corner cutting (the ``.scen`` lengths)."""
 
 
 def astar_ids(

@@ -14,6 +14,7 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -266,6 +267,17 @@ class _Ecbs:
         except SearchTimeout:
             return make_result(inst, "ecbs", PlanStatus.TIMEOUT, began, nodes=expanded,
                                lower_bound=lower, message="time limit reached", stats=self.stats)
+
+
+@dataclass(frozen=True)
+class ECBSConfig:
+    """The suboptimality bound of ECBS."""
+
+    weight: float = 1.5
+    """The bound ``w``: a plan costs at most ``w`` times the optimum; in [1, 1000]."""
+
+    def __post_init__(self) -> None:
+        check_weight(self.weight)
 
 
 @without_gc

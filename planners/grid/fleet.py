@@ -21,6 +21,7 @@ from __future__ import annotations
 import time
 from collections import deque
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -150,6 +151,14 @@ def _trimmed(configs: list[Sequence[int]], goals: Sequence[int]) -> list[list[in
 
 def _status(cost: int, lower: float) -> PlanStatus:
     return PlanStatus.OPTIMAL if cost == lower else PlanStatus.SOLVED
+
+
+@dataclass(frozen=True)
+class PIBTConfig:
+    """When a PIBT rollout gives up before its time limit."""
+
+    max_steps: int | None = None
+    """Time steps of the rollout (None: until the time limit)."""
 
 
 @without_gc

@@ -67,10 +67,10 @@ def solve_prioritized(
     *,
     time_limit: float = 60.0,
     rng: np.random.Generator | None = None,
-    solver: str = "prioritized",
 ) -> PlanResult:
     """Prioritized planning on a prepared :class:`Instance`, retrying orders until the limit."""
     began = time.perf_counter()
+    solver = "pp"
     failed = infeasible_result(instance, solver, began)
     if failed is not None:
         return failed

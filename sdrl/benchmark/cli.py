@@ -8,9 +8,10 @@ import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import Annotated, Any, Literal
 
 import torch
+import tyro
 
 from sdrl.benchmark.methods import Method, PlannerName, benchmark
 from sdrl.benchmark.report import format_tables, write_out, write_recordings
@@ -26,10 +27,21 @@ from sdrl.benchmark.suites import (
 from sdrl.common.commands import run_cli
 from sdrl.deploy.policy import Policy
 from sdrl.errors import TrainConfigError
+from sdrl.experts.spec import lattice_planners
 from sdrl.training.checkpoint import load_checkpoint
 
 PROG = "python -m sdrl.benchmark"
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
+
+
+def planner_choices() -> Any:
+    """``--planner``'s choices: the lattice tour planners registered when flags are parsed."""
+    return Literal[lattice_planners()] | None
+
+
+def reference_choices() -> Any:
+    """``--reference-planner``'s choices (the same planners, never None)."""
+    return Literal[lattice_planners()]
 
 
 @dataclass(frozen=True)
@@ -43,9 +55,10 @@ class BenchmarkArgs:
     checkpoint: Path | None = None
     """A checkpoint of ``python -m sdrl.train`` (RUN/checkpoints/best.pt); it runs with its
     own observation options on the suite's layouts and fleets."""
-    planner: PlannerName | None = None
-    """A tour planner: pp (prioritized SIPP), lacam, cbs (CBS up to 32 vehicles, then
-    prioritized, then LaCAM)."""
+    planner: Annotated[PlannerName | None, tyro.conf.arg(constructor_factory=planner_choices)] = (
+        None)
+    """A tour planner of planners.registry (docs/planners.md), e.g. pp (prioritized SIPP),
+    lacam, auto (CBS up to 32 vehicles, then prioritized, then LaCAM)."""
     policy: Literal["random"] | None = None
     """A baseline policy: random (uniform over the five actions)."""
     suite: SuiteName | None = None
@@ -70,7 +83,8 @@ class BenchmarkArgs:
     shared/data/mapf-benchmark beside the repository)."""
     reference: bool = True
     """Also plan every instance with --reference-planner for the cost ratio."""
-    reference_planner: PlannerName = "pp"
+    reference_planner: Annotated[PlannerName, tyro.conf.arg(
+        constructor_factory=reference_choices)] = "pp"
     """The planner whose sum of costs divides the method's (cost_ratio)."""
     time_limit: float = 10.0
     """Planning seconds per instance."""
@@ -101,7 +115,7 @@ def method_of(args: BenchmarkArgs) -> Method:
              if value is not None]
     if len(given) != 1:
         raise TrainConfigError("give one method: --checkpoint CKPT, --planner "
-                               "pp|lacam|cbs or --policy random" +
+                               f"{'|'.join(lattice_planners())} or --policy random" +
                                (f" (got {' and '.join(given)})" if given else ""))
     if args.name is not None and not _NAME.match(args.name):
         raise TrainConfigError(f"--name {args.name!r}: use letters, digits and _ . + - only")

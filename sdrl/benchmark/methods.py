@@ -8,12 +8,13 @@ envs of one vector env; an env's first episode is its instance. Decision time pe
 the wall time of the batched ``act`` call over all ``E x K`` vehicles, divided by ``E``:
 per-warehouse inference, amortised over the batch.
 
-**Planners** plan each instance's cargo tours centrally
-(:func:`sdrl.experts.episode.plan_and_replay`: ``pp`` is prioritized SIPP, ``lacam``
-LaCAM, ``cbs`` the tour planner's ``auto``: CBS up to 32 vehicles, prioritized beyond or
-on a CBS timeout, LaCAM last) and the plan is replayed in the single env reset with the
-instance's seed; the replay's infos feed the same :class:`~.metrics.EpisodeTally` as a
-policy's. Decision time per step is the planning wall time over the episode's steps.
+**Planners** (the lattice tour planners of :mod:`planners.registry`, e.g. ``pp``
+prioritized SIPP, ``lacam`` LaCAM, ``auto`` CBS up to 32 vehicles, then prioritized planning,
+then LaCAM) plan each instance's cargo tours centrally
+(:func:`sdrl.experts.episode.plan_and_replay`), and the plan is replayed in the single env
+reset with the instance's seed; the replay's infos feed the same
+:class:`~.metrics.EpisodeTally` as a policy's. Decision time per step is the planning wall
+time over the episode's steps.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Literal, get_args
+from typing import Any
 
 import numpy as np
 import torch
@@ -33,17 +34,13 @@ from sdrl.common.envs import check_obs_dim
 from sdrl.common.progress import bar_disabled
 from sdrl.deploy.policy import Policy
 from sdrl.experts.episode import plan_and_replay
-from sdrl.experts.spec import ExpertSpec, Planner
+from sdrl.experts.spec import ExpertSpec
 from warehouse.actions import NUM_ACTIONS
 from warehouse.core import WarehouseCore
 from warehouse.procedural import ProceduralCore
 
-PlannerName = Literal["pp", "lacam", "cbs"]
-"""The benchmark's planner names."""
-PLANNER_NAMES: tuple[PlannerName, ...] = get_args(PlannerName)
-EXPERT_PLANNER: dict[PlannerName, Planner] = {"pp": "prioritized", "lacam": "lacam",
-                                              "cbs": "cbs"}
-"""The expert generator's planner of each benchmark planner name."""
+PlannerName = str
+"""A lattice tour planner (:func:`sdrl.experts.spec.lattice_planners`), by its registry name."""
 Decide = Callable[[np.ndarray], np.ndarray]
 """``(E, K, obs_dim)`` observations to ``(E, K)`` actions."""
 
@@ -130,7 +127,7 @@ def run_planner(
 ) -> list[dict[str, Any]]:
     """The group's instances planned one by one and replayed in the env (a fixed instance,
     the same at every seed, is planned once)."""
-    spec = ExpertSpec(env=group.env, planner=EXPERT_PLANNER[planner], episodes=1,
+    spec = ExpertSpec(env=group.env, planner=planner, episodes=1,
                       time_limit=time_limit)
     state: dict[str, Any] = {}
     rows: list[dict[str, Any]] = []

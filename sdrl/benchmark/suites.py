@@ -7,9 +7,10 @@ reset with ``seed``, which is the single env reset with ``seed + i`` (the engine
 guarantee), so a policy (batched) and a planner (one instance at a time) meet the same
 layout, starts and cargo.
 
-Generated worlds come from the ``eval`` split of :mod:`warehouse.worlds`: their layout
-seeds lie in ``[2**31, 2**32)``, disjoint from every layout that ``--scenario procedural``
-training draws (``[0, 2**31)``), whatever the env seeds.
+Generated worlds are the held-out worlds of ``procedural`` (its registry entry's
+``held_out``, the ``eval`` split of :mod:`warehouse.sources`): their layout seeds lie in
+``[2**31, 2**32)``, disjoint from every layout that ``--scenario procedural`` training draws
+(``[0, 2**31)``), whatever the env seeds.
 
 ============== ======================================================= ===== ====== ========
 suite          groups (world: vehicles K, cargo C)                      eps   limit  size
@@ -35,10 +36,10 @@ from pathlib import Path
 from typing import Any, Literal, get_args
 
 from sdrl.errors import CheckpointError, TrainConfigError
+from warehouse.config import EnvConfig
 from warehouse.loaders import load_layout
-from warehouse.scenarios import PAPER_SCENARIOS, EnvConfig, builtin_layout, scenario_options
 from warehouse.spec import EnvSpec
-from warehouse.worlds import WORLD_KEYS
+from warehouse.worlds import world, worlds
 
 SuiteName = Literal["small", "procedural-32", "procedural-64", "movingai", "fleet", "paper"]
 """The built-in suites (see the module doc)."""
@@ -46,13 +47,17 @@ SUITES: tuple[SuiteName, ...] = get_args(SuiteName)
 MOVINGAI_MAP = "warehouse-10-20-10-2-1.map"
 """The MovingAI map of the ``movingai`` suite."""
 STEPS_PER_CELL = 4
-"""Step limit per cell of ``rows + cols`` (``warehouse.worlds.WorldParams``' default)."""
+"""Step limit per cell of ``rows + cols`` (``warehouse.sources.WorldParams``' default)."""
+GENERATED = "procedural"
+"""The world whose held-out layouts the generated suites score."""
 DEFAULT_SEED = 100_000
 """First env seed of every group (``sdrl.evaluate``'s, so ``paper`` scores its instances)."""
 INSTANCE_OPTIONS = frozenset({"randomize", "reset_on_collision", "max_steps", "rewards",
                               "n_vehicles", "n_cargo", "motion", "linear_step",
-                              "angular_step_deg", "pick_radius"}) | WORLD_KEYS
-"""Env options that make the instance (world, fleet, cargo, episode rules): the suite's.
+                              "angular_step_deg", "pick_radius"}).union(
+                                  *(w.source_options for w in worlds()))
+"""Env options that make the instance (world, fleet, cargo, episode rules, and every world
+source's own options): the suite's.
 Every other :class:`~warehouse.scenarios.EnvConfig` field shapes what a vehicle observes
 (``obs_radius``, ``nearest_cargo``, and any observation option added later) and is taken
 from the checkpoint's env."""
@@ -92,8 +97,9 @@ def default_data_dir() -> Path:
 
 def generated(size: int, vehicles: int, cargo: int, episodes: int, seed: int) -> InstanceGroup:
     """Held-out (``split="eval"``) rack layouts of ``size x size`` cells."""
-    env = EnvSpec("procedural", options={"min_size": size, "max_size": size, "split": "eval",
-                                         "n_vehicles": vehicles, "n_cargo": cargo})
+    env = EnvSpec(GENERATED, options={"min_size": size, "max_size": size,
+                                      **world(GENERATED).held_out,
+                                      "n_vehicles": vehicles, "n_cargo": cargo})
     return InstanceGroup(f"racks-{size}x{size}-k{vehicles}-c{cargo}", env, episodes, seed,
                          vehicles)
 
@@ -126,8 +132,8 @@ def layout_group(path: Path, vehicles: int | None, cargo: int | None, episodes: 
 
 def paper_groups(episodes: int, seed: int) -> list[InstanceGroup]:
     """The paper's three scenarios with their own options."""
-    return [InstanceGroup(name, EnvSpec(name), episodes, seed, len(builtin_layout(name).vehicles))
-            for name in PAPER_SCENARIOS]
+    return [InstanceGroup(w.name, EnvSpec(w.name), episodes, seed, len(w.source.layout().vehicles))
+            for w in worlds() if w.paper]
 
 
 def suite_groups(name: SuiteName, episodes: int | None = None, seed: int = DEFAULT_SEED,
@@ -178,9 +184,9 @@ def observation_options(trained: EnvSpec) -> dict[str, Any]:
     if trained.motion != "lattice":
         raise CheckpointError(f"the checkpoint was trained with motion={trained.motion!r}; "
                               "the benchmark suites and planners are lattice only")
-    base = scenario_options(trained.scenario) if trained.scenario is not None else EnvConfig()
-    config = base.with_options(**{k: v for k, v in trained.options.items()
-                                  if k not in WORLD_KEYS})
+    entry = world(trained.scenario)
+    config = entry.defaults.with_options(**{k: v for k, v in trained.options.items()
+                                            if k not in entry.source_options})
     return {f.name: _json_value(getattr(config, f.name)) for f in fields(EnvConfig)
             if f.name not in INSTANCE_OPTIONS}
 

@@ -13,6 +13,8 @@ from __future__ import annotations
 from typing import Any
 
 from sdrl.errors import SdrlError
+from warehouse.errors import ConfigError
+from warehouse.worlds import world, worlds
 
 
 def env_options(
@@ -28,20 +30,25 @@ def env_options(
 ) -> dict[str, Any]:
     """The :class:`EnvSpec` options the flags set.
 
-    Counts imply ``randomize`` outside procedural worlds (vehicles and cargo are then drawn
-    from the layout's zones at every reset); world sizes need ``scenario="procedural"``.
+    Counts imply ``randomize`` in worlds of one layout (vehicles and cargo are then drawn
+    from the layout's zones at every reset; worlds with a fresh layout every episode always
+    draw them); world sizes need a world whose source takes them (``procedural``).
 
     Raises:
-        error: world sizes given for another scenario.
+        error: an unknown scenario, or world sizes given for a world without them.
     """
-    procedural = scenario == "procedural"
+    try:
+        entry = world(scenario)
+    except ConfigError as exc:
+        raise error(str(exc)) from None
     sizes = {k: v for k, v in (("min_size", min_size), ("max_size", max_size)) if v is not None}
-    if sizes and not procedural:
-        raise error("--min-size and --max-size need --scenario procedural")
+    if sizes and not set(sizes) <= entry.source_options:
+        sized = [w.name for w in worlds() if set(sizes) <= w.source_options]
+        raise error(f"--min-size and --max-size need --scenario {' or '.join(sized)}")
     options: dict[str, Any] = {
         k: v for k, v in (("n_vehicles", n_vehicles), ("n_cargo", n_cargo)) if v is not None
     }
-    if options and not procedural:
+    if options and not entry.fresh_layouts:
         options["randomize"] = True  # counts are drawn at every reset
     if max_steps is not None:
         options["max_steps"] = max_steps

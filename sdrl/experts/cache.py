@@ -38,7 +38,7 @@ def ensure_expert_dataset(
 
     Datasets are cached under ``cache_dir / <key>`` where the key hashes the settings and
     the layout's content, so a changed layout never reuses stale experts. The planner is
-    ``cbs`` on the lattice and ``ompl`` for the continuous model. When another process is
+    ``auto`` on the lattice and ``ompl`` for the continuous model. When another process is
     generating the same dataset (two trainers of ``sdrl.compare``), this one waits for it.
     """
     spec = ExpertSpec(env=env, planner=default_planner(env.motion), episodes=episodes,

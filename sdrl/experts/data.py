@@ -18,6 +18,7 @@ from typing import Any
 import minari
 import numpy as np
 
+from planners.registry import from_saved
 from sdrl.errors import DataError
 from sdrl.experts.cache import default_cache_dir
 from sdrl.experts.minari_io import ENV_SPEC_KEY, VEHICLE_REWARDS_KEY, minari_root
@@ -201,7 +202,7 @@ def load_expert_transitions(
         "scenario": raw.get("scenario"),
         "layout": raw.get("layout"),
         "layout_hash": raw.get("layout_hash"),
-        "planner": raw.get("planner"),
+        "planner": raw.get("planner") and from_saved(raw["planner"]),
         "env_id": raw["env_spec"] and json.loads(raw["env_spec"]).get("id"),
         "obs_dim": int(first.shape[2]),
         "n_vehicles": int(first.shape[1]),

@@ -14,7 +14,7 @@ from planners.actions import paths_to_actions
 from planners.continuous.fleet import plan_ompl_tours
 from planners.grid.graph import GridMap
 from planners.grid.tours import plan_cargo_tours
-from sdrl.experts.spec import TOUR_SOLVER, ExpertSpec, Planner
+from sdrl.experts.spec import OMPL, ExpertSpec, Planner
 from warehouse.env import WarehouseEnv
 
 
@@ -64,13 +64,13 @@ def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
                  sampler: str = "bitstar", cache: dict[str, Any] | None = None) -> PlannedEpisode:
     """Plan the instance ``env`` was reset to, in the env's motion model.
 
-    ``planner`` ``cbs``, ``prioritized`` or ``lacam`` plan lattice tours
-    (:data:`~sdrl.experts.spec.TOUR_SOLVER`); ``ompl`` plans with the sampling planners
-    (``sampler``) for either model. ``cache`` (a per-process dict) keeps the lattice of a
-    layout whose obstacles stay from one episode to the next.
+    A lattice ``planner`` (:func:`~sdrl.experts.spec.lattice_planners`) plans the lattice
+    tours (:func:`planners.grid.tours.plan_cargo_tours`); ``ompl`` plans with the sampling
+    planners (``sampler``) for either model. ``cache`` (a per-process dict) keeps the lattice
+    of a layout whose obstacles stay from one episode to the next.
     """
     layout = env.current_layout()
-    if planner == "ompl":
+    if planner == OMPL:
         # Seeded by the instance, not the reset seed: one instance, one expert (a fixed
         # scenario's episodes then all show the learner the same demonstration).
         instance_seed = zlib.crc32(repr((layout.vehicles, layout.cargo)).encode())
@@ -83,7 +83,7 @@ def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
         if not plan.status.solved:
             return PlannedEpisode(None, meta)
         return PlannedEpisode(np.asarray(plan.actions), meta, plan.paths)
-    result = plan_cargo_tours(layout, time_limit=time_limit, solver=TOUR_SOLVER[planner],
+    result = plan_cargo_tours(layout, time_limit=time_limit, solver=planner,
                               grid=_grid(env, cache))
     assignment = result.assignment
     meta = {"status": result.status.value, "solver": result.solver,

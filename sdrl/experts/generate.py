@@ -35,7 +35,7 @@ from sdrl.experts.backends import BackendName, check_backend, ordered, ray_sessi
 from sdrl.experts.episode import Attempt, plan_and_replay
 from sdrl.experts.minari_io import ENV_SPEC_KEY, check_dataset_id, write_dataset
 from sdrl.experts.partial import PartialRun, check_writable
-from sdrl.experts.spec import GENERATOR_VERSION, ExpertSpec
+from sdrl.experts.spec import GENERATOR_VERSION, OMPL, ExpertSpec
 
 
 @dataclass(frozen=True)
@@ -215,7 +215,7 @@ def _write(spec: ExpertSpec, partial: PartialRun, metas: dict[int, dict[str, Any
         "layout_hash": env.layout_hash(),
         "motion": env.motion,
         "planner": spec.planner,
-        "sampler": spec.sampler if spec.planner == "ompl" else None,
+        "sampler": spec.sampler if spec.planner == OMPL else None,
         "seed": spec.seed,
         "generator_version": GENERATOR_VERSION,
     }

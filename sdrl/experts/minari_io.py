@@ -32,7 +32,7 @@ from minari.dataset.minari_dataset import parse_dataset_id
 import warehouse  # noqa: F401 - registers the env ids the dataset records
 from sdrl.errors import GenerationError
 from sdrl.experts.episode import Attempt
-from sdrl.experts.spec import ExpertSpec
+from sdrl.experts.spec import OMPL, ExpertSpec
 
 ENV_SPEC_KEY = "warehouse_env_spec"
 """The dataset metadata key of the recording env's spec (JSON)."""
@@ -76,7 +76,7 @@ def recording_env(spec: ExpertSpec) -> gym.Env:
 
 def planner_name(spec: ExpertSpec) -> str:
     """The planner that made the episodes, as the dataset names it."""
-    if spec.planner == "ompl":
+    if spec.planner == OMPL:
         return f"planners.continuous.plan_ompl_tours (OMPL {spec.sampler})"
     return f"planners.grid.tours.plan_cargo_tours ({spec.planner})"
 

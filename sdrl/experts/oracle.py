@@ -4,7 +4,7 @@ DAgger (Ross et al. 2011) has an expert label the states the *learner* visits, s
 the supervision covers the states its own mistakes lead to, which fixed demonstrations
 never show. Here the expert is the planner pipeline that made the fixed expert dataset:
 :func:`planners.grid.tours.plan_cargo_tours` with the solver of the expert generator
-(:data:`~sdrl.experts.spec.TOUR_SOLVER`; ``cbs`` is the tour planner's ``auto``), on the
+(by default ``auto``: CBS, then prioritized planning, then LaCAM), on the
 lattice of the env's layout, from the state as it is (vehicles where they stand, the
 uncollected cargo). The label is the first joint step of that plan, turned into env actions
 by :func:`planners.actions.paths_to_actions`, so a label is what the fixed experts would
@@ -47,8 +47,9 @@ import numpy as np
 from planners.actions import paths_to_actions
 from planners.grid.graph import GridMap
 from planners.grid.tours import plan_cargo_tours
+from planners.registry import from_saved
 from sdrl.errors import GenerationError
-from sdrl.experts.spec import TOUR_SOLVER, Planner
+from sdrl.experts.spec import Planner, lattice_planners
 from warehouse.continuous import ContinuousCore
 from warehouse.core import WarehouseCore
 from warehouse.layout import Layout
@@ -98,7 +99,7 @@ class OracleLabel:
         actions: ``(n,)`` int64 env actions, the first joint step of the plan; None when the
             planner found no plan within the budget.
         status: the plan's status (``optimal``, ``solved``, ``timeout``, ...).
-        solver: which planner made the plan (``tours+cbs``, ``tours+prioritized``, ...).
+        solver: which planner made the plan (``tours+cbs``, ``tours+pp``, ...).
         sum_of_costs: the plan's sum of costs (one vehicle: its remaining steps); None
             without a plan.
         makespan: the plan's last arrival (the episode's remaining steps if followed); None
@@ -118,18 +119,20 @@ class PlannerOracle:
     """Labels visited states with the planners' next actions.
 
     Args:
-        planner: the lattice tour planner (``cbs``, ``prioritized`` or ``lacam``), as the
-            expert generator names them.
+        planner: a lattice tour planner of :func:`~sdrl.experts.spec.lattice_planners`, or
+            its name in a config saved before the planner registry (``cbs``: ``auto``,
+            ``prioritized``: ``pp``).
         budget: wall-clock seconds per call.
     """
 
-    def __init__(self, planner: Planner = "cbs", budget: float = 0.25):
-        if planner not in TOUR_SOLVER:
+    def __init__(self, planner: Planner = "auto", budget: float = 0.25):
+        planner = from_saved(planner)
+        if planner not in lattice_planners():
             raise GenerationError(f"the oracle plans lattice tours: planner must be one of "
-                                  f"{', '.join(TOUR_SOLVER)}, got {planner!r}")
+                                  f"{', '.join(lattice_planners())}, got {planner!r}")
         if not budget > 0:
             raise GenerationError(f"the oracle's budget must be > 0 seconds, got {budget}")
-        self.solver, self.budget = TOUR_SOLVER[planner], budget
+        self.solver, self.budget = planner, budget
         self._grids: dict[int, tuple[Layout, GridMap]] = {}
 
     def grid(self, base: Layout) -> GridMap:

@@ -8,9 +8,9 @@ import math
 import re
 import unicodedata
 from dataclasses import dataclass, field
-from typing import Any, Literal, get_args
+from typing import Any
 
-from planners.grid.tours import TourSolver
+from planners.registry import saved_name, tour_planners
 from planners.sampling import SAMPLING_PLANNERS
 from sdrl.errors import GenerationError
 from warehouse.scenarios import EnvConfig, Motion, scenario_options
@@ -19,18 +19,24 @@ from warehouse.worlds import WorldParams
 
 GENERATOR_VERSION = "3"
 """Bumped whenever the planning or recording of an episode changes (invalidates caches)."""
-Planner = Literal["cbs", "prioritized", "lacam", "ompl"]
-"""Tour planners: ``cbs`` (the tour planner's ``auto``: CBS over goal sequences for fleets
-up to ``planners.grid.tours.CBS_MAX_VEHICLES``, prioritized SIPP beyond and when CBS times
-out, LaCAM last), ``prioritized`` or ``lacam`` alone, all on the lattice; ``ompl``
-(sampling planners per leg, tracked into actions, prioritized in space-time) for either
-motion."""
-PLANNERS: tuple[Planner, ...] = get_args(Planner)
-TOUR_SOLVER: dict[Planner, TourSolver] = {"cbs": "auto", "prioritized": "prioritized",
-                                          "lacam": "lacam"}
-"""The :func:`planners.grid.tours.plan_cargo_tours` solver of each lattice planner."""
+Planner = str
+"""An expert planner: a lattice tour planner of :func:`expert_planners`, or :data:`OMPL`."""
+OMPL = "ompl"
+"""The continuous planner (either motion): sampling planners per leg, tracked into actions,
+prioritized in space-time."""
 SEED_STRIDE = 1_000_000
 
+
+def lattice_planners() -> tuple[str, ...]:
+    """The lattice tour planners experts can be made with: the registry's that a saved name
+    reads back as (:func:`planners.registry.tour_planners`), e.g. ``auto`` (CBS, then
+    prioritized planning, then LaCAM), ``pp``, ``lacam``."""
+    return tour_planners(storable=True)
+
+
+def expert_planners() -> tuple[str, ...]:
+    """Every expert planner: the lattice ones and :data:`OMPL`."""
+    return (*lattice_planners(), OMPL)
 
 def safe_name(name: str) -> str:
     """``name`` as Minari accepts it in a dataset id: accents dropped, every run of characters
@@ -81,8 +87,8 @@ def guided(env: EnvSpec) -> bool:
 
 
 def default_planner(motion: Motion) -> Planner:
-    """The expert planner of a motion model: ``cbs`` (lattice) or ``ompl`` (continuous)."""
-    return "ompl" if motion == "continuous" else "cbs"
+    """The expert planner of a motion model: ``auto`` (lattice) or ``ompl`` (continuous)."""
+    return OMPL if motion == "continuous" else "auto"
 
 
 @dataclass(frozen=True)
@@ -91,8 +97,8 @@ class ExpertSpec:
 
     env: EnvSpec = field(default_factory=EnvSpec)
     """The env the experts are planned and replayed in."""
-    planner: Planner = "cbs"
-    """Tour planner: ``cbs``, ``prioritized`` or ``ompl``."""
+    planner: Planner = "auto"
+    """Tour planner: one of :func:`expert_planners` (``ompl`` for continuous motion)."""
     sampler: str = "bitstar"
     """The OMPL planner of ``ompl``'s legs (``planners.sampling.SAMPLING_PLANNERS``)."""
     episodes: int = 200
@@ -103,11 +109,10 @@ class ExpertSpec:
     """Planning time limit per episode, seconds."""
 
     def __post_init__(self) -> None:
-        if self.planner not in PLANNERS:
-            raise GenerationError(
-                f"unknown planner {self.planner!r}; choose one of {', '.join(PLANNERS)}"
-            )
-        if self.env.motion == "continuous" and self.planner != "ompl":
+        if self.planner not in expert_planners():
+            raise GenerationError(f"unknown planner {self.planner!r}; choose one of "
+                                  f"{', '.join(expert_planners())}")
+        if self.env.motion == "continuous" and self.planner != OMPL:
             raise GenerationError(
                 f"planner {self.planner!r} plans on the lattice; continuous experts need "
                 "--planner ompl"
@@ -128,9 +133,12 @@ class ExpertSpec:
     def dataset_id(self) -> str:
         """The Minari id, ``warehouse/<world>-<planner>[-continuous]-v0``; ``<world>`` is the
         scenario or layout name, then the settings that differ from its defaults (see
-        :func:`world_label`), e.g. ``warehouse/procedural-k64-c128-s64-cbs-v0``."""
+        :func:`world_label`), e.g. ``warehouse/procedural-k64-c128-s64-cbs-v0``. The planner
+        is named as datasets named it before the planner registry
+        (:func:`planners.registry.saved_name`: ``auto`` is ``cbs``, ``pp`` is
+        ``prioritized``), so existing datasets and documented ids keep their names."""
         motion = "" if self.env.motion == "lattice" else f"-{self.env.motion}"
-        return f"warehouse/{world_label(self.env)}-{self.planner}{motion}-v0"
+        return f"warehouse/{world_label(self.env)}-{saved_name(self.planner)}{motion}-v0"
 
     @property
     def max_attempts(self) -> int:
@@ -147,9 +155,10 @@ class ExpertSpec:
                 "episodes": self.episodes, "seed": self.seed, "time_limit": self.time_limit}
 
     def cache_key(self) -> str:
-        """Hash of everything that changes the dataset (not the worker count)."""
-        data = {**self.to_dict(), "layout_hash": self.env.layout_hash(),
-                "version": GENERATOR_VERSION}
+        """Hash of everything that changes the dataset (not the worker count); the planner
+        by its name before the registry, as in :attr:`dataset_id`, so caches stay valid."""
+        data = {**self.to_dict(), "planner": saved_name(self.planner),
+                "layout_hash": self.env.layout_hash(), "version": GENERATOR_VERSION}
         if guided(self.env):  # observations of another layout (unguided keys as before)
             data["guidance"] = True
         return hashlib.sha256(json.dumps(data, sort_keys=True).encode()).hexdigest()[:16]

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from planners import CBSConfig, GridMap, PlanStatus, astar, cbs, solve
 from planners.grid.cbs import min_vertex_cover, solve_cbs
+from planners.grid.ecbs import ECBSConfig
 from planners.grid.instance import Instance
 
 ABLATIONS = {
@@ -137,7 +138,8 @@ def test_ecbs_respects_its_bound(joint_optimum, plan_checker, case, weight):
     free, starts, goals = case
     expected = joint_optimum(free, starts, goals)
     limit = 0.2 if expected is None else 5.0
-    result = solve(GridMap(free), starts, goals, solver="ecbs", time_limit=limit, weight=weight)
+    result = solve(GridMap(free), starts, goals, solver="ecbs", time_limit=limit,
+                   config=ECBSConfig(weight))
     if expected is None or result.status is PlanStatus.TIMEOUT:
         assert not result.status.solved
         assert expected is None or result.lower_bound <= expected
@@ -152,7 +154,7 @@ def test_ecbs_respects_its_bound(joint_optimum, plan_checker, case, weight):
 
 def test_ecbs_on_the_warehouse(scen_instance, plan_checker):
     grid, starts, goals = scen_instance("warehouse-10-20-10-2-1", "random-1", 25)
-    result = solve(grid, starts, goals, solver="ecbs", time_limit=20, weight=1.5)
+    result = solve(grid, starts, goals, solver="ecbs", time_limit=20, config=ECBSConfig(1.5))
     assert result.status.solved
     assert result.sum_of_costs <= 1.5 * result.lower_bound
     plan_checker(grid.free, starts.tolist(), goals[:, None].tolist(), result.paths)

@@ -19,8 +19,9 @@ from planners import (
     paths_to_actions,
     plan_cargo_tours,
 )
+from planners.grid.auto import CBS_MAX_VEHICLES, AutoConfig
 from planners.grid.tour_bounds import makespan_lower_bound, total_lower_bound
-from planners.grid.tours import CBS_MAX_VEHICLES
+from planners.registry import tour_planners
 from warehouse.env import WarehouseEnv
 from warehouse.scenarios import get_scenario
 
@@ -144,7 +145,7 @@ def test_cargo_tours_complete_every_scenario_without_collisions(env_id, seeds):
         assert result.lower_bound <= result.sum_of_costs
 
 
-@pytest.mark.parametrize("solver", ["cbs", "prioritized", "lacam"])
+@pytest.mark.parametrize("solver", tour_planners())
 def test_every_tour_solver_completes_complex_fixed(solver):
     episode, result = _run("warehouse/ComplexFixed-v0", 0, solver)
     assert episode["collisions"] == 0 and episode["completion_rate"] == 1.0
@@ -163,12 +164,12 @@ def test_single_vehicle_tours_are_optimal(plan_checker):
 
 
 def test_bad_solver_name_raises():
-    with pytest.raises(InstanceError, match="solver"):
+    with pytest.raises(InstanceError, match="unknown tours planner 'magic'; choose one of"):
         plan_cargo_tours(get_scenario("simple-fixed").layout, solver="magic")
 
 
 @pytest.mark.parametrize(("vehicles", "solver"), [(8, "tours+cbs"),
-                                                  (CBS_MAX_VEHICLES + 8, "tours+prioritized")])
+                                                  (CBS_MAX_VEHICLES + 8, "tours+pp")])
 def test_auto_picks_the_solver_by_fleet_size(vehicles, solver, plan_checker):
     env = WarehouseEnv(scenario="procedural", n_vehicles=vehicles, n_cargo=2 * vehicles,
                        min_size=40, max_size=40)
@@ -187,8 +188,8 @@ def test_auto_picks_the_solver_by_fleet_size(vehicles, solver, plan_checker):
 
 def test_auto_falls_back_when_cbs_runs_out_of_its_share():
     layout = get_scenario("complex-fixed").layout
-    result = plan_cargo_tours(layout, time_limit=10, cbs_share=1e-9)
-    assert result.solver == "tours+prioritized" and result.stats["fallbacks"] == 1
+    result = plan_cargo_tours(layout, time_limit=10, config=AutoConfig(cbs_share=1e-9))
+    assert result.solver == "tours+pp" and result.stats["fallbacks"] == 1
     assert result.status.solved
     timeout = plan_cargo_tours(layout, time_limit=0)
     assert timeout.status is PlanStatus.TIMEOUT and timeout.solver == "tours+cbs"

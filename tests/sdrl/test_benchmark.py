@@ -3,12 +3,17 @@
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import replace
 from pathlib import Path
 
 import pytest
 import torch
 
+from planners.grid.astar import astar_ids
+from planners.grid.instance import make_result
+from planners.registry import Capabilities, NoOptions, PlannerEntry, register, unregister
+from planners.result import PlanStatus
 from sdrl.benchmark.cli import main as benchmark_main
 from sdrl.benchmark.metrics import AGGREGATES, mean_ci
 from sdrl.benchmark.report import colour, fleet_lines
@@ -188,3 +193,43 @@ def test_fleet_plots_draw_a_line_per_label_over_its_seeds():
     assert pp.name == "pp" and pp.low == pytest.approx([0.9, 0.9])  # one run: its interval
     assert (colour("sdrl-seed2") == colour("sdrl")).all()
     assert not (colour("sdrl") == colour("unknown-method")).all()
+
+
+def _solo(instance, config, *, time_limit, rng):
+    """A toy tour planner: each vehicle's shortest path through its own tour, blind to the
+    others (A* per leg)."""
+    began = time.perf_counter()
+    paths = []
+    for start, goals in zip(instance.starts, instance.goal_seqs, strict=True):
+        path = [start]
+        for goal in goals:
+            leg, _, _, _ = astar_ids(instance.grid, path[-1], goal)
+            path += leg[1:]
+        paths.append(path)
+    return make_result(instance, "solo", PlanStatus.SOLVED, began, paths=paths,
+                       lower_bound=float(instance.lower_bound()))
+
+
+@pytest.fixture
+def solo_planner():
+    """The toy planner, registered for one test only."""
+    register(PlannerEntry("solo", _solo, NoOptions,
+                          Capabilities(frozenset({"fleet", "tours"}), "incomplete"),
+                          "independent A* per vehicle", "none: vehicles may collide"))
+    yield "solo"
+    unregister("solo")
+
+
+def test_a_planner_registered_in_a_test_runs_through_the_benchmark(capsys, solo_planner):
+    flags = ("--suite", "small", "--episodes", "2", "--no-reference")
+    result = bench(capsys, "--planner", solo_planner, *flags)
+    assert result["method"] == solo_planner and result["kind"] == "planner"
+    rows = result["instances"]
+    assert len(rows) == 2 * len(result["groups"])
+    assert {r["status"] for r in rows} <= {"optimal", "solved"}
+    # blind to the others, every vehicle takes its shortest tour: never dearer than pp's plan
+    pp = {(r["group"], r["seed"]): r for r in bench(capsys, "--planner", "pp", *flags)[
+        "instances"]}
+    for row in rows:
+        assert row["planned_sum_of_costs"] <= pp[row["group"], row["seed"]][
+            "planned_sum_of_costs"]

@@ -131,7 +131,7 @@ def test_refuses_to_overwrite_and_reports_bad_input(tmp_path):
     bad_layout = tmp_path / "bad.yaml"
     bad_layout.write_text("size: [4, 4]\ncargo: [[9, 9]]\nvehicles: [[0.5, 0.5]]\n")
     for extra in (["--layout", str(bad_layout)], ["--scenario", "maze"], ["--planner", "magic"],
-                  ["--motion", "continuous", "--planner", "cbs"]):
+                  ["--motion", "continuous", "--planner", "auto"]):
         result = run_gen("--out", str(tmp_path), *extra)
         assert result.returncode == 2, extra
         assert len(result.stderr.strip().splitlines()) == 1, result.stderr

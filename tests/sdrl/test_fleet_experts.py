@@ -3,6 +3,7 @@ dataset, with the planner's makespan, sum of costs and lower bounds per episode.
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -54,7 +55,7 @@ def replay_dataset(root: Path, dataset_id: str, vehicles: int) -> list[dict]:
 
 
 @pytest.mark.parametrize(("vehicles", "cargo", "side", "episodes", "solver"),
-                         [(8, 24, 32, 3, "tours+cbs"), (64, 128, 64, 2, "tours+prioritized")])
+                         [(8, 24, 32, 3, "tours+cbs"), (64, 128, 64, 2, "tours+pp")])
 def test_fleet_experts_replay_clean(tmp_path, vehicles, cargo, side, episodes, solver):
     spec = ExpertSpec(env=procedural(vehicles, cargo, side), episodes=episodes)
     summary = generate(spec, tmp_path, show_progress=False)
@@ -86,6 +87,18 @@ def test_dataset_ids_name_what_differs_from_the_defaults():
         assert ExpertSpec(env=env).dataset_id == f"warehouse/{name}"
     a, b = ExpertSpec(env=procedural(8, 24, 32)), ExpertSpec(env=procedural(8, 24, 48))
     assert a.cache_key() != b.cache_key()
+
+
+@pytest.mark.parametrize("scenario", ["simple-fixed", "complex-fixed", "dynamic"])
+def test_the_planner_registry_kept_the_cached_datasets_of_the_committed_results(scenario):
+    """``auto`` and ``pp`` keep the names ``cbs`` and ``prioritized`` in dataset ids and
+    cache keys: the committed runs' expert folders are still the ones the cache uses."""
+    used = {json.loads(path.read_text())["experts"]
+            for path in (REPO / "docs" / "results" / scenario).glob("*/summary.json")} - {None}
+    spec = ExpertSpec(env=EnvSpec(scenario))
+    assert spec.planner == "auto" and used
+    assert {Path(p).relative_to(Path(p).parents[2]).as_posix() for p in used} == {
+        f"{spec.cache_key()}/{spec.dataset_id}"}
 
 
 def test_flags_become_env_options(tmp_path):

@@ -75,13 +75,22 @@ def test_cleanrl_style_loop_over_the_vector_entry_point():
     assert ended == 2 * num_envs
 
 
-def test_make_max_episode_steps_is_the_step_limit_with_metrics():
-    env = gym.make("warehouse/Dynamic-v0", max_episode_steps=7)
+def test_max_steps_is_the_step_limit_with_metrics():
+    env = gym.make("warehouse/Dynamic-v0", max_steps=7)
     for seed in range(2):
         steps, _ = run_episode(env, seed)
         assert len(steps) == 7 and steps[-1][3] and not steps[-1][2]
         assert steps[-1][4]["metrics"]["steps"] == 7
     assert env.spec.max_episode_steps == env.unwrapped.spec.max_episode_steps == 7
+
+
+def test_make_max_episode_steps_is_gymnasiums_time_limit_outside_the_env():
+    env = gym.make("warehouse/Dynamic-v0", max_episode_steps=7)
+    steps, _ = run_episode(env)
+    assert len(steps) == 7 and steps[-1][3] and not steps[-1][2]
+    assert "metrics" not in steps[-1][4]  # the env's own limit is max_steps (documented)
+    assert env.spec.max_episode_steps == 7
+    assert env.unwrapped.spec.max_episode_steps == env.unwrapped.config.max_steps == 200
 
 
 def test_spec_reports_the_step_limit():

@@ -1,7 +1,8 @@
 """Procedural warehouse layouts: a pure function from a seed and parameters to a layout.
 
-Two families: ``racks`` (:class:`RackParams`), rows of racks with aisles, cross aisles and a
-loading area, the shape of MovingAI's ``warehouse-*`` maps (Sturtevant 2012); ``random``
+The families are a registry (:mod:`warehouse.generate.families`); two are built in:
+``racks`` (:class:`RackParams`), rows of racks with aisles, cross aisles and a loading area,
+the shape of MovingAI's ``warehouse-*`` maps (Sturtevant 2012); ``random``
 (:class:`RandomParams`), independently blocked cells as POGEMA's random maps (Skrynnik et
 al. 2024). Each layout has zones instead of fixed agents: vehicles start in ``start_zone``,
 cargo is drawn from ``cargo_zone`` (None, as on random maps: every free cell), and every
@@ -22,17 +23,10 @@ import numpy as np
 
 from warehouse.errors import ConfigError
 from warehouse.generate.cells import grid_boxes
-from warehouse.generate.params import (
-    MAX_CELLS,
-    MIN_CELLS,
-    Family,
-    GeneratorParams,
-    RackParams,
-    RandomParams,
-    Side,
-)
-from warehouse.generate.racks import rack_grid
-from warehouse.generate.scatter import random_grid
+from warehouse.generate.families import Family, LayoutFamily, families, family, family_of
+from warehouse.generate.params import MAX_CELLS, MIN_CELLS, GeneratorParams, Side
+from warehouse.generate.racks import RackParams
+from warehouse.generate.scatter import RandomParams
 from warehouse.geometry import FREE, OBSTACLE
 from warehouse.layout import Cell, Layout
 from warehouse.textgrid import zone_cells
@@ -65,15 +59,12 @@ def generate_world(seed: int, params: GeneratorParams) -> GeneratedWorld:
     from ``np.random.default_rng(seed)``.
 
     Raises:
-        ConfigError: ``seed`` is negative.
+        ConfigError: ``seed`` is negative, or ``params`` belong to no registered family.
     """
     if seed < 0:
         raise ConfigError(f"seed is {seed}; use a non-negative integer")
     rng = np.random.default_rng(seed)
-    if isinstance(params, RackParams):
-        blocked, start, cargo = rack_grid(rng, params)
-    else:
-        blocked, start, cargo = random_grid(rng, params)
+    blocked, start, cargo = family_of(params).grid(rng, params)
     grid = np.where(blocked, OBSTACLE, FREE).astype(np.int8)
     for array in (grid, start, cargo):
         array.setflags(write=False)
@@ -117,9 +108,12 @@ __all__ = [
     "Family",
     "GeneratedWorld",
     "GeneratorParams",
+    "LayoutFamily",
     "RackParams",
     "RandomParams",
     "Side",
+    "families",
+    "family",
     "generate_world",
     "generate_layout",
     "generated_grid",

@@ -1,0 +1,97 @@
+"""The options of a warehouse environment (:class:`EnvConfig`) and their limits.
+
+A world source (:mod:`warehouse.worlds`) sets their defaults; an env's keywords override
+them. The limits keep every option where the engine stays fast and its counters exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from typing import Any, Literal, get_args
+
+from warehouse.errors import ConfigError
+from warehouse.geometry import MAX_CELLS, MAX_LENGTH
+from warehouse.rewards import RewardConfig
+from warehouse.validate import check_option
+
+Motion = Literal["lattice", "continuous"]
+"""The motion models (DESIGN: planner outputs are executable in both)."""
+MOTIONS: tuple[Motion, ...] = get_args(Motion)
+CONTINUOUS_STEPS_FACTOR = 3
+"""A continuous episode's default step limit is the scenario's times this: half-cell drives
+and turns need about three actions per lattice move."""
+MAX_STEPS = 1_000_000_000
+"""Largest ``max_steps``: a billion steps is days of simulation, and the counters stay far
+from overflowing."""
+MAX_OBS_RADIUS = 32
+"""Largest ``obs_radius``: a 65 x 65 window is 12,675 values per vehicle, and every env's
+grid is padded by the radius."""
+MAX_NEAREST_CARGO = 256
+"""Largest ``nearest_cargo`` (4 observation values each)."""
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Options of a warehouse environment (the scenario sets defaults, kwargs override)."""
+
+    randomize: bool = False
+    """Draw new vehicle and cargo cells (distinct, free, connected) at every reset."""
+    reset_on_collision: bool = False
+    """End the episode (terminated) as soon as any vehicle collides."""
+    max_steps: int = 200
+    """Truncate the episode after this many steps (1 to 10^9)."""
+    rewards: RewardConfig = field(default_factory=RewardConfig)
+    """The external reward table and shaping rule."""
+    obs_radius: int = 3
+    """Radius of the egocentric window: it spans (2 r + 1) x (2 r + 1) cells (1 to 32)."""
+    nearest_cargo: int = 3
+    """Number of nearest uncollected cargoes described in the observation vector (1 to
+    256)."""
+    guidance: bool = False
+    """Append, for each of the nearest cargoes, which of the four moves start a shortest
+    path to it (read from the geodesic distance fields; :mod:`warehouse.observe`)."""
+    n_vehicles: int | None = None
+    """Vehicles per episode, drawn from the layout's start zone (needs ``randomize``); None:
+    the layout's own vehicles."""
+    n_cargo: int | None = None
+    """Cargoes per episode, drawn from the layout's cargo zone (needs ``randomize``); None:
+    the layout's own cargo."""
+    motion: Motion = "lattice"
+    """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
+    linear_step: float = 0.5
+    """Continuous model: metres driven by one forward or backward action (positive, at most
+    10,000)."""
+    angular_step_deg: float = 45.0
+    """Continuous model: degrees turned by one turn action, in (0, 180]."""
+    pick_radius: float = 0.4
+    """Continuous model: a cargo is picked when a vehicle centre comes this close (metres)."""
+
+    def __post_init__(self) -> None:
+        check_option("max_steps", self.max_steps, 1, MAX_STEPS, integer=True)
+        check_option("obs_radius", self.obs_radius, 1, MAX_OBS_RADIUS, integer=True,
+                     note=" (the window holds 3 (2 r + 1)^2 values)")
+        check_option("nearest_cargo", self.nearest_cargo, 1, MAX_NEAREST_CARGO, integer=True)
+        for name in ("n_vehicles", "n_cargo"):
+            count = getattr(self, name)
+            if count is not None:
+                check_option(name, count, 1, MAX_CELLS, integer=True,
+                             note=" (or None for the layout's)")
+        if self.motion not in MOTIONS:
+            raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
+        check_option("linear_step", self.linear_step, 0.0, MAX_LENGTH, above=True, note=" metres")
+        check_option("angular_step_deg", self.angular_step_deg, 0.0, 180.0, above=True)
+        check_option("pick_radius", self.pick_radius, 0.0, MAX_LENGTH, above=True, note=" metres")
+        if not isinstance(self.rewards, RewardConfig):
+            raise ConfigError("rewards must be a RewardConfig (or a dict of its fields)")
+
+    def with_options(self, **options: Any) -> EnvConfig:
+        """A copy with the given fields replaced; a dict for ``rewards`` is converted."""
+        known = {f.name for f in fields(self)}
+        unknown = sorted(set(options) - known)
+        if unknown:
+            raise ConfigError(
+                f"unknown env option '{unknown[0]}'; allowed: {', '.join(sorted(known))}"
+            )
+        if isinstance(options.get("rewards"), dict):
+            options["rewards"] = RewardConfig.from_dict(options["rewards"])
+        return replace(self, **options)
