@@ -28,7 +28,7 @@ import time
 from collections import deque
 from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Literal
 
@@ -38,7 +38,9 @@ from tqdm import tqdm
 
 from sdrl.common.runfiles import write_atomic
 from sdrl.deploy.sb3 import WarehouseSB3VecEnv
-from sdrl.learners.variants import check_labels, variant_flags
+from sdrl.learners.variants import check_labels
+from sdrl.train import parse_config
+from sdrl.training.config import to_dict
 from warehouse.vector import WarehouseVectorEnv
 
 TARGETS = {
@@ -119,15 +121,18 @@ def last_sps(losses: Path) -> float:
 
 def train_run(algo: str, scenario: str, seed: int, steps: int, out: Path,
               extra: list[str]) -> Path:
-    """Run (or reuse) one training run; its directory."""
+    """Run (or reuse) one training run of a run label; its directory. A fresh run's config
+    (``extra`` flags, then the label) is written beside it and trained as it stands."""
     if (out / "summary.json").exists():
         return out
-    resume = ["--resume"] if (out / "checkpoints" / "latest.pt").exists() else []
-    cmd = [sys.executable, "-m", "sdrl.train", *variant_flags(algo), "--scenario", scenario,
-           "--seed", str(seed), "--total-steps", str(steps), "--out", str(out),
-           "--torch-threads", "1", *extra, *resume]
-    if resume:
-        cmd = [sys.executable, "-m", "sdrl.train", "--out", str(out), "--resume"]
+    cmd = [sys.executable, "-m", "sdrl.train", "--out", str(out), "--resume"]
+    if not (out / "checkpoints" / "latest.pt").exists():
+        config = parse_config(["--scenario", scenario, "--seed", str(seed), "--total-steps",
+                               str(steps), "--torch-threads", "1", *extra], algo)
+        path = out.parent / f"{out.name}.config.json"
+        out.parent.mkdir(parents=True, exist_ok=True)
+        write_atomic(path, json.dumps(to_dict(replace(config, out=out)), indent=2))
+        cmd = [sys.executable, "-m", "sdrl.train", "--config", str(path)]
     out.parent.mkdir(parents=True, exist_ok=True)
     with (out.parent / f"{out.name}.log").open("w") as log:
         result = subprocess.run(cmd, stdout=log, stderr=subprocess.STDOUT)

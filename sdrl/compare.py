@@ -34,7 +34,7 @@ import sys
 import tempfile
 from collections.abc import Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -46,10 +46,13 @@ from sdrl.common.progress import bar_disabled
 from sdrl.common.runfiles import read_losses, read_metrics, write_atomic
 from sdrl.errors import SdrlError, TrainConfigError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
-from sdrl.learners.variants import check_labels, variant_flags
+from sdrl.learners.variants import check_labels
 from sdrl.reporting import viz
 from sdrl.reporting.figures import steps_to_completion, write_figures
-from warehouse.scenarios import SCENARIOS, ScenarioName
+from sdrl.train import parse_config
+from sdrl.training.config import TrainConfig, to_dict
+from warehouse.errors import ConfigError
+from warehouse.worlds import ScenarioName, world
 
 
 @dataclass(frozen=True)
@@ -82,9 +85,10 @@ class CompareConfig:
     """Show a progress bar over the runs."""
 
     def __post_init__(self) -> None:
-        if self.scenario not in SCENARIOS:
-            raise TrainConfigError(f"--scenario must be one of {', '.join(SCENARIOS)}, "
-                                   f"got {self.scenario!r}")
+        try:
+            world(self.scenario)
+        except ConfigError as exc:
+            raise TrainConfigError(f"--scenario: {exc}") from None
         check_labels(self.algos, "--algos")
         for name in ("seeds", "workers", "window"):
             if getattr(self, name) < 1:
@@ -124,40 +128,61 @@ def is_finished(run_dir: Path) -> bool:
     return (run_dir / "summary.json").is_file()
 
 
-def run_flags(config: CompareConfig, algo: str, seed: int) -> list[str]:
-    """The trainer's flags of one fresh run, but ``--out``."""
-    flags = [*variant_flags(algo), "--scenario", config.scenario, "--seed", str(seed)]
+def run_config(config: CompareConfig, label: str, seed: int) -> TrainConfig:
+    """The config of one run: ``--train-args`` parsed as ``python -m sdrl.train`` flags, the
+    label's learner and additions on top, the scenario, seed and budget of the grid, and
+    ``out`` relative to ``OUT`` (every run trains with ``OUT`` as its working directory, so
+    its records name ``runs/LABEL-seedk`` wherever it ran). Relative paths among the flags
+    are resolved first."""
+    flags = [*shlex.split(config.train_args), "--scenario", config.scenario, "--seed", str(seed)]
     if config.total_steps is not None:
         flags += ["--total-steps", str(config.total_steps)]
-    return [*flags, *shlex.split(config.train_args)]
+    run = parse_config(flags, label, "--train-args")
+    absolute = {name: getattr(run, name).resolve() for name in PATH_FLAGS
+                if getattr(run, name) is not None}
+    return replace(run, **absolute, out=config.run_dir(label, seed).relative_to(config.out))
 
 
-def train_command(config: CompareConfig, algo: str, seed: int) -> list[str]:
-    """The trainer's command line for one run (resuming it when a checkpoint exists)."""
-    run_dir = config.run_dir(algo, seed)
+PATH_FLAGS = ("layout", "experts", "rrd", "tensorboard")
+"""Path flags of a run, made absolute before it trains in another working directory."""
+
+
+def config_file(config: CompareConfig, label: str, seed: int) -> Path:
+    """``OUT/configs/LABEL-seedk.json``: the config a fresh run of the grid trains."""
+    return config.out / "configs" / f"{label}-seed{seed}.json"
+
+
+def train_command(config: CompareConfig, label: str, seed: int) -> list[str]:
+    """The trainer's command line for one run, from ``OUT`` (resuming it when a checkpoint
+    exists); a fresh run's config is written to :func:`config_file` first."""
+    run_dir = config.run_dir(label, seed).relative_to(config.out)
     command = [sys.executable, "-m", "sdrl.train", "--out", str(run_dir)]
-    if (run_dir / "checkpoints" / "latest.pt").is_file():
+    if (config.out / run_dir / "checkpoints" / "latest.pt").is_file():
         return [*command, "--resume"]
-    return [*command, *run_flags(config, algo, seed)]
+    path = config_file(config, label, seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    write_atomic(path, json.dumps(to_dict(run_config(config, label, seed)), indent=2))
+    return [*command, "--config", str(path.relative_to(config.out))]
 
 
-def train_elsewhere(flags: list[str]) -> dict[str, Any]:
-    """Train one run in a scratch directory and return its exit code, log and files (the
-    body of a Ray task: the node need not share a file system with the driver)."""
+def train_elsewhere(values: dict[str, Any]) -> dict[str, Any]:
+    """Train the run of a saved config (:func:`to_dict` output) in a scratch directory and
+    return its exit code, log and files (the body of a Ray task: the node need not share a
+    file system with the driver)."""
     with tempfile.TemporaryDirectory(prefix="sdrl-run-") as scratch:
-        run_dir = Path(scratch) / "run"
-        done = subprocess.run([sys.executable, "-m", "sdrl.train", "--out", str(run_dir),
-                               *flags], capture_output=True, text=True)
+        write_atomic(Path(scratch) / "config.json", json.dumps(values))
+        done = subprocess.run([sys.executable, "-m", "sdrl.train", "--config", "config.json"],
+                              capture_output=True, text=True, cwd=scratch)
+        run_dir = Path(scratch) / values["out"]
         files = {str(p.relative_to(run_dir)): p.read_bytes()
                  for p in sorted(run_dir.rglob("*")) if p.is_file()}
-    return {"code": done.returncode, "log": done.stdout + done.stderr, "files": files,
-            "root": str(run_dir)}
+    return {"code": done.returncode, "log": done.stdout + done.stderr, "files": files}
 
 
-def _store_run(config: CompareConfig, algo: str, seed: int, result: dict[str, Any]) -> int:
+def _store_run(config: CompareConfig, label: str, seed: int, result: dict[str, Any]) -> int:
     """Write a returned run into ``OUT/runs`` atomically (built beside it, then renamed)."""
-    run_dir = config.run_dir(algo, seed)
-    log = config.out / "logs" / f"{algo}-seed{seed}.log"
+    run_dir = config.run_dir(label, seed)
+    log = config.out / "logs" / f"{label}-seed{seed}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
     log.write_text(result["log"])
     if result["code"] != 0:
@@ -167,9 +192,6 @@ def _store_run(config: CompareConfig, algo: str, seed: int, result: dict[str, An
     for name, data in result["files"].items():
         target = staging / name
         target.parent.mkdir(parents=True, exist_ok=True)
-        if name.endswith(".json"):  # the run's own records name where it now lives
-            data = data.replace(json.dumps(result["root"]).encode(),
-                                json.dumps(str(run_dir)).encode())
         target.write_bytes(data)
     if run_dir.exists():
         shutil.rmtree(run_dir)
@@ -177,16 +199,17 @@ def _store_run(config: CompareConfig, algo: str, seed: int, result: dict[str, An
     return 0
 
 
-def _train(config: CompareConfig, algo: str, seed: int) -> tuple[str, int, int]:
-    run_dir = config.run_dir(algo, seed)
-    command = train_command(config, algo, seed)
+def _train(config: CompareConfig, label: str, seed: int) -> tuple[str, int, int]:
+    run_dir = config.run_dir(label, seed)
+    command = train_command(config, label, seed)
     if "--resume" not in command and run_dir.exists():
         shutil.rmtree(run_dir)
-    log = config.out / "logs" / f"{algo}-seed{seed}.log"
+    log = config.out / "logs" / f"{label}-seed{seed}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
     with log.open("w") as handle:
-        code = subprocess.run(command, stdout=handle, stderr=subprocess.STDOUT).returncode
-    return algo, seed, code
+        code = subprocess.run(command, stdout=handle, stderr=subprocess.STDOUT,
+                              cwd=config.out).returncode
+    return label, seed, code
 
 
 def _finished_runs(config: CompareConfig,
@@ -194,7 +217,7 @@ def _finished_runs(config: CompareConfig,
     """Train ``todo`` on the configured backend; yields ``(algo, seed, exit code)``."""
     if config.backend == "ray" and todo:
         with ray_session(config.ray_address) as ray:
-            jobs = ((run_flags(config, algo, seed),) for algo, seed in todo)
+            jobs = ((to_dict(run_config(config, algo, seed)),) for algo, seed in todo)
             for (algo, seed), result in zip(todo, ordered(ray, train_elsewhere, jobs),
                                             strict=False):
                 yield algo, seed, _store_run(config, algo, seed, result)
@@ -225,10 +248,15 @@ def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
     return todo
 
 
-def _mean_std(values: list[float]) -> str:
+def mean_std(values: list[float], of: int | None = None) -> str:
+    """``mean ± s`` with the sample standard deviation over seeds (the mean alone for one),
+    and ``(k/n seeds)`` when only ``k`` of ``of`` seeds have a value."""
     if not values:
         return "n/a"
-    return f"{np.mean(values):.2f} ± {np.std(values):.2f}"
+    cell = f"{np.mean(values):.2f}" + (f" ± {np.std(values, ddof=1):.2f}" if len(values) > 1
+                                       else "")
+    return cell + (f" ({len(values)}/{of} seeds)" if of is not None and len(values) < of
+                   else "")
 
 
 def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
@@ -242,11 +270,10 @@ def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
         gaps = [float(s["optimality_gap"]) for s in summaries if s["optimality_gap"] is not None]
         table.append({
             "run": ran_as(config, algo),
-            **{key: _mean_std([float(s[key]) for s in summaries]) for key in
+            **{key: mean_std([float(s[key]) for s in summaries]) for key in
                ("return", "steps", "completion_rate", "collisions_per_episode")},
-            "optimality_gap": _mean_std(gaps),
-            "steps_to_0.9": (f"{_mean_std(reached)} ({len(reached)}/{len(runs)} seeds)"
-                             if reached else "not reached"),
+            "optimality_gap": mean_std(gaps, len(runs)),
+            "steps_to_0.9": mean_std(reached, len(runs)) if reached else "not reached",
         })
     return table
 
@@ -256,7 +283,8 @@ def write_summary(config: CompareConfig) -> Path:
     header = ["run", "return", "steps", "completion rate", "collisions / episode",
               "optimality gap", "env steps to 0.9 completion"]
     lines = [f"# {config.scenario}: {len(config.algos)} algorithms x {config.seeds} seeds",
-             "", f"Final evaluation (mean ± std over seeds); budget "
+             "", f"Final evaluation of each run's final policy (mean ± sample std over seeds; "
+             f"k/n seeds where only k have a value); budget "
              f"{config.total_steps or 'trainer default'} env steps; 0.9 completion is the "
              f"rolling mean of the last {config.window} training episodes.", "",
              "| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]

@@ -396,7 +396,8 @@ def command_line(draw: st.DrawFn, flags: Flags, required: tuple[str, ...] = (),
 SOLVE: Flags = {
     "--map": (["@MAP@"], ["@BIGMAP@", *PATHS]), "--scen": (["@SCEN@"], PATHS),
     "--agents": (["1", "2", "3"], [*INTS, "40"]),
-    "--solver": (["cbs", "ecbs", "pp", "lacam", "pibt", "astar"], ["x", "CBS"]),
+    "--solver": (["cbs", "ecbs", "pp", "lacam", "pibt", "astar", "auto"],
+                 ["x", "CBS", "prioritized"]),
     "--weight": (["1", "1.5", "1000"], FLOATS), "--time-limit": (["0.5", "5"], FLOATS),
     "--connectivity": (["4", "8"], ["6", "x"]), "--seed": (["0", "7"], INTS), "--json": None}
 POINTS = ["0.5,0.5", "4.5,1.5", "1.5,2.5", "8.5,1.5", "0.5,9.5,1.57"]
@@ -539,7 +540,7 @@ GEN: Flags = {
     "--n-cargo": (["3"], INTS), "--min-size": (["12", "16"], INTS),
     "--max-size": (["16"], [*INTS, "1000"]), "--max-steps": (["50"], INTS),
     "--motion": (["lattice", "continuous"], ["x"]),
-    "--planner": (["cbs", "prioritized", "lacam", "ompl"], ["x"]),
+    "--planner": (["auto", "pp", "lacam", "ompl"], ["x", "prioritized"]),
     "--sampler": (["bitstar", "rrtconnect"], ["x"]), "--episodes": (["2"], INTS),
     "--seed": (["1"], INTS), "--time-limit": (["1"], FLOATS), "--workers": (["1", "2"], INTS),
     "--batch-size": (["4"], INTS), "--overwrite": None, "--quiet": None,

@@ -348,9 +348,9 @@ def floor_of(module: str, floors: Sequence[tuple[str, ...]]) -> int | None:
     best: tuple[int, int] | None = None
     for index, prefixes in enumerate(floors):
         for prefix in prefixes:
-            if module == prefix or module.startswith(prefix + "."):
-                if best is None or len(prefix) > best[0]:
-                    best = (len(prefix), index)
+            inside = module == prefix or module.startswith(prefix + ".")
+            if inside and (best is None or len(prefix) > best[0]):
+                best = (len(prefix), index)
     return None if best is None else best[1]
 
 

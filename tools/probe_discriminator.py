@@ -45,7 +45,11 @@ def probe(args: ProbeArgs) -> int:
     envs = config.env.make_vec(1)
     experts, _ = load_experts(config, obs_dim_of(envs))
     assert experts is not None
-    raw = replace(config.gail, centre_actions=False, normalize_reward=False)
+    discriminator = getattr(config.options, "discriminator", None)
+    if discriminator is None:
+        raise CheckpointError(f"{args.checkpoint} is a {config.algo} run, which has no "
+                              "discriminator")
+    raw = replace(discriminator, centre_actions=False, normalize_reward=False)
     gail = GAIL(obs_dim_of(envs), raw, experts, torch.Generator().manual_seed(0),
                 torch.device("cpu"))
     gail.load_state_dict(state)

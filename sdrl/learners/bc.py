@@ -10,7 +10,8 @@ the reinforcement learners'. :func:`clone` is also the optional warm start of SD
 from __future__ import annotations
 
 import math
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -20,9 +21,36 @@ from sdrl.common.envs import obs_dim_of
 from sdrl.errors import DataError
 from sdrl.experts.data import ExpertTransitions
 from sdrl.nn.networks import Actor, sample_actions
-from sdrl.training.config import BCConfig, TrainConfig
+from sdrl.training.config import (
+    LearnerConfig,
+    TrainConfig,
+    check_above_zero,
+    check_finite,
+    check_positive,
+    check_widths,
+)
 from sdrl.training.session import Session
 from warehouse.vector import WarehouseVectorEnv
+
+
+@dataclass(frozen=True)
+class BCConfig:
+    """Behaviour cloning (Pomerleau 1991): cross-entropy on the expert actions."""
+
+    epochs: int = 20
+    """Passes over the expert transitions (``--algo bc``: spread over the env-step budget)."""
+    batch_size: int = 256
+    """Expert samples per gradient step."""
+    learning_rate: float = 1e-3
+    """Adam step size."""
+    warm_start_updates: int = 1000
+    """Gradient steps of the BC warm start of the actor (sdrl; gail and ppo on request)."""
+
+    def __post_init__(self) -> None:
+        check_finite(self, prefix="bc.")
+        check_positive(self, "epochs", "batch_size", "warm_start_updates", prefix="bc.")
+        check_above_zero(self, "learning_rate", prefix="bc.")
+
 
 BC_LOG_KEYS = ("losses/bc_loss", "losses/bc_accuracy")
 
@@ -72,6 +100,33 @@ def clone(
     return stats
 
 
+@dataclass(frozen=True)
+class BCBaselineConfig(LearnerConfig):
+    """``--algo bc``: behaviour cloning alone."""
+
+    algo: ClassVar[str] = "bc"
+
+    bc: BCConfig = field(default_factory=BCConfig)
+    """Behaviour cloning settings."""
+    hidden_sizes: tuple[int, ...] = (128, 128)
+    """Hidden layer widths of the actor (the same network as PPO's actor)."""
+
+    def __post_init__(self) -> None:
+        check_widths(self.hidden_sizes, "")
+
+    @property
+    def needs_experts(self) -> bool:
+        return True
+
+    @classmethod
+    def from_legacy(cls, values: dict[str, Any]) -> dict[str, Any]:
+        """The actor's widths were PPO's then."""
+        fields = super().from_legacy(values)
+        if "ppo" in values and "hidden_sizes" in values["ppo"]:
+            fields["hidden_sizes"] = values["ppo"]["hidden_sizes"]
+        return fields
+
+
 class BehaviourCloning:
     """``--algo bc``: one epoch of cross-entropy per iteration, then the policy drives the
     training envs (sampling) for an equal share of the env-step budget."""
@@ -81,12 +136,15 @@ class BehaviourCloning:
                  device: torch.device):
         if experts is None:
             raise DataError("behaviour cloning needs an expert dataset (--experts PATH)")
-        self.config, self.experts, self.generator, self.device = config, experts, generator, device
-        self._actor = Actor(obs_dim_of(envs), config.ppo.hidden_sizes, generator).to(device)
-        self.optimizer = torch.optim.Adam(self._actor.parameters(), lr=config.bc.learning_rate)
+        options = config.options
+        if not isinstance(options, BCBaselineConfig):
+            raise TypeError(f"BehaviourCloning runs bc, not {config.algo}")
+        self.bc, self.experts, self.generator, self.device = options.bc, experts, generator, device
+        self._actor = Actor(obs_dim_of(envs), options.hidden_sizes, generator).to(device)
+        self.optimizer = torch.optim.Adam(self._actor.parameters(), lr=self.bc.learning_rate)
         self.log_keys: tuple[str, ...] = BC_LOG_KEYS
-        self.num_iterations = config.bc.epochs
-        self.steps_per_epoch = math.ceil(config.steps / config.bc.epochs / config.num_envs)
+        self.num_iterations = self.bc.epochs
+        self.steps_per_epoch = math.ceil(config.steps / self.bc.epochs / config.num_envs)
 
     @property
     def actor(self) -> Actor:
@@ -97,7 +155,7 @@ class BehaviourCloning:
 
     def iterate(self, session: Session, iteration: int) -> dict[str, float]:
         """One epoch over the experts, then ``steps_per_epoch`` monitored env steps."""
-        stats = bc_epoch(self.actor, self.optimizer, self.experts, self.config.bc.batch_size,
+        stats = bc_epoch(self.actor, self.optimizer, self.experts, self.bc.batch_size,
                          session.rng, self.device)
         stats.pop("updates")
         for _ in range(self.steps_per_epoch):

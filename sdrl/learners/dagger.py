@@ -23,20 +23,87 @@ the same labels.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
-from typing import Any
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Annotated, Any, Literal
 
 import numpy as np
 import torch
 import torch.nn.functional as F
+import tyro
 
+from planners.registry import from_saved
+from sdrl.errors import TrainConfigError
 from sdrl.experts.oracle import PlannerOracle, VisitedState, visited_state
+from sdrl.experts.spec import lattice_planners
 from sdrl.nn.buffers import RolloutBuffer
 from sdrl.nn.networks import Actor
-from sdrl.training.config import OracleConfig
+from sdrl.training.config import (
+    check_above_zero,
+    check_at_least_zero,
+    check_finite,
+    check_positive,
+    check_unit,
+    flag_name,
+)
 from warehouse.core import WarehouseCore
+
+OracleKind = Literal["none", "planner"]
+"""Who labels the states the policy visits: nobody, or the planners (``--oracle``)."""
+if TYPE_CHECKING:
+    OraclePlanner = str
+else:
+    OraclePlanner = Literal[lattice_planners()]
+"""The lattice tour planners the oracle can call (the expert generator's choices, read from
+:mod:`planners.registry` when this module loads; command-line choices)."""
+
+
+@dataclass(frozen=True)
+class OracleConfig:
+    """The planners as an online oracle, DAgger-style (Ross et al. 2011): after every rollout
+    they label some of the states the policy visited with their next action for every vehicle
+    (:mod:`sdrl.experts.oracle`); the labels join the discriminator's expert samples and,
+    with ``bc_coef``, a behaviour-cloning term of the PPO loss (sdrl, gail, ppo)."""
+
+    kind: Annotated[OracleKind, tyro.conf.arg(name="oracle", prefix_name=False)] = "none"
+    """``planner``: label visited states with the planners (the run's label gains
+    ``+oracle``); ``none``: the fixed experts only."""
+    rate: float = 0.01
+    """Fraction of each rollout's env states (num_steps x num_envs) labelled, drawn
+    uniformly without replacement; at least one per rollout."""
+    budget: float = 0.25
+    """Planner seconds per labelled state; a state without a plan by then is skipped and
+    counted (``oracle/timeouts``)."""
+    planner: OraclePlanner = "auto"
+    """Tour planner of the labels; ``auto`` is the expert generator's default (CBS, then
+    prioritized SIPP, then LaCAM as the budget runs out)."""
+    bc_coef: float = 0.5
+    """Weight of a cross-entropy term on the labels added to every PPO minibatch's loss
+    (0: off, the labels then only reach the discriminator, which measured no faster on
+    ``dynamic``; docs/training.md). Must be > 0 when eta = 0 (``--algo ppo``)."""
+    buffer_size: int = 10_000
+    """Labelled (observation, action) pairs kept, one per vehicle; the oldest go first."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "planner", from_saved(self.planner))  # a saved "cbs" is auto
+        if self.planner not in lattice_planners():
+            raise TrainConfigError(f"--oracle.planner must be one of "
+                                   f"{', '.join(lattice_planners())}, got {self.planner!r}")
+        check_finite(self, prefix="oracle.")
+        check_unit(self, "rate", prefix="oracle.")
+        check_above_zero(self, "budget", prefix="oracle.")
+        check_at_least_zero(self, "bc_coef", prefix="oracle.")
+        check_positive(self, "buffer_size", prefix="oracle.")
+        if self.kind == "none":
+            changed = [f.name for f in dataclasses.fields(self)
+                       if f.name != "kind" and getattr(self, f.name) != f.default]
+            if changed:
+                raise TrainConfigError(f"{flag_name('oracle.', changed[0])} applies with "
+                                       "--oracle planner; add that or drop the flag")
+
 
 ORACLE_LOG_KEYS = (
     "oracle/labels",

@@ -37,6 +37,9 @@ inputs (Gulrajani et al. 2017, as in DAC), ``lambda * E[(||grad f|| - 1)^2]``.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Literal
+
 import numpy as np
 import torch
 import torch.nn.functional as F
@@ -44,8 +47,60 @@ import torch.nn.functional as F
 from sdrl.experts.data import ExpertTransitions
 from sdrl.nn.buffers import RunningMeanStd
 from sdrl.nn.networks import Discriminator, draw_uniform
-from sdrl.training.config import GAILConfig, RewardForm
+from sdrl.training.config import (
+    check_above_zero,
+    check_at_least_zero,
+    check_finite,
+    check_positive,
+    check_widths,
+)
 from warehouse.actions import NUM_ACTIONS
+
+RewardForm = Literal["positive", "negative", "logit"]
+
+
+@dataclass(frozen=True)
+class GAILConfig:
+    """The supervision module: a GAIL discriminator (Ho & Ermon 2016) giving w_in."""
+
+    reward_form: RewardForm = "logit"
+    """w_in from D = P(expert | s, a): ``positive`` -log(1 - D), ``negative`` log D,
+    ``logit`` log D - log(1 - D)."""
+    state_only: bool = False
+    """Discriminate on the observation alone instead of (observation, one-hot action)."""
+    centre_actions: bool = True
+    """Subtract each state's mean of w_in over the five actions: keeps the discriminator's
+    preference among actions, drops its state-occupancy term (sdrl.learners.gail; measured in
+    docs/training.md, "Making equation 4 pay")."""
+    absorbing: bool = False
+    """Absorbing-state bootstrap of terminal states (Kostrikov et al. 2019); off by default:
+    with short expert episodes it pays for ending early (docs/training.md)."""
+    grad_penalty: float = 10.0
+    """Coefficient of the gradient penalty on expert/policy interpolates."""
+    learning_rate: float = 1e-3
+    """Adam step size of the discriminator."""
+    epochs: int = 4
+    """Passes of the discriminator over each rollout."""
+    warmup_epochs: int = 0
+    """Extra passes over the first rollout, the initial policy's samples against the
+    experts, before the first PPO update (a cold discriminator is near chance)."""
+    minibatch_size: int = 512
+    """Policy samples per discriminator step (with as many expert samples)."""
+    hidden_sizes: tuple[int, ...] = (64, 64)
+    """Hidden layer widths of the discriminator (ReLU)."""
+    normalize_reward: bool = False
+    """Normalise w_in by its running mean and standard deviation (off: a discriminator near
+    chance then gives a small w_in instead of unit-variance noise; measured)."""
+    reward_clip: float = 5.0
+    """Clip of the normalised w_in."""
+
+    def __post_init__(self) -> None:
+        check_finite(self, prefix="gail.")
+        check_positive(self, "epochs", "minibatch_size", prefix="gail.")
+        check_at_least_zero(self, "warmup_epochs", "grad_penalty", prefix="gail.")
+        check_above_zero(self, "learning_rate", "reward_clip", prefix="gail.")
+        check_widths(self.hidden_sizes, "gail.")
+
 
 GAIL_LOG_KEYS = (
     "gail/d_loss",

@@ -23,26 +23,153 @@ with ``--oracle.bc-coef``, a BC term of the PPO loss in step 4.
 from __future__ import annotations
 
 import math
-from typing import Any
+from dataclasses import dataclass, field, replace
+from typing import Any, ClassVar
 
 import torch
 
 from sdrl.common.envs import obs_dim_of
-from sdrl.errors import DataError
+from sdrl.errors import DataError, TrainConfigError
 from sdrl.experts.data import ExpertTransitions
-from sdrl.learners.bc import clone
-from sdrl.learners.dagger import Dagger
-from sdrl.learners.gail import GAIL, GAIL_LOG_KEYS
-from sdrl.learners.ppo import PPO, PPO_LOG_KEYS, compute_gae, next_values
+from sdrl.learners.bc import BCConfig, clone
+from sdrl.learners.dagger import Dagger, OracleConfig
+from sdrl.learners.gail import GAIL, GAIL_LOG_KEYS, GAILConfig
+from sdrl.learners.ppo import PPO, PPO_LOG_KEYS, PPOConfig, compute_gae, next_values
 from sdrl.nn.buffers import RolloutBuffer
 from sdrl.nn.networks import Actor
-from sdrl.training.config import TrainConfig
+from sdrl.training.config import LearnerConfig, TrainConfig, check_finite, flag_name
 from sdrl.training.session import Session
 from warehouse.vector import WarehouseVectorEnv
 
 
+@dataclass(frozen=True)
+class OnPolicyConfig(LearnerConfig):
+    """What SDRL, PPO and GAIL share: PPO as the policy module, the optional BC warm start
+    and the planner oracle. eta of equation 4 is each learner's own."""
+
+    takes: ClassVar[tuple[str, ...]] = ("bc", "oracle")
+
+    bc_warm_start: bool = False
+    """Pretrain the actor by behaviour cloning before PPO (the run is then labelled
+    ``sdrl+bc``, ``ppo+bc``, ``gail+bc``). Off: ``--algo sdrl`` is Algorithm 1."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO settings."""
+    bc: BCConfig = field(default_factory=BCConfig)
+    """Behaviour cloning settings of the warm start."""
+    oracle: OracleConfig = field(default_factory=OracleConfig)
+    """The planner oracle (``--oracle planner``)."""
+
+    def eta_at(self, progress: float) -> float:
+        """eta after ``progress`` (0 to 1) of the run."""
+        raise NotImplementedError
+
+    @property
+    def discriminator(self) -> GAILConfig | None:
+        """The discriminator's settings, None for a learner without one."""
+        return None
+
+    @property
+    def supervised(self) -> bool:
+        """Whether the discriminator's reward enters equation 4 at some point of the run."""
+        return self.discriminator is not None and max(self.eta_at(0.0), self.eta_at(1.0)) > 0
+
+    @property
+    def needs_experts(self) -> bool:
+        return self.bc_warm_start or self.supervised
+
+    def additions(self) -> tuple[str, ...]:
+        return (("bc",) if self.bc_warm_start else ()) + (
+            ("oracle",) if self.oracle.kind == "planner" else ())
+
+    def with_addition(self, addition: str) -> LearnerConfig:
+        if addition == "bc":
+            return replace(self, bc_warm_start=True)
+        if addition == "oracle":
+            return replace(self, oracle=replace(self.oracle, kind="planner"))
+        return super().with_addition(addition)
+
+    def check_run(self, run: TrainConfig) -> None:
+        if self.oracle.kind == "none":
+            return
+        if run.motion != "lattice":
+            raise TrainConfigError("--oracle planner labels lattice moves; it does not work "
+                                   f"with --motion {run.motion}")
+        if not self.supervised and self.oracle.bc_coef == 0.0:
+            raise TrainConfigError("--oracle planner with eta = 0 has no discriminator to "
+                                   "feed: give --oracle.bc-coef > 0 (e.g. 0.5) for a BC term")
+
+
+@dataclass(frozen=True)
+class SDRLConfig(OnPolicyConfig):
+    """SDRL, the paper's Algorithm 1: PPO on eta * w_in + (1 - eta) * w_ex (equation 4)."""
+
+    algo: ClassVar[str] = "sdrl"
+    takes: ClassVar[tuple[str, ...]] = ("bc", "oracle", "anneal")
+
+    eta: float = 0.5
+    """Weight of the internal reward w_in in equation 4."""
+    eta_final: float | None = None
+    """Anneal eta linearly from ``--eta`` to this over the run (the label gains ``+anneal``;
+    None: constant)."""
+    gail: GAILConfig = field(default_factory=GAILConfig)
+    """Discriminator settings."""
+
+    def __post_init__(self) -> None:
+        check_finite(self)
+        for name in ("eta", "eta_final"):
+            value = getattr(self, name)
+            if value is not None and not 0.0 <= value <= 1.0:
+                raise TrainConfigError(f"{flag_name('', name)} must be in [0, 1], got {value}")
+
+    def eta_at(self, progress: float) -> float:
+        """eta after ``progress`` (0 to 1) of the run: constant, or annealed linearly to
+        ``eta_final``."""
+        if self.eta_final is None:
+            return self.eta
+        return self.eta + (self.eta_final - self.eta) * progress
+
+    @property
+    def discriminator(self) -> GAILConfig | None:
+        return self.gail
+
+    def additions(self) -> tuple[str, ...]:
+        return super().additions() + (("anneal",) if self.eta_final is not None else ())
+
+    def with_addition(self, addition: str) -> LearnerConfig:
+        if addition == "anneal":  # supervision handed over to the env reward alone
+            return replace(self, eta_final=0.0)
+        return super().with_addition(addition)
+
+
+@dataclass(frozen=True)
+class PPOBaselineConfig(OnPolicyConfig):
+    """The PPO baseline: SDRL with eta = 0, the env reward alone."""
+
+    algo: ClassVar[str] = "ppo"
+
+    def eta_at(self, progress: float) -> float:
+        return 0.0
+
+
+@dataclass(frozen=True)
+class GAILBaselineConfig(OnPolicyConfig):
+    """The GAIL baseline: SDRL with eta = 1, the discriminator's reward alone."""
+
+    algo: ClassVar[str] = "gail"
+
+    gail: GAILConfig = field(default_factory=GAILConfig)
+    """Discriminator settings."""
+
+    def eta_at(self, progress: float) -> float:
+        return 1.0
+
+    @property
+    def discriminator(self) -> GAILConfig | None:
+        return self.gail
+
+
 class OnPolicy:
-    """SDRL, PPO or GAIL as configured (``eta`` of equation 4: 0.5, 0 or 1 by default).
+    """SDRL, PPO or GAIL as their configs say (``eta`` of equation 4: 0.5, 0 or 1).
 
     Args:
         config: the run's config.
@@ -56,22 +183,26 @@ class OnPolicy:
                  experts: ExpertTransitions | None, generator: torch.Generator,
                  device: torch.device):
         obs_dim = obs_dim_of(envs)
-        self.config, self.experts = config, experts
-        if (config.supervised or config.bc_warm_start) and experts is None:
+        options = config.options
+        if not isinstance(options, OnPolicyConfig):
+            raise TypeError(f"OnPolicy runs sdrl, ppo and gail, not {config.algo}")
+        self.options, self.experts = options, experts
+        if options.needs_experts and experts is None:
             raise DataError(f"--algo {config.algo} needs an expert dataset (--experts PATH)")
-        self.ppo = PPO(obs_dim, config.ppo, generator, device)
+        self.ppo = PPO(obs_dim, options.ppo, generator, device)
         self.gail = None
-        if config.supervised and experts is not None:
-            self.gail = GAIL(obs_dim, config.gail, experts, generator, device)
+        discriminator = options.discriminator
+        if options.supervised and discriminator is not None and experts is not None:
+            self.gail = GAIL(obs_dim, discriminator, experts, generator, device)
         self.log_keys = PPO_LOG_KEYS + (GAIL_LOG_KEYS if self.gail is not None else ())
         self.dagger = None
-        if config.oracle.kind == "planner":  # the planners label visited states (DAgger)
-            self.dagger = Dagger(config.oracle, obs_dim, envs.n_vehicles, config.bc.batch_size,
-                                 device)
+        if options.oracle.kind == "planner":  # the planners label visited states (DAgger)
+            self.dagger = Dagger(options.oracle, obs_dim, envs.n_vehicles,
+                                 options.bc.batch_size, device)
             self.log_keys += self.dagger.log_keys
-        self.buffer = RolloutBuffer(config.ppo.num_steps, envs.num_envs * envs.n_vehicles,
+        self.buffer = RolloutBuffer(options.ppo.num_steps, envs.num_envs * envs.n_vehicles,
                                     obs_dim)
-        self.num_iterations = math.ceil(config.steps / (config.ppo.num_steps * config.num_envs))
+        self.num_iterations = math.ceil(config.steps / (options.ppo.num_steps * config.num_envs))
 
     @property
     def actor(self) -> Actor:
@@ -79,13 +210,13 @@ class OnPolicy:
 
     def start(self, session: Session) -> None:
         """The BC warm start, when configured."""
-        if self.config.bc_warm_start and self.experts is not None:
-            clone(self.actor, self.experts, self.config.bc, session.rng, session.device)
+        if self.options.bc_warm_start and self.experts is not None:
+            clone(self.actor, self.experts, self.options.bc, session.rng, session.device)
 
     def iterate(self, session: Session, iteration: int) -> dict[str, float]:
         """One iteration of Algorithm 1: rollout, discriminator, mixed reward, PPO update."""
-        cfg, buffer = self.config.ppo, self.buffer
-        eta = self.config.eta_at(iteration / self.num_iterations)
+        cfg, buffer = self.options.ppo, self.buffer
+        eta = self.options.eta_at(iteration / self.num_iterations)
         # 1. Rollout: every vehicle of every env is one agent of the shared policy.
         dagger = self.dagger
         if dagger is not None:
@@ -119,14 +250,14 @@ class OnPolicy:
                                              int(buffer.terminations.sum()))
             if dagger is not None and len(dagger.buffer):
                 labelled = self.gail.policy_inputs(*dagger.buffer.contents(), 0)
-            if iteration == 0 and self.config.gail.warmup_epochs:
-                self.gail.update(inputs, session.rng, self.config.gail.warmup_epochs,
+            if iteration == 0 and self.gail.config.warmup_epochs:
+                self.gail.update(inputs, session.rng, self.gail.config.warmup_epochs,
                                  labelled=labelled)
             stats.update(self.gail.update(inputs, session.rng, labelled=labelled))
             w_in, w_absorbing, reward_stats = self.gail.internal_rewards(flat_obs, flat_actions)
             stats.update(reward_stats, **{"gail/eta": eta})
             rewards = eta * w_in.reshape(buffer.ext_rewards.shape) + (1.0 - eta) * rewards
-            if self.config.gail.absorbing:
+            if self.gail.config.absorbing:
                 terminal_value = eta * w_absorbing / (1.0 - cfg.gamma)
 
         # 4. Policy module: GAE on the mixed reward, then the PPO update.

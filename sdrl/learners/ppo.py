@@ -17,15 +17,75 @@ has already replaced the observation.
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 import torch
 from torch import nn
 
+from sdrl.errors import TrainConfigError
 from sdrl.nn.buffers import RolloutBuffer, rollout_minibatches
 from sdrl.nn.networks import ActorCritic, sample_with_log_prob
-from sdrl.training.config import PPOConfig
+from sdrl.training.config import (
+    check_above_zero,
+    check_at_least_zero,
+    check_finite,
+    check_positive,
+    check_unit,
+    check_widths,
+)
+
+
+@dataclass(frozen=True)
+class PPOConfig:
+    """Proximal policy optimisation (Schulman et al. 2017), the policy module of SDRL."""
+
+    num_steps: int = 128
+    """Rollout length per env between updates."""
+    learning_rate: float = 3e-4
+    """Adam step size of the actor-critic (annealed linearly to 0 if ``anneal_lr``)."""
+    anneal_lr: bool = True
+    """Anneal the learning rate linearly to 0 over the run."""
+    gamma: float = 0.99
+    """Discount factor (kappa in equation 3 of the paper)."""
+    gae_lambda: float = 0.95
+    """Lambda of generalised advantage estimation."""
+    num_minibatches: int = 4
+    """Minibatches per epoch over the rollout's per-vehicle samples."""
+    update_epochs: int = 4
+    """Passes over the rollout per update."""
+    norm_adv: bool = True
+    """Normalise advantages within each minibatch."""
+    clip_coef: float = 0.2
+    """Ratio clipping of the surrogate objective."""
+    clip_vloss: bool = True
+    """Clip the value loss around the rollout's value estimates."""
+    ent_coef: float = 0.01
+    """Entropy bonus coefficient."""
+    vf_coef: float = 0.5
+    """Value loss coefficient."""
+    max_grad_norm: float = 0.5
+    """Global gradient norm clip."""
+    reward_scale: float = 0.1
+    """Multiplier of the external reward w_ex (Table 1's terms reach +60 in one step)."""
+    hidden_sizes: tuple[int, ...] = (128, 128)
+    """Hidden layer widths of the actor and of the critic (separate tanh MLPs)."""
+    target_kl: float | None = None
+    """Stop an update's epochs early once the approximate KL to the rollout policy exceeds
+    this (CleanRL's ``target_kl``); None: always run ``update_epochs``."""
+
+    def __post_init__(self) -> None:
+        check_finite(self, prefix="ppo.")
+        check_positive(self, "num_steps", "num_minibatches", "update_epochs", prefix="ppo.")
+        check_unit(self, "gamma", "gae_lambda", prefix="ppo.")
+        check_above_zero(self, "learning_rate", "clip_coef", "vf_coef", "max_grad_norm",
+                         "reward_scale", prefix="ppo.")
+        check_at_least_zero(self, "ent_coef", prefix="ppo.")
+        check_widths(self.hidden_sizes, "ppo.")
+        if self.target_kl is not None and self.target_kl <= 0:
+            raise TrainConfigError(f"--ppo.target-kl must be > 0, got {self.target_kl}")
+
 
 PPO_LOG_KEYS = (
     "charts/learning_rate",

@@ -17,7 +17,8 @@ episode's last transition keeps its true final observation and is not terminal.
 from __future__ import annotations
 
 import math
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
 
 import numpy as np
 import torch
@@ -27,10 +28,56 @@ from sdrl.common.envs import obs_dim_of
 from sdrl.experts.data import ExpertTransitions
 from sdrl.nn.buffers import ReplayBuffer, ReplaySamples
 from sdrl.nn.networks import Actor, QNetwork, sample_actions
-from sdrl.training.config import SACConfig, TrainConfig
+from sdrl.training.config import (
+    LearnerConfig,
+    TrainConfig,
+    check_above_zero,
+    check_at_least_zero,
+    check_finite,
+    check_positive,
+    check_unit,
+    check_widths,
+)
 from sdrl.training.session import Session
 from warehouse.actions import NUM_ACTIONS
 from warehouse.vector import WarehouseVectorEnv
+
+
+@dataclass(frozen=True)
+class SACConfig:
+    """Soft actor-critic for discrete actions (Christodoulou 2019)."""
+
+    buffer_size: int = 100_000
+    """Replay capacity in per-vehicle transitions."""
+    learning_starts: int = 5_000
+    """Env steps of uniform random actions before learning."""
+    batch_size: int = 256
+    """Replay samples per gradient step."""
+    policy_lr: float = 3e-4
+    """Adam step size of the actor."""
+    q_lr: float = 3e-4
+    """Adam step size of the twin Q networks and of the temperature."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.005
+    """Polyak rate of the target Q networks."""
+    update_every: int = 4
+    """Vector-env steps between gradient steps."""
+    target_entropy_scale: float = 0.89
+    """Target entropy as a fraction of the uniform policy's entropy log(5)."""
+    reward_scale: float = 0.1
+    """Multiplier of the external reward."""
+    hidden_sizes: tuple[int, ...] = (128, 128)
+    """Hidden layer widths of the actor and of each Q network."""
+
+    def __post_init__(self) -> None:
+        check_finite(self, prefix="sac.")
+        check_positive(self, "buffer_size", "batch_size", "update_every", prefix="sac.")
+        check_at_least_zero(self, "learning_starts", prefix="sac.")
+        check_unit(self, "gamma", "tau", "target_entropy_scale", prefix="sac.")
+        check_above_zero(self, "policy_lr", "q_lr", "reward_scale", prefix="sac.")
+        check_widths(self.hidden_sizes, "sac.")
+
 
 SAC_LOG_KEYS = (
     "losses/qf1_loss",
@@ -131,6 +178,16 @@ class SAC:
                 getattr(self, key).load_state_dict(value)
 
 
+@dataclass(frozen=True)
+class SACBaselineConfig(LearnerConfig):
+    """``--algo sac``: discrete soft actor-critic on the env reward."""
+
+    algo: ClassVar[str] = "sac"
+
+    sac: SACConfig = field(default_factory=SACConfig)
+    """Discrete SAC settings."""
+
+
 class SACLearner:
     """``--algo sac``: each iteration is ``LOG_EVERY`` vector-env steps, a gradient step
     every ``update_every`` of them once ``learning_starts`` env steps are collected."""
@@ -138,10 +195,13 @@ class SACLearner:
     def __init__(self, config: TrainConfig, envs: WarehouseVectorEnv,
                  experts: ExpertTransitions | None, generator: torch.Generator,
                  device: torch.device):
-        self.config, self.device = config, device
+        options = config.options
+        if not isinstance(options, SACBaselineConfig):
+            raise TypeError(f"SACLearner runs sac, not {config.algo}")
+        self.options, self.device = options.sac, device
         obs_dim = obs_dim_of(envs)
-        self.sac = SAC(obs_dim, config.sac, generator, device)
-        self.replay = ReplayBuffer(config.sac.buffer_size, obs_dim)
+        self.sac = SAC(obs_dim, options.sac, generator, device)
+        self.replay = ReplayBuffer(options.sac.buffer_size, obs_dim)
         self.log_keys: tuple[str, ...] = SAC_LOG_KEYS
         self.num_vector_steps = math.ceil(config.steps / config.num_envs)
         self.num_iterations = math.ceil(self.num_vector_steps / LOG_EVERY)
@@ -154,7 +214,7 @@ class SACLearner:
         """Nothing to prepare."""
 
     def iterate(self, session: Session, iteration: int) -> dict[str, float]:
-        cfg, stats = self.config.sac, {}
+        cfg, stats = self.options, {}
         first = iteration * LOG_EVERY
         for step in range(first, min(first + LOG_EVERY, self.num_vector_steps)):
             obs = session.obs

@@ -1,54 +1,64 @@
-"""Labels that say what ran: an algorithm and the additions its run had.
+"""Labels that say what ran, turned back into the configs they stand for.
 
 ``sdrl`` is the paper's Algorithm 1 alone; ``+bc`` marks the behaviour-cloning warm start of
 the actor (``--bc-warm-start``, for sdrl, ppo and gail), ``+oracle`` the planner oracle
 (``--oracle planner``: the planners label the states the policy visits), ``+anneal`` (sdrl
-only) eta annealed linearly over the run to ``--eta-final`` (0 when the label is turned into
-flags: supervision that hands over to the env's reward alone). A label is what
-every table, figure legend, curve name, ``summary.md`` and Rerun path shows, and what
-``python -m sdrl.compare --algos`` and ``tools/bench.py train --algos`` take: ``sdrl``,
-``sdrl+bc``, ``sdrl+oracle``, ``sdrl+anneal``, ``ppo``, ``ppo+bc``, ``ppo+oracle``, ``gail``,
-``gail+bc``, ``bc``, ``sac``.
+only) eta annealed linearly over the run to 0 (``--eta-final 0``: supervision that hands
+over to the env's reward alone). A label is what every table, figure legend, curve name,
+``summary.md`` and Rerun path shows (:func:`sdrl.training.config.label_of` derives it from a
+config), and what ``python -m sdrl.compare --algos`` and ``tools/bench.py train --algos``
+take: ``sdrl``, ``sdrl+bc``, ``sdrl+oracle``, ``sdrl+anneal``, ``ppo``, ``ppo+bc``,
+``ppo+oracle``, ``gail``, ``gail+bc``, ``bc``, ``sac``, and any registered learner's name.
 """
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 from sdrl.errors import TrainConfigError
-from sdrl.training.config import ALGOS
-
-ADDITIONS = {"bc": ["--bc-warm-start"], "oracle": ["--oracle", "planner"],
-             "anneal": ["--eta-final", "0"]}
-"""Each addition of a label (after a ``+``) and the trainer flags it stands for, in the
-order labels list them (``TrainConfig.label`` writes them in this order)."""
-TAKES_ADDITIONS = ("sdrl", "ppo", "gail")
-"""The algorithms that take additions (the on-policy learners)."""
-ONLY = {"anneal": "sdrl"}
-"""Additions only one algorithm takes (the others fix eta)."""
+from sdrl.training import registry
+from sdrl.training.config import LearnerConfig, TrainConfig
 
 
-def variant_flags(label: str) -> list[str]:
-    """The ``python -m sdrl.train`` flags a label stands for.
+def variant(label: str, base: LearnerConfig | None = None) -> LearnerConfig:
+    """The learner config a label stands for: ``base`` (default: the learner's defaults)
+    with the label's additions turned on.
 
     Raises:
-        TrainConfigError: an unknown algorithm or addition, or additions out of order.
+        TrainConfigError: an unknown learner or addition, an addition the learner does not
+            take, or additions out of order.
     """
     algo, *additions = label.split("+")
-    if algo not in ALGOS:
-        raise TrainConfigError(f"{label!r}: the algorithm must be one of {', '.join(ALGOS)}")
-    if additions and algo not in TAKES_ADDITIONS:
-        raise TrainConfigError(f"{label!r}: only {', '.join(TAKES_ADDITIONS)} take additions")
-    unknown = [name for name in additions if name not in ADDITIONS]
+    if algo not in registry.learner_names():
+        raise TrainConfigError(f"{label!r}: the algorithm must be one of "
+                               f"{', '.join(registry.learner_names())}")
+    options = base if base is not None else registry.learner(algo).load_config()()
+    if options.algo != algo:
+        raise TrainConfigError(f"{label!r}: the options given are {options.algo}'s")
+    unknown = [name for name in additions if name not in registry.ADDITIONS]
     if unknown:
         raise TrainConfigError(f"{label!r}: unknown addition {unknown[0]!r} (known: "
-                               f"{', '.join('+' + name for name in ADDITIONS)})")
-    misplaced = [name for name in additions if ONLY.get(name, algo) != algo]
-    if misplaced:
-        raise TrainConfigError(f"{label!r}: only {ONLY[misplaced[0]]} takes "
-                               f"+{misplaced[0]} ({algo} fixes eta)")
-    canonical = [name for name in ADDITIONS if name in additions]
+                               f"{', '.join('+' + name for name in registry.ADDITIONS)})")
+    refused = [name for name in additions if name not in options.takes]
+    if refused:
+        takers = [name for name in registry.learner_names()
+                  if refused[0] in registry.learner(name).load_config().takes]
+        raise TrainConfigError(f"{label!r}: {algo} takes no +{refused[0]} (only "
+                               f"{', '.join(takers) or 'none'})")
+    canonical = [name for name in registry.ADDITIONS if name in additions]
     if additions != canonical:
         raise TrainConfigError(f"{label!r}: write it {'+'.join([algo, *canonical])!r}")
-    return ["--algo", algo, *(flag for name in additions for flag in ADDITIONS[name])]
+    for name in additions:
+        options = options.with_addition(name)
+    return options
+
+
+def with_variant(config: TrainConfig, label: str) -> TrainConfig:
+    """``config`` running the label's learner and additions (its own options kept when the
+    learner is the same)."""
+    algo = label.split("+")[0]
+    base = config.options if config.algo == algo else None
+    return replace(config, algo=algo, learner=variant(label, base))
 
 
 def check_labels(labels: tuple[str, ...], flag: str) -> None:
@@ -57,6 +67,6 @@ def check_labels(labels: tuple[str, ...], flag: str) -> None:
         raise TrainConfigError(f"{flag} takes one or more labels such as sdrl, sdrl+bc, ppo")
     for label in labels:
         try:
-            variant_flags(label)
+            variant(label)
         except TrainConfigError as exc:
             raise TrainConfigError(f"{flag} {exc}") from None

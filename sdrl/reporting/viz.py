@@ -30,6 +30,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from sdrl.training.registry import label_colour
 from warehouse.geometry import FREE, occupancy_grid, wall_boxes
 from warehouse.layout import Layout
 
@@ -40,13 +41,6 @@ VEHICLE_COLOURS = np.array(
 )
 CARGO_COLOUR = (215, 170, 30)
 TREE_COLOURS = {"expert": (30, 120, 255), "policy": (255, 140, 0)}
-ALGO_COLOURS = {
-    "sdrl": (220, 40, 40), "ppo": (40, 110, 220), "gail": (40, 170, 70), "bc": (150, 70, 200),
-    "sac": (230, 150, 20), "sdrl+bc": (130, 20, 20), "ppo+bc": (20, 50, 130),
-    "gail+bc": (20, 100, 40), "sdrl+oracle": (240, 120, 170), "sdrl+anneal": (250, 90, 20),
-}
-"""Line colour of each run label's curves (figures and Rerun alike)."""
-OTHER_COLOUR = (110, 110, 110)
 
 
 def close_recording(recording: rr.RecordingStream) -> None:
@@ -55,9 +49,10 @@ def close_recording(recording: rr.RecordingStream) -> None:
     recording.disconnect()
 
 
-def algo_colour(algo: str) -> tuple[int, int, int]:
-    """The fixed colour of an algorithm's curves (grey for unknown names)."""
-    return ALGO_COLOURS.get(algo, OTHER_COLOUR)
+def algo_colour(label: str) -> tuple[int, int, int]:
+    """The fixed colour of a run label's curves (its learner's entry in
+    :mod:`sdrl.training.registry`; grey for unknown names)."""
+    return label_colour(label)
 
 
 CurveRun = tuple[str, str, int]

@@ -56,11 +56,21 @@ def default_out(config: TrainConfig) -> Path:
 
 def read_config(directory: Path) -> TrainConfig:
     """The config a run directory was started with."""
-    path = directory / "config.json"
-    if not path.is_file():
+    if not (directory / "config.json").is_file():
         raise CheckpointError(f"{directory} is not a run directory (no config.json)")
+    return read_config_file(directory / "config.json")
+
+
+def read_config_file(path: Path) -> TrainConfig:
+    """A run's ``config.json`` (or a file of the same form).
+
+    Raises:
+        CheckpointError: the file is missing or not such a config.
+    """
     try:
         return from_dict(TrainConfig, json.loads(path.read_text()))
+    except OSError as exc:
+        raise CheckpointError(f"cannot read {path} ({exc.strerror})") from None
     except (ValueError, TypeError, AttributeError) as exc:  # JSON, or keys of another tool
         raise CheckpointError(f"{path} is not the config.json of an sdrl run ({exc}); choose "
                               "the run's own directory, or another --out") from None

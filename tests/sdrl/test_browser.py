@@ -28,6 +28,7 @@ from matplotlib import image
 from sdrl.common.runfiles import read_metrics
 from sdrl.reporting import viz
 from sdrl.reporting.webview import grpc_url, serve_web, stop_server, viewer_url
+from sdrl.training import registry
 
 DOCS_SCREENSHOT = Path(__file__).resolve().parents[2] / "docs" / "replay.png"
 WIDTH, HEIGHT = 1600, 900
@@ -147,7 +148,7 @@ def _map_drawn(pixels: np.ndarray) -> bool:
 
 
 def _curve_drawn(pixels: np.ndarray) -> bool:
-    return _count(pixels[:, WIDTH // 2:], viz.ALGO_COLOURS["ppo"]) > 100
+    return _count(pixels[:, WIDTH // 2:], registry.learner("ppo").colour) > 100
 
 
 def _replay_cli(checkpoint: Path, rrd: Path) -> tuple[subprocess.Popen, str]:

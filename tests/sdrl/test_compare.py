@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 from matplotlib import image
 
-from sdrl.compare import main
+from sdrl.compare import main, mean_std
 from sdrl.reporting import viz
 from sdrl.reporting.figures import steps_to_completion
+from sdrl.training import registry
 
 ARGS = ["--scenario", "simple-fixed", "--algos", "ppo", "sac", "--seeds", "1",
         "--total-steps", "2000", "--workers", "2", "--window", "5",
@@ -51,7 +52,15 @@ def test_summary_has_a_row_per_algorithm(compared: Path) -> None:
     assert len(rows) == 2
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split("|")]
-        assert len(cells) == 7 and "±" in cells[1] and cells[6] == "not reached"
+        assert len(cells) == 7 and cells[6] == "not reached"
+        float(cells[1])  # one seed: the mean alone, no spread to show
+    assert "sample std" in (compared / "summary.md").read_text()
+
+
+def test_summary_cells_use_the_sample_deviation_and_count_missing_seeds() -> None:
+    assert mean_std([1.0, 3.0]) == "2.00 ± 1.41"
+    assert mean_std([1.0, 3.0], of=3) == "2.00 ± 1.41 (2/3 seeds)"
+    assert mean_std([], of=3) == "n/a"
 
 
 def test_figures_have_one_line_per_algorithm(compared: Path) -> None:
@@ -59,8 +68,8 @@ def test_figures_have_one_line_per_algorithm(compared: Path) -> None:
         png = compared / "figures" / f"{metric}.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         for algo in ("ppo", "sac"):
-            assert _colour_pixels(png, viz.ALGO_COLOURS[algo]) > 10, (metric, algo)
-        assert _colour_pixels(png, viz.ALGO_COLOURS["gail"]) == 0
+            assert _colour_pixels(png, registry.learner(algo).colour) > 10, (metric, algo)
+        assert _colour_pixels(png, registry.learner("gail").colour) == 0
 
 
 def test_recording_holds_every_curve(compared: Path) -> None:

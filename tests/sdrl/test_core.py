@@ -9,19 +9,24 @@ import pytest
 import torch
 
 from sdrl.errors import CheckpointError, TrainConfigError
+from sdrl.learners.bc import BCBaselineConfig
+from sdrl.learners.gail import GAILConfig
+from sdrl.learners.onpolicy import GAILBaselineConfig, SDRLConfig
+from sdrl.learners.ppo import PPOConfig
 from sdrl.nn.buffers import ReplayBuffer, RunningMeanStd
 from sdrl.nn.networks import Actor, sample_actions
 from sdrl.training.checkpoint import env_snapshot, restore_env
-from sdrl.training.config import GAILConfig, TrainConfig, from_dict, to_dict
+from sdrl.training.config import TrainConfig, from_dict, to_dict
 from warehouse.vector import WarehouseVectorEnv
 
 
 def test_config_round_trips_through_json():
-    config = TrainConfig(algo="gail", scenario="simple-fixed", total_steps=5000,
-                         gail=GAILConfig(reward_form="positive", hidden_sizes=(32,)))
+    config = TrainConfig(scenario="simple-fixed", total_steps=5000, learner=GAILBaselineConfig(
+        gail=GAILConfig(reward_form="positive", hidden_sizes=(32,))))
     restored = from_dict(TrainConfig, json.loads(json.dumps(to_dict(config))))
-    assert restored == config
-    assert restored.gail.hidden_sizes == (32,)
+    assert restored == config and restored.algo == "gail"
+    assert isinstance(restored.learner, GAILBaselineConfig)
+    assert restored.learner.gail.hidden_sizes == (32,)
 
 
 @pytest.mark.parametrize(
@@ -29,10 +34,9 @@ def test_config_round_trips_through_json():
     [
         ({"num_envs": 0}, "--num-envs"),
         ({"total_steps": 0}, "--total-steps"),
-        ({"algo": "ppo", "eta": 0.5}, "--eta"),
-        ({"eta": 1.5}, "--eta"),
+        ({"algo": "ppo", "learner": SDRLConfig()}, "--algo ppo was given options of 'sdrl'"),
         ({"scenario": "dynamic", "layout": "x.yaml"}, "--layout"),
-        ({"algo": "sac", "bc_warm_start": True}, "--bc-warm-start"),
+        ({"algo": "dqn"}, "unknown learner 'dqn'"),
     ],
 )
 def test_invalid_configs_name_the_flag(kwargs, flag):
@@ -40,18 +44,34 @@ def test_invalid_configs_name_the_flag(kwargs, flag):
         TrainConfig(**kwargs)
 
 
-def test_nested_config_errors_name_the_nested_flag():
-    from sdrl.training.config import PPOConfig
-
-    with pytest.raises(TrainConfigError, match="--ppo.gamma"):
-        TrainConfig(ppo=PPOConfig(gamma=1.5))
+@pytest.mark.parametrize(("build", "flag"), [
+    (lambda: PPOConfig(gamma=1.5), "--ppo.gamma"),
+    (lambda: GAILConfig(epochs=0), "--gail.epochs"),
+    (lambda: SDRLConfig(eta=1.5), "--eta"),
+    (lambda: SDRLConfig(eta_final=-0.1), "--eta-final"),
+])
+def test_learner_config_errors_name_the_flag(build, flag):
+    with pytest.raises(TrainConfigError, match=flag):
+        build()
 
 
 def test_defaults_per_algorithm():
-    assert TrainConfig().eta_value == 0.5 and TrainConfig().steps == 1_000_000
-    assert TrainConfig(algo="ppo").eta_value == 0.0 and not TrainConfig(algo="ppo").needs_experts
-    assert TrainConfig(algo="gail").eta_value == 1.0 and TrainConfig(algo="bc").needs_experts
+    assert TrainConfig().options.eta_at(0.0) == 0.5 and TrainConfig().steps == 1_000_000
+    ppo = TrainConfig(algo="ppo")
+    assert ppo.options.eta_at(0.0) == 0.0 and not ppo.needs_experts
+    assert TrainConfig(algo="gail").options.eta_at(1.0) == 1.0
+    assert TrainConfig(algo="bc").needs_experts
     assert TrainConfig(scenario="simple-fixed").steps == 200_000
+
+
+def test_configs_saved_before_the_learners_owned_their_options_still_load():
+    legacy = {key: value for key, value in to_dict(TrainConfig(algo="bc")).items()
+              if key != "learner"}
+    legacy.update(eta=None, eta_final=None, bc_warm_start=False, sac={},
+                  ppo={"hidden_sizes": [32, 32]}, bc={"epochs": 3}, gail={}, oracle={})
+    restored = from_dict(TrainConfig, legacy)
+    assert isinstance(restored.learner, BCBaselineConfig)
+    assert restored.learner.hidden_sizes == (32, 32) and restored.learner.bc.epochs == 3
 
 
 def test_running_mean_std_matches_numpy_over_batches():

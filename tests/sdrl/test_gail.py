@@ -6,9 +6,8 @@ import numpy as np
 import pytest
 import torch
 
-from sdrl.learners.gail import GAIL, disc_inputs, gradient_penalty, reward_from_logits
+from sdrl.learners.gail import GAIL, GAILConfig, disc_inputs, gradient_penalty, reward_from_logits
 from sdrl.nn.networks import Discriminator
-from sdrl.training.config import GAILConfig
 
 
 def test_reward_forms_are_the_documented_functions_of_d():

@@ -4,9 +4,12 @@ from __future__ import annotations
 
 import numpy as np
 
+from sdrl.learners.ppo import PPOConfig
+from sdrl.learners.variants import variant
 from sdrl.nn.networks import Actor
 from sdrl.train import fit
-from sdrl.training.config import EvalConfig, PPOConfig, TrainConfig
+from sdrl.training import registry
+from sdrl.training.config import EvalConfig, TrainConfig
 from sdrl.training.evaluation import evaluate_policy
 from warehouse.spec import EnvSpec
 
@@ -30,17 +33,17 @@ def random_completion(episodes: int = 40) -> float:
     return float(completion.mean())
 
 
-def train_tiny(tmp_path, experts=None, **kwargs) -> Actor:
-    settings = {"scenario": "simple-fixed", "num_envs": 8, "total_steps": 40_960,
-                "checkpoint_every": 100_000, "out": tmp_path,
-                "ppo": PPOConfig(num_steps=128, hidden_sizes=(64, 64))}
-    config = TrainConfig(**{**settings, **kwargs})
+def train_tiny(tmp_path, label: str, experts=None, total_steps: int = 40_960) -> Actor:
+    ppo = PPOConfig(num_steps=128, hidden_sizes=(64, 64))
+    options = variant(label, registry.learner(label.split("+")[0]).load_config()(ppo=ppo))
+    config = TrainConfig(scenario="simple-fixed", num_envs=8, total_steps=total_steps,
+                         checkpoint_every=100_000, out=tmp_path, learner=options)
     actor, _ = fit(config, config.env.make_vec(config.num_envs), experts, show_progress=False)
     return actor
 
 
 def test_ppo_improves_completion_over_the_random_policy(tmp_path):
-    actor = train_tiny(tmp_path, algo="ppo")
+    actor = train_tiny(tmp_path, "ppo")
     summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=40),
                               show_progress=False)
     baseline = random_completion()
@@ -50,14 +53,13 @@ def test_ppo_improves_completion_over_the_random_policy(tmp_path):
 
 def test_sdrl_without_a_warm_start_improves_completion_over_the_random_policy(
         tmp_path, simple_experts):
-    actor = train_tiny(tmp_path, algo="sdrl", experts=simple_experts)
+    actor = train_tiny(tmp_path, "sdrl", experts=simple_experts)
     summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=40), show_progress=False)
     assert summary["completion_rate"] > random_completion() + 0.2
 
 
 def test_sdrl_after_the_warm_start_imitates_the_expert_path(tmp_path, simple_experts):
-    actor = train_tiny(tmp_path, algo="sdrl", experts=simple_experts, total_steps=10_240,
-                       bc_warm_start=True)
+    actor = train_tiny(tmp_path, "sdrl+bc", experts=simple_experts, total_steps=10_240)
     summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=20),
                               show_progress=False)
     assert summary["completion_rate"] > 0.9

@@ -29,10 +29,11 @@ from planners.grid.instance import Instance
 from planners.grid.tours import plan_cargo_tours
 from sdrl.errors import TrainConfigError
 from sdrl.experts.oracle import PlannerOracle, VisitedState, visited_state
-from sdrl.learners.dagger import OracleBuffer
-from sdrl.learners.variants import variant_flags
+from sdrl.learners.dagger import OracleBuffer, OracleConfig
+from sdrl.learners.onpolicy import PPOBaselineConfig, SDRLConfig
+from sdrl.learners.variants import variant
 from sdrl.train import main as train_main
-from sdrl.training.config import OracleConfig, TrainConfig
+from sdrl.training.config import TrainConfig
 from warehouse.actions import MOVES
 from warehouse.geometry import FREE, occupancy_grid
 from warehouse.layout import Box, Layout
@@ -196,31 +197,32 @@ def test_oracle_buffer_is_fifo_and_round_trips():
 
 
 @pytest.mark.parametrize(
-    ("kwargs", "flag"),
+    ("build", "flag"),
     [
-        ({"algo": "bc"}, "--oracle planner is for"),
-        ({"algo": "ppo", "oracle": OracleConfig(kind="planner", bc_coef=0.0)},
-         "--oracle.bc-coef"),
-        ({"motion": "continuous"}, "--motion continuous"),
-        ({"oracle": OracleConfig(kind="planner", rate=0.0)}, "--oracle.rate"),
-        ({"oracle": OracleConfig(kind="planner", budget=0.0)}, "--oracle.budget"),
-        ({"oracle": OracleConfig(kind="planner", buffer_size=0)}, "--oracle.buffer-size"),
-        ({"oracle": OracleConfig(kind="planner", bc_coef=-1.0)}, "--oracle.bc-coef"),
-        ({"oracle": OracleConfig(rate=0.5)}, "--oracle.rate applies with --oracle planner"),
+        (lambda: TrainConfig(learner=PPOBaselineConfig(oracle=OracleConfig(
+            kind="planner", bc_coef=0.0))), "--oracle.bc-coef"),
+        (lambda: TrainConfig(motion="continuous", learner=SDRLConfig(
+            oracle=OracleConfig(kind="planner"))), "--motion continuous"),
+        (lambda: OracleConfig(kind="planner", rate=0.0), "--oracle.rate"),
+        (lambda: OracleConfig(kind="planner", budget=0.0), "--oracle.budget"),
+        (lambda: OracleConfig(kind="planner", buffer_size=0), "--oracle.buffer-size"),
+        (lambda: OracleConfig(kind="planner", bc_coef=-1.0), "--oracle.bc-coef"),
+        (lambda: OracleConfig(rate=0.5), "--oracle.rate applies with --oracle planner"),
     ],
 )
-def test_invalid_oracle_settings_name_the_flag(kwargs, flag):
-    kwargs = {"oracle": OracleConfig(kind="planner"), **kwargs}
+def test_invalid_oracle_settings_name_the_flag(build, flag):
     with pytest.raises(TrainConfigError, match=flag):
-        TrainConfig(**kwargs)
+        build()
 
 
 def test_the_oracle_is_part_of_the_label():
-    assert TrainConfig(oracle=OracleConfig(kind="planner")).label == "sdrl+oracle"
-    config = TrainConfig(algo="ppo", bc_warm_start=True, oracle=OracleConfig(kind="planner"))
+    planner = OracleConfig(kind="planner")
+    assert TrainConfig(learner=SDRLConfig(oracle=planner)).label == "sdrl+oracle"
+    config = TrainConfig(learner=PPOBaselineConfig(bc_warm_start=True, oracle=planner))
     assert config.label == "ppo+bc+oracle"
-    assert variant_flags("sdrl+bc+oracle") == ["--algo", "sdrl", "--bc-warm-start",
-                                                "--oracle", "planner"]
+    assert variant("sdrl+bc+oracle") == SDRLConfig(bc_warm_start=True, oracle=planner)
+    with pytest.raises(TrainConfigError, match="bc takes no \\+oracle"):
+        variant("bc+oracle")
 
 
 TINY = ["--scenario", "simple-fixed", "--num-envs", "4", "--ppo.num-steps", "64",

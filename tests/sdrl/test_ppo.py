@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 import torch
 
-from sdrl.learners.ppo import compute_gae, explained_variance, next_values, ppo_loss
-from sdrl.training.config import PPOConfig
+from sdrl.learners.ppo import PPOConfig, compute_gae, explained_variance, next_values, ppo_loss
 
 GAMMA, LAM = 0.9, 0.8
 REWARDS = np.array([[1.0], [2.0], [3.0]], dtype=np.float32)

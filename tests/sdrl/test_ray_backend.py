@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import signal
@@ -118,7 +119,11 @@ def test_compare_on_ray_writes_the_local_summary_and_run_layout(tmp_path):
                        for p in (ray / "runs" / run).rglob("*"))
         assert names == sorted(str(p.relative_to(local / "runs" / run))
                                for p in (local / "runs" / run).rglob("*"))
-        assert str(ray / "runs" / run) in (ray / "runs" / run / "config.json").read_text()
+        for records in (ray, local):  # paths relative to the results folder, wherever it ran
+            assert json.loads((records / "runs" / run / "config.json").read_text())[
+                "out"] == f"runs/{run}"
+            assert json.loads((records / "runs" / run / "summary.json").read_text())[
+                "run"] == f"runs/{run}"
     assert not list((ray / "runs").glob(".*incoming"))
     # A driver run again (after an interruption, or to extend the grid) reuses what it wrote.
     shutil.rmtree(ray / "runs" / "ppo-seed2")

@@ -21,12 +21,13 @@ from sdrl.train import main as train_main
 from sdrl.training.rundir import METRIC_COLUMNS
 from warehouse.spec import EnvSpec
 
-TINY = ["--scenario", "simple-fixed", "--num-envs", "4", "--ppo.num-steps", "64",
+TINY = ["--scenario", "simple-fixed", "--num-envs", "4",
         "--checkpoint-every", "1000", "--eval.episodes", "3", "--torch-threads", "1"]
+ON_POLICY = [*TINY, "--ppo.num-steps", "64"]
 ALGO_FLAGS = {
-    "sdrl": ["--total-steps", "2048"],
-    "ppo": ["--total-steps", "2048"],
-    "gail": ["--total-steps", "2048"],
+    "sdrl": ["--total-steps", "2048", "--ppo.num-steps", "64"],
+    "ppo": ["--total-steps", "2048", "--ppo.num-steps", "64"],
+    "gail": ["--total-steps", "2048", "--ppo.num-steps", "64"],
     "bc": ["--total-steps", "2048", "--bc.epochs", "2"],
     "sac": ["--total-steps", "2048", "--sac.learning-starts", "800", "--sac.batch-size", "64"],
 }
@@ -92,9 +93,10 @@ def procedural_experts(tmp_path_factory) -> Path:
 @pytest.mark.parametrize("algo", list(ALGO_FLAGS))
 def test_each_algorithm_trains_on_generated_layouts(algo, procedural_experts, tmp_path):
     out = tmp_path / algo
-    flags = {"sac": ["--sac.learning-starts", "100"], "bc": ["--bc.epochs", "1"]}.get(algo, [])
+    flags = {"sac": ["--sac.learning-starts", "100"], "bc": ["--bc.epochs", "1"]}.get(
+        algo, ["--ppo.num-steps", "64"])
     code = train_main(["--algo", algo, *PROCEDURAL, "--total-steps", "256", "--num-envs", "2",
-                       "--ppo.num-steps", "64", "--eval.episodes", "1",
+                       "--eval.episodes", "1",
                        "--eval.no-optimality-gap", "--experts", str(procedural_experts),
                        "--torch-threads", "1", "--out", str(out), *flags])
     assert code == 0
@@ -121,7 +123,7 @@ def test_experts_are_generated_when_not_given(tmp_path):
 
 @pytest.mark.slow
 def test_killed_run_resumes_to_the_same_metrics(tmp_path):
-    flags = ["--algo", "ppo", *TINY, "--total-steps", "20480", "--checkpoint-every", "2048",
+    flags = ["--algo", "ppo", *ON_POLICY, "--total-steps", "20480", "--checkpoint-every", "2048",
              "--eval.no-optimality-gap"]
     reference = run(*flags, "--out", str(tmp_path / "reference"))
     assert reference.returncode == 0, reference.stderr[-2000:]
@@ -154,7 +156,10 @@ def test_killed_run_resumes_to_the_same_metrics(tmp_path):
     ("args", "message"),
     [
         (["--eta", "2"], "--eta must be in [0, 1]"),
-        (["--algo", "ppo", "--eta", "0.5"], "--eta applies to --algo sdrl only"),
+        (["--algo", "ppo", "--eta", "0.5"], "--eta applies to --algo sdrl, not --algo ppo"),
+        (["--algo", "sac", "--bc-warm-start"], "--bc-warm-start applies to --algo sdrl, ppo, "
+                                               "gail, not --algo sac"),
+        (["--algo", "bc", "--ppo.num-steps", "8"], "--ppo.num-steps applies to --algo sdrl"),
         (["--algo", "bc", "--experts", "/no/such/dataset"], "does not exist"),
         (["--resume"], "--resume needs --out"),
         (["--layout", "/no/such/layout.yaml", "--algo", "ppo"], "layout"),
@@ -182,10 +187,10 @@ def test_unknown_flag_values_are_refused_by_the_parser(capsys):
 
 def test_resume_refuses_contradicting_flags_and_fresh_runs_refuse_existing_dirs(tmp_path):
     out = tmp_path / "run"
-    first = run("--algo", "ppo", *TINY, "--total-steps", "256", "--eval.no-optimality-gap",
+    first = run("--algo", "ppo", *ON_POLICY, "--total-steps", "256", "--eval.no-optimality-gap",
                 "--out", str(out))
     assert first.returncode == 0, first.stderr[-2000:]
-    again = run("--algo", "ppo", *TINY, "--total-steps", "256", "--out", str(out))
+    again = run("--algo", "ppo", *ON_POLICY, "--total-steps", "256", "--out", str(out))
     assert again.returncode == 2 and "--resume" in again.stderr
     contradicting = run("--out", str(out), "--resume", "--seed", "7")
     assert contradicting.returncode == 2 and "--seed" in contradicting.stderr
@@ -193,7 +198,7 @@ def test_resume_refuses_contradicting_flags_and_fresh_runs_refuse_existing_dirs(
 
 def test_continuous_motion_trains_on_ompl_experts(tmp_path):
     out = tmp_path / "run"
-    result = run("--algo", "sdrl", "--motion", "continuous", *TINY, "--total-steps", "1024",
+    result = run("--algo", "sdrl", "--motion", "continuous", *ON_POLICY, "--total-steps", "1024",
                  "--expert-episodes", "2", "--out", str(out),
                  env={"SDRL_CACHE": str(tmp_path / "cache")})
     assert result.returncode == 0, result.stderr[-2000:]
@@ -205,7 +210,7 @@ def test_continuous_motion_trains_on_ompl_experts(tmp_path):
 
 def test_resume_keeps_writing_to_the_runs_tensorboard_directory(tmp_path):
     out, board = tmp_path / "run", tmp_path / "tb"
-    first = run("--algo", "ppo", *TINY, "--total-steps", "256", "--eval.no-optimality-gap",
+    first = run("--algo", "ppo", *ON_POLICY, "--total-steps", "256", "--eval.no-optimality-gap",
                 "--out", str(out), "--tensorboard", str(board))
     assert first.returncode == 0, first.stderr[-2000:]
     assert len(list(board.glob("events.out.tfevents.*"))) == 1

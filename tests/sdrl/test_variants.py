@@ -13,49 +13,58 @@ import pytest
 
 from sdrl.compare import main as compare_main
 from sdrl.errors import TrainConfigError
-from sdrl.learners.variants import check_labels, variant_flags
+from sdrl.learners.onpolicy import PPOBaselineConfig, SDRLConfig
+from sdrl.learners.ppo import PPOConfig
+from sdrl.learners.variants import check_labels, variant, with_variant
 from sdrl.reporting.figures import plot_metric
 from sdrl.training.config import TrainConfig, from_dict, to_dict
 
 
 def test_sdrl_is_algorithm_1_without_a_warm_start() -> None:
-    assert TrainConfig().bc_warm_start is False
+    assert TrainConfig().options == SDRLConfig() and not SDRLConfig().bc_warm_start
     assert TrainConfig().label == "sdrl"
-    assert TrainConfig(bc_warm_start=True).label == "sdrl+bc"
-    assert TrainConfig(algo="ppo", bc_warm_start=True).label == "ppo+bc"
+    assert TrainConfig(learner=SDRLConfig(bc_warm_start=True)).label == "sdrl+bc"
+    assert TrainConfig(learner=PPOBaselineConfig(bc_warm_start=True)).label == "ppo+bc"
     assert TrainConfig(algo="gail").label == "gail"
-    assert TrainConfig(eta_final=0.0).label == "sdrl+anneal"
-    assert TrainConfig(eta_final=0.2, bc_warm_start=True).label == "sdrl+bc+anneal"
+    assert TrainConfig(learner=SDRLConfig(eta_final=0.0)).label == "sdrl+anneal"
+    assert TrainConfig(learner=SDRLConfig(eta_final=0.2, bc_warm_start=True)
+                       ).label == "sdrl+bc+anneal"
 
 
-def test_labels_round_trip_to_flags() -> None:
-    for label in ("sdrl", "sdrl+bc", "sdrl+anneal", "sdrl+bc+anneal", "ppo", "ppo+bc",
-                  "gail+bc", "bc", "sac"):
-        flags = variant_flags(label)
-        algo = flags[1]
-        config = TrainConfig(algo=algo, bc_warm_start="--bc-warm-start" in flags,  # type: ignore[arg-type]
-                             eta_final=0.0 if "--eta-final" in flags else None)
-        assert config.label == label
+def test_labels_round_trip_to_configs() -> None:
+    for label in ("sdrl", "sdrl+bc", "sdrl+oracle", "sdrl+anneal", "sdrl+bc+anneal", "ppo",
+                  "ppo+bc", "ppo+oracle", "gail+bc", "bc", "sac"):
+        config = with_variant(TrainConfig(), label)
+        assert config.label == label and config.algo == label.split("+")[0]
+    assert variant("sdrl+anneal").eta_final == 0.0
+
+
+def test_a_variant_keeps_the_options_it_is_given() -> None:
+    base = TrainConfig(learner=SDRLConfig(eta=0.3, ppo=PPOConfig(num_steps=64)))
+    config = with_variant(base, "sdrl+bc")
+    assert config.options == SDRLConfig(eta=0.3, ppo=PPOConfig(num_steps=64),
+                                        bc_warm_start=True)
+    assert with_variant(base, "ppo").options == PPOBaselineConfig()
 
 
 @pytest.mark.parametrize(("label", "message"), [
-    ("dqn", "algorithm must be one of"), ("bc+bc", "only sdrl, ppo, gail"),
+    ("dqn", "algorithm must be one of"), ("bc+bc", "bc takes no \\+bc"),
     ("sdrl+warm", "unknown addition 'warm'"), ("", "algorithm must be one of"),
-    ("ppo+anneal", "only sdrl takes \\+anneal"),
+    ("ppo+anneal", "ppo takes no \\+anneal \\(only sdrl\\)"),
     ("sdrl+anneal+bc", "write it 'sdrl\\+bc\\+anneal'"),
 ])
 def test_bad_labels_say_what_is_wrong(label: str, message: str) -> None:
     with pytest.raises(TrainConfigError, match=message):
-        variant_flags(label)
+        variant(label)
     with pytest.raises(TrainConfigError, match="--algos"):
         check_labels((label,), "--algos")
 
 
 def test_runs_saved_before_the_flag_keep_their_meaning() -> None:
-    old = to_dict(TrainConfig(algo="sdrl"))
-    old["bc_warm_start"] = None  # the old default: on for sdrl only
+    flat = {key: value for key, value in to_dict(TrainConfig()).items() if key != "learner"}
+    old = {**flat, "algo": "sdrl", "bc_warm_start": None}  # the old default: on for sdrl
     assert from_dict(TrainConfig, old).label == "sdrl+bc"
-    old_ppo = {**to_dict(TrainConfig(algo="ppo")), "bc_warm_start": None}
+    old_ppo = {**flat, "algo": "ppo", "bc_warm_start": None, "eta": None}
     assert from_dict(TrainConfig, old_ppo).label == "ppo"
 
 

@@ -11,6 +11,7 @@ import numpy as np
 
 from sdrl.reporting import viz
 from sdrl.reporting.recording import log_pairs, play_expert
+from sdrl.training import registry
 from warehouse.env import WarehouseEnv
 
 RERUN = str(Path(sys.executable).with_name("rerun"))
@@ -71,7 +72,7 @@ def test_curves_are_scalars_per_metric(tmp_path: Path) -> None:
     curves = {k: v for k, v in contents.items() if k.startswith("/curves/")}
     assert set(curves) == {f"/curves/dynamic/ppo/seed2/{m}" for m in viz.CURVE_METRICS}
     assert all(v == {"Scalars": 37, "SeriesLines": 1} for v in curves.values())
-    assert np.array_equal(viz.algo_colour("ppo"), viz.ALGO_COLOURS["ppo"])
+    assert np.array_equal(viz.algo_colour("ppo"), registry.learner("ppo").colour)
 
 
 def test_losses_are_curves_beside_the_metrics(tmp_path: Path) -> None:
