@@ -2,14 +2,17 @@
 
 Runs ``python -m sdrl.benchmark`` for every method on every suite, into
 ``OUT/<suite>/`` (``results/<method>.json``, ``table.md``, ``table.csv`` and the plots of
-success and cost against fleet size), reusing a method's results when they are there. The
-methods: each checkpoint given with ``--runs`` (``runs/procedural/<label>-seed<k>``, its
-``best.pt``, named ``<label>-seed<k>``), the prioritized planner ``pp``, LaCAM and the
-uniform-random policy. Train the checkpoints first, e.g. ``python -m sdrl.train
---scenario procedural --algo sdrl --seed 1 --out runs/procedural/sdrl-seed1``.
+success and cost against fleet size), reusing a method's results when they are there, and
+writes every suite's method table to ``OUT.md`` beside ``OUT`` (``--page``) and, with
+``--headline``, a few rows of success rates for a front page. The methods: each checkpoint
+given with ``--runs`` (``runs/procedural/<label>-seed<k>``, its ``best.pt``, named
+``<label>-seed<k>``), the prioritized planner ``pp``, LaCAM and the uniform-random policy.
+Train the checkpoints first, e.g. ``python -m sdrl.train --scenario procedural --algo sdrl
+--seed 1 --out runs/procedural/sdrl-seed1``. Without ``--runs`` (and with every planner's
+result saved) nothing is scored: the pages are redrawn from the saved results.
 
 Run: ``python examples/generalisation.py --runs runs/procedural/*-seed*/
---out docs/results/generalisation``.
+--out docs/results/generalisation --headline docs/results/generalisation-headline.md``.
 """
 
 from __future__ import annotations
@@ -18,20 +21,33 @@ import subprocess
 import sys
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from tqdm import tqdm
 
-from sdrl.benchmark.report import method_table, redraw, table_note
+from sdrl.benchmark.report import label_values, method_table, redraw, table_note
 from sdrl.common.commands import run_cli
 from sdrl.common.runfiles import write_atomic
 from sdrl.errors import SdrlError
-from sdrl.reporting.results import update_readme
+from sdrl.reporting.results import spread
 
 SUITES = ("procedural-32", "procedural-64", "movingai", "fleet")
 """The suites every method is scored on (``sdrl.benchmark.suites``)."""
 PLANNERS = (("pp", ["--planner", "pp"]), ("lacam", ["--planner", "lacam"]),
             ("random", ["--policy", "random"]))
 """The reference methods: name and benchmark flags."""
+HEADLINE_LABELS = ("pp", "sdrl", "sdrl+anneal", "ppo", "random")
+"""The rows of the headline table (labels without a result are left out)."""
+PAGE_NOTE = (
+    "Every method on every held-out suite, redrawn from the saved results "
+    "(`<suite>/results/*.json`; per-group tables in `<suite>/table.md`); one row per seed. "
+    "Policies are scored at their run's `checkpoints/best.pt`, the policy the run saved when "
+    "the completion, then return, of its recent training episodes was highest (the "
+    "`checkpoint` column gives the file and the env step it was saved at), not at the final "
+    "policy: the final policy (`latest.pt`) is not scored beside it, because the runs' "
+    "checkpoints are not committed and these tables are redrawn from the saved results, not "
+    "rescored.")
+"""The caption of the page: what it scores, and why not the final policy."""
 
 
 @dataclass(frozen=True)
@@ -46,10 +62,11 @@ class GeneralisationArgs:
     """Suites to score on."""
     record: int = 0
     """Instances per group recorded to Rerun (``OUT/<suite>/rrd``)."""
-    readme: Path | None = None
-    """Put ``OUT/summary.md`` into this README between its ``--block`` markers."""
-    block: str = "generalisation"
-    """The README block (``<!-- BLOCK:begin -->`` to ``<!-- BLOCK:end -->``) it replaces."""
+    page: Path | None = None
+    """Markdown page of every suite's method table (default: ``OUT.md`` beside ``OUT``)."""
+    headline: Path | None = None
+    """Also write a few rows of success rates here (e.g.
+    docs/results/generalisation-headline.md)."""
 
 
 def methods(runs: tuple[Path, ...]) -> list[tuple[str, list[str]]]:
@@ -79,22 +96,41 @@ def score(args: GeneralisationArgs) -> int:
         if done.returncode != 0:
             print(f"{' '.join(command)} failed:\n{done.stderr[-2000:]}", file=sys.stderr)
             return 1
-    summary = args.out / "summary.md"
-    write_atomic(summary, "\n".join(overview(args.out, args.suites)) + "\n")
-    print(summary.read_text())
-    if args.readme is not None:
-        update_readme(args.readme, summary, args.block)
-        print(f"updated {args.readme}")
+    found = {suite: redraw(args.out / suite, suite) for suite in args.suites}
+    page = args.page or args.out.with_name(f"{args.out.name}.md")
+    write_atomic(page, "\n".join(overview(found)) + "\n")
+    print(page.read_text())
+    if args.headline is not None:
+        write_atomic(args.headline, "\n".join(headline(found)) + "\n")
+        print(args.headline.read_text())
     return 0
 
 
-def overview(out: Path, suites: tuple[str, ...]) -> list[str]:
-    """Every suite's method table (the aggregate over its instances), one after another;
-    each suite's tables and plots are redrawn from its saved results on the way."""
-    lines = []
-    for suite in suites:
-        results = redraw(out / suite, suite)
+def overview(found: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """The page: :data:`PAGE_NOTE`, then every suite's method table (the aggregate over its
+    instances)."""
+    lines = [PAGE_NOTE, ""]
+    for suite, results in found.items():
         lines += [f"**{suite}** ({table_note(results)})", "", method_table(results), ""]
+    return lines
+
+
+def headline(found: dict[str, list[dict[str, Any]]]) -> list[str]:
+    """Success rate of the :data:`HEADLINE_LABELS` on every suite: mean ± sample standard
+    deviation over a label's seeds (each seed's rate over the suite's instances)."""
+    values = {suite: label_values(results, "success_rate") for suite, results in found.items()}
+    labels = [label for label in HEADLINE_LABELS if any(label in v for v in values.values())]
+    lines = ["Success rate on held-out warehouses: per label, mean ± sample standard deviation "
+             "(ddof=1) over its seeds (in brackets) of each seed's rate; policies at their "
+             "run's `best.pt`, not the final policy (see the full tables):", "",
+             "| method | " + " | ".join(found) + " |", "|" + " --- |" * (len(found) + 1)]
+    for label in labels:
+        cells = []
+        for suite in found:
+            seeds = values[suite].get(label, [])
+            cells.append(spread(seeds, 3) + (f" ({len(seeds)})" if len(seeds) > 1 else "")
+                         if seeds else "-")
+        lines.append(f"| {label} | " + " | ".join(cells) + " |")
     return lines
 
 

@@ -7,16 +7,19 @@ gail, bc, sac, sdrl+oracle; ``complex-fixed``: the same without bc and sac), and
 ``OUT/<scenario>/summary.md``, ``figures/*.png`` and ``compare.rrd``. Finished runs are
 reused, so an interrupted reproduction continues where it stopped. With ``--results DIR``
 it then publishes the runs' ``summary.json`` and ``metrics.csv.gz`` under ``DIR``, draws
-``DIR/<scenario>.png`` from them, and writes ``DIR/results.md``: the evaluation table and
+``DIR/<scenario>.png`` from them, and writes ``DIR/paper.md``: the evaluation table and
 every claim of the paper's Section 3 judged for ``sdrl`` and ``sdrl+bc``
-(:mod:`sdrl.reporting.claims`); ``--readme README.md`` puts those tables into the README.
+(:mod:`sdrl.reporting.claims`), and ``DIR/paper-headline.md``, a few rows of both for a front
+page. ``--republish`` trains nothing: it rewrites those two pages from the files already
+published under ``--results`` (seconds).
 
 The default budgets (200k env steps on ``dynamic``, 100k on ``simple-fixed``, 150k on
 ``complex-fixed``, 3 seeds, 2 workers) take about an hour on a 2-core CPU; the paper's own
 runs are far longer. ``--quick`` is a smoke run: sdrl and ppo, one seed, 512 env steps, one
 evaluation episode per scenario.
 
-Run: ``python examples/reproduce_paper.py --results docs/results --readme README.md``.
+Run: ``python examples/reproduce_paper.py --results docs/results`` (``--republish`` to redraw
+the tables from the committed files).
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from pathlib import Path
 
 from sdrl.common.commands import run_cli
 from sdrl.compare import CompareConfig, compare
-from sdrl.reporting.results import load_compare, publish, update_readme
+from sdrl.reporting.results import load_compare, load_published, publish, write_tables
 
 PAPER_RUNS = {
     "dynamic": ("sdrl", "sdrl+bc", "ppo", "ppo+bc", "gail", "bc", "sac", "sdrl+oracle"),
@@ -73,19 +76,23 @@ class ReproduceArgs:
     complex_fixed_steps: int = DEFAULT_STEPS["complex-fixed"]
     """Env steps per run on complex-fixed."""
     results: Path | None = None
-    """Publish the runs' small files, figures and results.md here (e.g. docs/results)."""
-    readme: Path | None = None
-    """Put results.md's tables into this README between its results markers (needs
-    ``--results``)."""
+    """Publish the runs' small files, figures, paper.md and paper-headline.md here (e.g.
+    docs/results)."""
+    republish: bool = False
+    """Train nothing: rewrite paper.md and paper-headline.md from the files published under
+    ``--results``."""
     quick: bool = False
     """Smoke run: sdrl and ppo, one seed, 512 steps per scenario."""
 
 
 def reproduce(args: ReproduceArgs) -> int:
     """Run the three comparisons, print their summaries, publish when asked."""
-    if args.readme is not None and args.results is None:
-        print("reproduce_paper.py: error: --readme needs --results", file=sys.stderr)
-        return 2
+    if args.republish:
+        if args.results is None:
+            print("reproduce_paper.py: error: --republish needs --results", file=sys.stderr)
+            return 2
+        print(write_tables(load_published(args.results), args.results).read_text())
+        return 0
     budget = {"dynamic": args.dynamic_steps, "simple-fixed": args.simple_fixed_steps,
               "complex-fixed": args.complex_fixed_steps}
     found = {}
@@ -95,11 +102,7 @@ def reproduce(args: ReproduceArgs) -> int:
         print(f"figures: {written['figure_all'].parent}\n")
         found[config.scenario] = load_compare(config.out, config.algos, config.seeds)
     if args.results is not None:
-        results_md = publish(found, args.results)
-        print(results_md.read_text())
-        if args.readme is not None:
-            update_readme(args.readme, results_md)
-            print(f"updated {args.readme}")
+        print(publish(found, args.results).read_text())
     return 0
 
 

@@ -5,8 +5,8 @@ prints) and once as a script, whose table must print those same numbers. ``repro
 --quick`` runs once as a script into a temporary directory (about 30 s: a 512-step sdrl
 and ppo run per scenario), and the tests read what it wrote: ``summary.md`` rows against
 each run's own ``summary.json``, the training episodes of ``metrics.csv``, the figures and
-the recording, and the published results: the small run files, ``results.md`` and the
-README block.
+the recording, and the published results: the small run files, ``paper.md`` and its
+headline, and ``--republish`` redrawing them from those files alone.
 """
 
 from __future__ import annotations
@@ -144,20 +144,16 @@ FIGURES = {
     "all": (1100, 800),
 }
 """Figure file stem to its (width, height) in pixels."""
-CELL = re.compile(r"^(-?\d+\.\d\d) ± (\d+\.\d\d)$")
-
-
-README_STUB = "# readme\n\nbefore\n<!-- results:begin -->\nstale\n<!-- results:end -->\nafter\n"
+CELL = re.compile(r"^(-?\d+\.\d\d)( ± \d+\.\d\d)?$")
 
 
 @pytest.fixture(scope="module")
 def paper(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, str]:
     """The output directory and stdout of one ``reproduce_paper.py --quick`` run, published
-    to ``OUT/results`` and into the README stub ``OUT/README.md``."""
+    to ``OUT/results``."""
     out = tmp_path_factory.mktemp("paper")
-    (out / "README.md").write_text(README_STUB)
     return out, run_example("reproduce_paper", "--quick", "--out", str(out), "--results",
-                            str(out / "results"), "--readme", str(out / "README.md")).stdout
+                            str(out / "results")).stdout
 
 
 def summary_table(path: Path) -> list[dict[str, str]]:
@@ -221,7 +217,7 @@ def test_reproduce_paper_quick_summary_row_is_the_runs_evaluation(paper, scenari
         match = CELL.match(row[column])
         assert match, (column, row[column])
         assert float(match[1]) == pytest.approx(evaluation[key], abs=0.005), column
-        assert match[2] == "0.00", (column, "one seed has no spread")
+        assert match[2] is None, (column, "one seed: the mean alone, no spread")
     assert row["optimality gap"] == "n/a"  # --quick passes --eval.no-optimality-gap
     reached = row["env steps to 0.9 completion"]
     if reached != "not reached":
@@ -299,14 +295,15 @@ def test_reproduce_paper_publishes_the_files_behind_the_tables(paper) -> None:
             assert [float(r["return"]) for r in rows] == pytest.approx(
                 [e["return"] for e in read_episodes(run)], rel=1e-5)
         assert png_size(results / f"{scenario}.png") == FIGURES["all"]
-    table = (results / "results.md").read_text()
+    table = (results / "paper.md").read_text()
     assert table in stdout
     for claim in ("R1", "R6", "R11", "R12"):
         assert f"| {claim} |" in table
     assert "| dynamic | sdrl | 1 | 512 |" in table
-    readme = (out / "README.md").read_text()
-    assert "stale" not in readme and table.strip() in readme
-    assert readme.startswith("# readme\n\nbefore\n") and readme.endswith("after\n")
+    assert "| scenario | sdrl | ppo |" in (results / "paper-headline.md").read_text()
+    (results / "paper.md").unlink()
+    again = run_example("reproduce_paper", "--results", str(results), "--republish").stdout
+    assert (results / "paper.md").read_text() == table and table in again
 
 
 # -- generalisation ----------------------------------------------------------------------
@@ -315,10 +312,8 @@ def test_reproduce_paper_publishes_the_files_behind_the_tables(paper) -> None:
 @pytest.mark.slow
 def test_generalisation_scores_every_method_and_reuses_their_results(tmp_path: Path) -> None:
     out = tmp_path / "gen"
-    readme = tmp_path / "README.md"
-    readme.write_text(README_STUB.replace("results:", "generalisation:"))
     stdout = run_example("generalisation", "--suites", "small", "--out", str(out),
-                         "--readme", str(readme)).stdout
+                         "--headline", str(tmp_path / "headline.md")).stdout
     results = out / "small" / "results"
     assert sorted(p.stem for p in results.glob("*.json")) == ["lacam", "pp", "random"]
     pp = json.loads((results / "pp.json").read_text())
@@ -326,8 +321,10 @@ def test_generalisation_scores_every_method_and_reuses_their_results(tmp_path: P
     assert json.loads((results / "random.json").read_text())["success_rate"]["mean"] < 0.5
     table = (out / "small" / "table.md").read_text()
     assert "| pp |" in table and table.split("\n\n")[1] in stdout
-    summary = (out / "summary.md").read_text()
-    assert summary.startswith("**small**") and summary.strip() in readme.read_text()
+    page = (tmp_path / "gen.md").read_text()
+    assert "\n**small**" in page and page in stdout
+    assert "| pp | - | " in page  # a planner scores no checkpoint
+    assert "| pp | 1.000 |" in (tmp_path / "headline.md").read_text()
     stamp = (results / "pp.json").stat().st_mtime_ns
     run_example("generalisation", "--suites", "small", "--out", str(out))
     assert (results / "pp.json").stat().st_mtime_ns == stamp

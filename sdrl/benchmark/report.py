@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from sdrl.benchmark.methods import EXPERT_PLANNER, Method, PlannerName
+from sdrl.benchmark.methods import Method, PlannerName
 from sdrl.benchmark.metrics import AGGREGATES
 from sdrl.benchmark.suites import InstanceGroup
 from sdrl.common.runfiles import write_atomic
@@ -44,7 +44,7 @@ LABELS = {"success_rate": "success", "completion_rate": "completion",
           "sum_of_costs": "sum of costs", "time_per_step_ms": "ms / step",
           "cost_ratio": "cost ratio"}
 """Column titles of the aggregates."""
-METHOD_COLOURS = {"pp": (20, 20, 20), "lacam": (120, 80, 40), "cbs": (0, 150, 150),
+METHOD_COLOURS = {"pp": (20, 20, 20), "lacam": (120, 80, 40), "auto": (0, 150, 150),
                   "random": (160, 160, 160)}
 """Line colours of the planners and the random baseline (learned methods: sdrl.reporting.viz's)."""
 
@@ -63,29 +63,59 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join([*lines, *("| " + " | ".join(r) + " |" for r in rows)])
 
 
+def checkpoint_cell(result: Mapping[str, Any]) -> str:
+    """The checkpoint a policy was scored at (``best.pt @ 400,640``: file and env step);
+    ``-`` for a planner or the random policy."""
+    if not result.get("checkpoint"):
+        return "-"
+    step = result.get("global_step")
+    return Path(result["checkpoint"]).name + (f" @ {step:,}" if step is not None else "")
+
+
 def summary_rows(results: Sequence[Mapping[str, Any]], by_group: bool) -> list[list[str]]:
-    """Table rows: per method (all instances), or per method and group."""
+    """Table rows: per method (all instances, and the checkpoint scored), or per method and
+    group."""
     rows = []
     for result in results:
         parts = result["groups"] if by_group else [result]
         for part in parts:
             n = str(part["episodes"] if by_group else len(result["instances"]))
-            lead = [result["method"], part["group"]] if by_group else [result["method"]]
+            lead = ([result["method"], part["group"]] if by_group else
+                    [result["method"], checkpoint_cell(result)])
             rows.append([*lead, n, *(cell(part[key]) for key in AGGREGATES)])
     return rows
 
 
 def table_note(results: Sequence[Mapping[str, Any]]) -> str:
-    """What the tables of ``results`` (one suite) show: intervals and the cost reference."""
+    """What the tables of ``results`` (one suite) show: intervals, the cost reference and the
+    checkpoints scored."""
     reference = next((r["reference"] for r in results if r.get("reference")), None)
     note = f"cost ratio: sum of costs over {reference}'s" if reference else "no reference"
-    return f"mean [95% bootstrap interval]; {note}"
+    files = sorted({Path(r["checkpoint"]).name for r in results if r.get("checkpoint")})
+    scored = ""
+    if files:
+        scored = f"; policies scored at {' and '.join(files)} (the checkpoint column)"
+        if "best.pt" in files:
+            scored += (", best.pt being the policy saved when the recent training completion, "
+                       "then return, was highest, not the final policy")
+    return f"mean [95% bootstrap interval over instances]; {note}{scored}"
 
 
 def method_table(results: Sequence[Mapping[str, Any]]) -> str:
     """One row per method over all the suite's instances."""
     titles = [LABELS[k] for k in AGGREGATES]
-    return markdown_table(["method", "instances", *titles], summary_rows(results, False))
+    return markdown_table(["method", "checkpoint", "instances", *titles],
+                          summary_rows(results, False))
+
+
+def label_values(results: Sequence[Mapping[str, Any]], key: str) -> dict[str, list[float]]:
+    """Label to the overall mean of ``key`` of each of its seeds (results without a value left
+    out)."""
+    found: dict[str, list[float]] = {}
+    for result in results:
+        if result[key]["mean"] is not None:
+            found.setdefault(method_label(result["method"]), []).append(result[key]["mean"])
+    return found
 
 
 def format_tables(results: Sequence[Mapping[str, Any]]) -> str:
@@ -279,7 +309,7 @@ def write_recordings(
         env = group.env.make()
         for k, seed in enumerate(list(group.seeds)[:count]):
             planner = method.planner or reference
-            expert = (play_expert(env, seed, time_limit, EXPERT_PLANNER[planner])
+            expert = (play_expert(env, seed, time_limit, planner)
                       if planner is not None else None)
             policy = (replay_actions(group, seed, actions[group.name][k])
                       if method.planner is None else None)

@@ -5,36 +5,60 @@ the baselines without a warm start) and once with the behaviour-cloning warm sta
 (``sdrl+bc``, against ``ppo+bc``, and ``gail+bc`` where it ran). BC and SAC have no warm
 start and appear in both; claims about GAIL itself read ``gail+bc`` in the second column
 where it ran, else ``gail``. Definitions, over a run's ``metrics.csv`` (training episodes) and
-``summary.json`` (the final evaluation):
+``summary.json`` (the final evaluation of the final policy):
 
 * **steps to 0.9**: the first env step at which the mean completion of the last
-  ``WINDOW`` training episodes reaches 0.9 (:func:`sdrl.compare.steps_to_completion`); a seed
-  that never does counts with its whole budget.
+  ``WINDOW`` training episodes reaches 0.9 (:func:`sdrl.reporting.figures.steps_to_completion`),
+  mean over seeds, a seed that never does counted with its whole budget. A run none of whose
+  seeds reaches 0.9 is **not reached**.
 * **stability**: the standard deviation of that rolling completion after a seed first
-  reaches 0.9 (smaller is more stable), mean over the seeds that reach it.
+  reaches 0.9 (smaller is more stable), mean over the seeds that reach it; not reached when
+  none does.
 * speed and stability leave BC out: its env steps are a monitoring schedule (an epoch of
   cloning per slice of the budget), not samples it learns from.
-* **tied**: SDRL is best but the runner-up is within 5% (:data:`TIE`).
-* **SAC fails**: its final evaluation completes less than 0.9 of the cargo.
 * **average reward**: the mean return of all training episodes.
-* **degrades**: the best binned return (20 bins) in the first half of training exceeds
-  the last bin by more than a tenth of the curve's range.
+
+Verdicts: **held**, **held in part**, **tied**, **did not hold**, **not run**. Every
+comparison of two figures has one tie rule (:func:`standing`): within :data:`TIE` of the
+larger magnitude they are **tied**, whichever leads; a tie never counts toward held. A run
+that is not reached ranks after every run that is, and ties with another that is not. Over
+scenarios (:func:`combine`) a claim is held where it held in every one, held in part where
+it held beyond the margin in at least one, tied where it tied in all. A claim of several
+parts (:func:`conjunction`: R4, R9, R10) holds when every part holds and fails when any part
+fails; otherwise it is tied. Counts against the paper's "none" or "all" (R5, R7 and R11's
+seeds or episodes) are exact: one completed episode is not none.
+
+R6 ("GAIL starts high, then degrades") compares the best binned return of the first half
+of training with the last bin, tied within a tenth of the curve's range. R7 and R9 are
+judged as the paper states them (Section 3.2, the dynamic scenario only): SAC "fails to
+complete the cargo transportation task in any episode" (none of its training or evaluation
+episodes collects all the cargo), and GAIL's and BC's collisions are larger than those of
+SDRL and PPO, which "achieve low collision times".
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
 from sdrl.reporting.figures import bin_curve, steps_to_completion
+from warehouse.scenarios import PAPER_SCENARIOS
 
 WINDOW = 20
 """Training episodes in the rolling completion mean (as ``sdrl.compare``)."""
 TIE = 0.05
-"""Relative margin within which the best and the runner-up are called tied."""
+"""Relative margin: two figures within 5% of the larger magnitude are tied."""
+DEGRADE = 0.1
+"""R6's margin: a fall (or rise) of at most this fraction of the return curve's range is a
+tie."""
+SCENARIOS = PAPER_SCENARIOS
+"""The paper's scenarios, the ones its claims are about."""
+
+Status = Literal["held", "held in part", "tied", "did not hold", "not run"]
+STATUSES: tuple[Status, ...] = ("held", "held in part", "tied", "did not hold", "not run")
 
 
 @dataclass(frozen=True)
@@ -52,10 +76,18 @@ Results = Mapping[str, Mapping[str, Sequence[RunData]]]
 
 @dataclass(frozen=True)
 class Verdict:
-    """``held``, ``held in part``, ``did not hold`` or ``not run``, and the figures behind it."""
+    """A claim's status and the figures behind it."""
 
-    status: str
+    status: Status
     evidence: str
+
+
+@dataclass(frozen=True)
+class Score:
+    """A run label's figure (None: not reached) and how the evidence writes it."""
+
+    value: float | None
+    text: str
 
 
 @dataclass(frozen=True)
@@ -70,20 +102,77 @@ class Claim:
 NOT_RUN = Verdict("not run", "")
 
 
+def standing(mine: float | None, other: float | None, lower: bool) -> Status:
+    """``mine`` against ``other`` (``lower``: smaller is better): held when ahead by more than
+    :data:`TIE`, did not hold when behind by more, tied within it. None is not reached: behind
+    every figure, tied with another None."""
+    if mine is None or other is None:
+        return "tied" if mine is other else "did not hold" if mine is None else "held"
+    lead = other - mine if lower else mine - other
+    if abs(lead) <= TIE * max(abs(mine), abs(other)):
+        return "tied"
+    return "held" if lead > 0 else "did not hold"
+
+
+def ranked(scores: Mapping[str, Score], lower: bool) -> list[str]:
+    """Names best first, the not reached last."""
+    def key(name: str) -> tuple[bool, float]:
+        value = scores[name].value
+        return (value is None, 0.0 if value is None else value if lower else -value)
+    return sorted(scores, key=key)
+
+
+def combine(verdicts: Sequence[Verdict]) -> Verdict:
+    """One verdict over scenarios: held in all that ran, held in part where it held beyond the
+    margin somewhere, tied where it tied everywhere, else did not hold."""
+    ran = [v for v in verdicts if v.status != "not run"]
+    if not ran:
+        return NOT_RUN
+    statuses = {v.status for v in ran}
+    if statuses == {"held"}:
+        status: Status = "held"
+    elif statuses & {"held", "held in part"}:
+        status = "held in part"
+    else:
+        status = "tied" if statuses == {"tied"} else "did not hold"
+    if len(ran) == 1:
+        return Verdict(status, ran[0].evidence)
+    return Verdict(status, "; ".join(f"[{v.status}] {v.evidence}" for v in ran))
+
+
+def conjunction(parts: Sequence[Status], evidence: str) -> Verdict:
+    """A claim of several parts: held when all hold, did not hold when any fails, else tied."""
+    if all(p == "held" for p in parts):
+        return Verdict("held", evidence)
+    return Verdict("did not hold" if "did not hold" in parts else "tied", evidence)
+
+
 def peers(results: Results, scenario: str, sdrl: str) -> dict[str, Sequence[RunData]]:
     """The runs compared with ``sdrl`` on one footing: cold baselines with ``sdrl``, the
     warm-started ones (where run) with ``sdrl+bc``; bc and sac in both."""
     runs = results.get(scenario, {})
     suffix = "+bc" if sdrl.endswith("+bc") else ""
-    chosen = {name: runs[name] for name in (sdrl, "ppo" + suffix, "gail" + suffix, "bc", "sac")
-              if runs.get(name)}
-    return chosen
+    return {name: runs[name] for name in (sdrl, "ppo" + suffix, "gail" + suffix, "bc", "sac")
+            if runs.get(name)}
 
 
 def gail_of(results: Results, scenario: str, sdrl: str) -> str:
     """The GAIL run a claim about GAIL reads beside ``sdrl``."""
     warm = sdrl.endswith("+bc") and results.get(scenario, {}).get("gail+bc")
     return "gail+bc" if warm else "gail"
+
+
+def ppo_of(sdrl: str) -> str:
+    """The PPO run compared with ``sdrl``."""
+    return "ppo+bc" if sdrl.endswith("+bc") else "ppo"
+
+
+def _fmt(value: float) -> str:
+    return f"{value:,.0f}" if abs(value) >= 100 else f"{value:.2f}"
+
+
+def _seeds(done: int, runs: Sequence[RunData]) -> str:
+    return f" ({done}/{len(runs)} seeds)" if done < len(runs) else ""
 
 
 def _reach(run: RunData) -> float:
@@ -99,7 +188,15 @@ def mean_reach(runs: Sequence[RunData]) -> tuple[float, int]:
     return float(np.mean([_reach(r) for r in runs])), reached
 
 
-def stability(runs: Sequence[RunData]) -> float:
+def reach(runs: Sequence[RunData]) -> Score:
+    """Steps to 0.9 as a :class:`Score` (not reached when no seed gets there)."""
+    steps, reached = mean_reach(runs)
+    if not reached:
+        return Score(None, "not reached")
+    return Score(steps, _fmt(steps) + _seeds(reached, runs))
+
+
+def stability(runs: Sequence[RunData]) -> Score:
     """Mean over the seeds that reach 0.9 of their rolling completion's spread afterwards."""
     spreads = []
     for run in runs:
@@ -110,18 +207,31 @@ def stability(runs: Sequence[RunData]) -> float:
         hits = np.flatnonzero(rolling >= 0.9 - 1e-9)
         if len(hits):
             spreads.append(float(rolling[hits[0]:].std()))
-    return float(np.mean(spreads)) if spreads else float("inf")
+    if not spreads:
+        return Score(None, "not reached")
+    value = float(np.mean(spreads))
+    return Score(value, f"{value:.3f}" + _seeds(len(spreads), runs))
 
 
-def average_reward(runs: Sequence[RunData]) -> float:
-    """Mean return of all training episodes, mean over seeds."""
+def average_reward(runs: Sequence[RunData]) -> Score:
+    """Mean return of all training episodes, mean over seeds (None: no episode)."""
     means = [np.mean([r["return"] for r in run.metrics]) for run in runs if run.metrics]
-    return float(np.mean(means)) if means else float("-inf")
+    if not means:
+        return Score(None, "no episodes")
+    return Score(float(np.mean(means)), _fmt(float(np.mean(means))))
 
 
 def final(runs: Sequence[RunData], key: str) -> float:
     """Mean over seeds of an evaluation figure (``completion_rate``, ...)."""
     return float(np.mean([float(run.summary[key]) for run in runs]))
+
+
+def evaluated(key: str) -> Callable[[Sequence[RunData]], Score]:
+    """The :class:`Score` of the final evaluation's ``key``."""
+    def score(runs: Sequence[RunData]) -> Score:
+        value = final(runs, key)
+        return Score(value, f"{value:.2f}")
+    return score
 
 
 def binned(runs: Sequence[RunData], metric: str, bins: int = 20) -> np.ndarray | None:
@@ -137,74 +247,52 @@ def binned(runs: Sequence[RunData], metric: str, bins: int = 20) -> np.ndarray |
                                     for run in runs]), axis=0)
 
 
-def _fmt(value: float) -> str:
-    if value == float("inf"):
-        return "never"
-    return f"{value:,.0f}" if abs(value) >= 100 else f"{value:.2f}"
+def best_of(name: str, group: Mapping[str, Sequence[RunData]],
+            score: Callable[[Sequence[RunData]], Score], lower: bool,
+            what: str) -> Verdict:
+    """Whether ``name`` is best of ``group`` on ``score``: its :func:`standing` against the
+    best of the others."""
+    scores = {n: score(runs) for n, runs in group.items()}
+    order = ranked(scores, lower)
+    rival = next(n for n in order if n != name)
+    return Verdict(standing(scores[name].value, scores[rival].value, lower),
+                   f"{what}: " + ", ".join(f"{n} {scores[n].text}" for n in order))
 
 
-def _best(scenario: str, sdrl: str, results: Results,
-          score: Callable[[Sequence[RunData]], float], lower: bool, what: str,
-          learners_only: bool = False) -> Verdict:
-    group = peers(results, scenario, sdrl)
-    if learners_only:
-        group.pop("bc", None)
-    if sdrl not in group or len(group) < 2:
-        return NOT_RUN
-    scores = {name: score(runs) for name, runs in group.items()}
-    ranked = sorted(scores, key=lambda n: scores[n] if lower else -scores[n])
-    evidence = f"{scenario} {what}: " + ", ".join(f"{n} {_fmt(scores[n])}" for n in ranked)
-    if ranked[0] != sdrl:
-        return Verdict("did not hold", evidence)
-    best, runner_up = scores[ranked[0]], scores[ranked[1]]
-    tied = abs(best - runner_up) <= TIE * max(abs(best), abs(runner_up))
-    return Verdict("tied" if tied else "held", evidence)
+def _sdrl_best(results: Results, sdrl: str, score: Callable[[Sequence[RunData]], Score],
+               lower: bool, what: str, learners_only: bool = False) -> Verdict:
+    verdicts = []
+    for scenario in SCENARIOS:
+        group = peers(results, scenario, sdrl)
+        if learners_only:
+            group.pop("bc", None)
+        if sdrl in group and len(group) >= 2:
+            verdicts.append(best_of(sdrl, group, score, lower, f"{scenario} {what}"))
+    return combine(verdicts)
 
 
 def fastest(results: Results, sdrl: str) -> Verdict:
-    verdicts = [_best(s, sdrl, results, lambda runs: mean_reach(runs)[0], True,
-                      "env steps to 0.9", learners_only=True)
-                for s in ("dynamic", "simple-fixed", "complex-fixed")]
-    return combine(verdicts)
+    return _sdrl_best(results, sdrl, reach, True, "env steps to 0.9", learners_only=True)
 
 
 def most_stable(results: Results, sdrl: str) -> Verdict:
-    verdicts = [_best(s, sdrl, results, stability, True, "spread after 0.9",
-                      learners_only=True) for s in ("dynamic", "simple-fixed", "complex-fixed")]
-    return combine(verdicts)
+    return _sdrl_best(results, sdrl, stability, True, "spread after 0.9", learners_only=True)
 
 
 def highest_reward(results: Results, sdrl: str) -> Verdict:
-    verdicts = [_best(s, sdrl, results, average_reward, False, "average training return")
-                for s in ("dynamic", "simple-fixed", "complex-fixed")]
-    return combine(verdicts)
-
-
-def combine(verdicts: Sequence[Verdict]) -> Verdict:
-    """One verdict over scenarios: held everywhere it ran (tied where it tied everywhere),
-    nowhere, or in part."""
-    ran = [v for v in verdicts if v.status != "not run"]
-    if not ran:
-        return NOT_RUN
-    held = sum(v.status in ("held", "tied") for v in ran)
-    if held == len(ran):
-        status = "tied" if all(v.status == "tied" for v in ran) else "held"
-    else:
-        status = "did not hold" if held == 0 else "held in part"
-    return Verdict(status, "; ".join(v.evidence for v in ran))
+    return _sdrl_best(results, sdrl, average_reward, False, "average training return")
 
 
 def ppo_slower(results: Results, sdrl: str) -> Verdict:
-    group = peers(results, "dynamic", sdrl)
-    ppo = "ppo+bc" if sdrl.endswith("+bc") else "ppo"
+    group, ppo = peers(results, "dynamic", sdrl), ppo_of(sdrl)
     if sdrl not in group or ppo not in group:
         return NOT_RUN
-    (p_steps, p_ok), (s_steps, _) = mean_reach(group[ppo]), mean_reach(group[sdrl])
-    held = p_ok == len(group[ppo]) and p_steps > s_steps
-    tied = held and p_steps - s_steps <= TIE * p_steps
-    return Verdict("tied" if tied else "held" if held else "did not hold",
-                   f"dynamic env steps to 0.9: {ppo} {_fmt(p_steps)} ({p_ok}/{len(group[ppo])} "
-                   f"seeds), {sdrl} {_fmt(s_steps)}")
+    _, converged = mean_reach(group[ppo])
+    p, s = reach(group[ppo]), reach(group[sdrl])
+    parts: list[Status] = ["held" if converged == len(group[ppo]) else "did not hold",
+                           standing(s.value, p.value, lower=True)]
+    return conjunction(parts, f"dynamic env steps to 0.9: {ppo} {p.text} ({converged}/"
+                              f"{len(group[ppo])} seeds reach it), {sdrl} {s.text}")
 
 
 def gail_no_dynamic(results: Results, sdrl: str) -> Verdict:
@@ -226,80 +314,75 @@ def gail_degrades(results: Results, sdrl: str) -> Verdict:
         if curve is None:
             continue
         early, last = float(np.nanmax(curve[: len(curve) // 2])), float(curve[-1])
-        span = float(np.nanmax(curve) - np.nanmin(curve))
-        verdicts.append(Verdict("held" if early - last > 0.1 * span else "did not hold",
-                                f"{scenario} {gail} return: best of first half {_fmt(early)}, "
-                                f"last {_fmt(last)}"))
+        margin = DEGRADE * float(np.nanmax(curve) - np.nanmin(curve))
+        status: Status = ("tied" if abs(early - last) <= margin else
+                          "held" if early > last else "did not hold")
+        verdicts.append(Verdict(status, f"{scenario} {gail} return: best of first half "
+                                        f"{_fmt(early)}, last {_fmt(last)} (tied within "
+                                        f"{_fmt(margin)})"))
     return combine(verdicts)
+
+
+def _completed(run: RunData) -> tuple[int, int]:
+    """Training episodes that collected all the cargo, and the episodes."""
+    return sum(r["completion_rate"] >= 1.0 - 1e-9 for r in run.metrics), len(run.metrics)
 
 
 def sac_fails(results: Results, sdrl: str) -> Verdict:
-    verdicts = []
-    for scenario in ("dynamic", "simple-fixed"):
-        runs = results.get(scenario, {}).get("sac")
-        if runs:
-            _, ok = mean_reach(runs)
-            completion = final(runs, "completion_rate")
-            verdicts.append(Verdict("held" if completion < 0.9 else "did not hold",
-                                    f"{scenario}: sac eval completion {completion:.2f} (training "
-                                    f"reaches 0.9 on {ok}/{len(runs)} seeds)"))
-    return combine(verdicts)
+    runs = results.get("dynamic", {}).get("sac")
+    if not runs:
+        return NOT_RUN
+    evaluation = [float(run.summary["fully_completed"]) for run in runs]
+    training = [_completed(run) for run in runs]
+    none = not any(evaluation) and not any(done for done, _ in training)
+    shares = ", ".join(f"{x:.0%}" for x in evaluation)
+    train = ", ".join(f"{done}/{total}" for done, total in training)
+    return Verdict("held" if none else "did not hold",
+                   f"dynamic: sac collects all the cargo in {shares} of its "
+                   f"{int(runs[0].summary['episodes'])} evaluation episodes per seed, and in "
+                   f"{train} training episodes")
 
 
 def bc_poorest(results: Results, sdrl: str) -> Verdict:
-    return combine([_worst(s, sdrl, results, "bc", "completion_rate", lower=True)
-                    for s in ("dynamic", "simple-fixed")])
-
-
-def _worst(scenario: str, sdrl: str, results: Results, name: str, key: str,
-           lower: bool) -> Verdict:
-    group = peers(results, scenario, sdrl)
-    if name not in group or len(group) < 2:
-        return NOT_RUN
-    scores = {n: final(runs, key) for n, runs in group.items()}
-    ranked = sorted(scores, key=lambda n: scores[n] if lower else -scores[n])
-    held = scores[name] == scores[ranked[0]]
-    return Verdict("held" if held else "did not hold",
-                   f"{scenario} eval {key}: " + ", ".join(f"{n} {scores[n]:.2f}" for n in ranked))
-
-
-def gail_bc_collide_most(results: Results, sdrl: str) -> Verdict:
     verdicts = []
     for scenario in ("dynamic", "simple-fixed"):
-        gail = gail_of(results, scenario, sdrl)
-        group = {**peers(results, scenario, sdrl)}
-        if results.get(scenario, {}).get(gail):
-            group[gail] = results[scenario][gail]
-        if gail not in group or "bc" not in group or len(group) < 3:
-            continue
-        scores = {n: final(runs, "collisions_per_episode") for n, runs in group.items()}
-        ranked = sorted(scores, key=lambda n: -scores[n])
-        top = {n for n in ranked if scores[n] >= scores[ranked[1]]}
-        held = {gail, "bc"} <= top
-        verdicts.append(Verdict("held" if held else "did not hold",
-                                f"{scenario} eval collisions/episode: "
-                                + ", ".join(f"{n} {scores[n]:.2f}" for n in ranked)))
+        group = peers(results, scenario, sdrl)
+        if "bc" in group and len(group) >= 2:
+            verdicts.append(best_of("bc", group, evaluated("completion_rate"), True,
+                                    f"{scenario} eval completion (lowest first)"))
     return combine(verdicts)
 
 
-def complex_ranking(results: Results, sdrl: str) -> Verdict:
-    gail, ppo = gail_of(results, "complex-fixed", sdrl), "ppo+bc" if "+bc" in sdrl else "ppo"
-    group = {**peers(results, "complex-fixed", sdrl)}
-    if results.get("complex-fixed", {}).get(gail):
-        group[gail] = results["complex-fixed"][gail]
-    if not {sdrl, gail, ppo} <= set(group):
+def gail_bc_collide_most(results: Results, sdrl: str) -> Verdict:
+    runs = results.get("dynamic", {})
+    gail, ppo = gail_of(results, "dynamic", sdrl), ppo_of(sdrl)
+    if not all(runs.get(n) for n in (gail, "bc", sdrl, ppo)):
         return NOT_RUN
-    completion = {n: final(group[n], "completion_rate") for n in (sdrl, ppo, gail)}
-    steps = {n: mean_reach(group[n])[0] for n in (sdrl, ppo, gail)}
-    held = (completion[sdrl] >= max(completion.values()) and completion[gail] <= min(
-        completion.values()) and steps[sdrl] < min(steps[ppo], steps[gail]))
-    return Verdict("held" if held else "did not hold",
-                   "complex-fixed eval completion / env steps to 0.9: " + ", ".join(
-                       f"{n} {completion[n]:.2f} / {_fmt(steps[n])}" for n in (sdrl, ppo, gail)))
+    collisions = {n: final(runs[n], "collisions_per_episode") for n in (gail, "bc", sdrl, ppo)}
+    low = max(collisions[sdrl], collisions[ppo])
+    parts = [standing(collisions[n], low, lower=False) for n in (gail, "bc")]
+    return conjunction(parts, "dynamic eval collisions/episode: " + ", ".join(
+        f"{n} {collisions[n]:.2f}" for n in (gail, "bc")) + " against " + ", ".join(
+        f"{n} {collisions[n]:.2f}" for n in (sdrl, ppo)))
+
+
+def complex_ranking(results: Results, sdrl: str) -> Verdict:
+    gail, ppo = gail_of(results, "complex-fixed", sdrl), ppo_of(sdrl)
+    runs = results.get("complex-fixed", {})
+    if not all(runs.get(n) for n in (sdrl, gail, ppo)):
+        return NOT_RUN
+    group = {n: runs[n] for n in (sdrl, ppo, gail)}
+    completion = best_of(sdrl, group, evaluated("completion_rate"), False, "eval completion")
+    speed = best_of(sdrl, group, reach, True, "env steps to 0.9")
+    poorest = best_of(gail, group, evaluated("completion_rate"), True,
+                      f"{gail} poorest completion")
+    parts = (completion, speed, poorest)
+    return conjunction([p.status for p in parts], "complex-fixed " + "; ".join(
+        f"[{p.status}] {p.evidence}" for p in parts))
 
 
 def ppo_complete_complex(results: Results, sdrl: str) -> Verdict:
-    ppo = "ppo+bc" if sdrl.endswith("+bc") else "ppo"
+    ppo = ppo_of(sdrl)
     runs = results.get("complex-fixed", {}).get(ppo)
     if not runs:
         return NOT_RUN
@@ -316,12 +399,12 @@ def ppo_complete_complex(results: Results, sdrl: str) -> Verdict:
 
 def steps_fall(results: Results, sdrl: str) -> Verdict:
     verdicts = []
-    for scenario in ("dynamic", "simple-fixed", "complex-fixed"):
+    for scenario in SCENARIOS:
         curve = binned(results.get(scenario, {}).get(sdrl, []), "steps")
         if curve is None:
             continue
         first, last = float(curve[0]), float(curve[-1])
-        verdicts.append(Verdict("held" if last < first else "did not hold",
+        verdicts.append(Verdict(standing(last, first, lower=True),
                                 f"{scenario} {sdrl} steps/episode: first bin {first:.1f}, "
                                 f"last {last:.1f}"))
     return combine(verdicts)
@@ -334,9 +417,9 @@ CLAIMS = (
     Claim("R4", "PPO converges, more slowly than SDRL (dynamic)", ppo_slower),
     Claim("R5", "GAIL does not converge in the dynamic scenario", gail_no_dynamic),
     Claim("R6", "GAIL starts high, then degrades", gail_degrades),
-    Claim("R7", "SAC fails the task", sac_fails),
+    Claim("R7", "SAC completes the task in no episode (dynamic)", sac_fails),
     Claim("R8", "BC has the poorest completion rate", bc_poorest),
-    Claim("R9", "GAIL and BC collide most", gail_bc_collide_most),
+    Claim("R9", "GAIL and BC collide more than SDRL and PPO (dynamic)", gail_bc_collide_most),
     Claim("R10", "complex-fixed: SDRL best and fastest, GAIL poorest completion",
           complex_ranking),
     Claim("R11", "PPO eventually reaches 100% completion on complex-fixed",
@@ -346,15 +429,19 @@ CLAIMS = (
 """The claims of the paper's Section 3, in its order."""
 
 
+def verdicts(results: Results) -> dict[str, dict[str, Verdict]]:
+    """Claim key to its verdict for ``sdrl`` and for ``sdrl+bc``."""
+    return {claim.key: {sdrl: claim.judge(results, sdrl) for sdrl in ("sdrl", "sdrl+bc")}
+            for claim in CLAIMS}
+
+
 def claims_table(results: Results) -> list[str]:
     """Markdown rows: each claim with its verdict for ``sdrl`` and for ``sdrl+bc``."""
     lines = ["| | claim (paper, Section 3) | sdrl (Algorithm 1) | sdrl+bc (warm start) |",
              "| --- | --- | --- | --- |"]
+    judged = verdicts(results)
     for claim in CLAIMS:
-        cells = []
-        for sdrl in ("sdrl", "sdrl+bc"):
-            verdict = claim.judge(results, sdrl)
-            cells.append(f"**{verdict.status}**" + (f": {verdict.evidence}"
-                                                    if verdict.evidence else ""))
+        cells = [f"**{v.status}**" + (f": {v.evidence}" if v.evidence else "")
+                 for v in judged[claim.key].values()]
         lines.append(f"| {claim.key} | {claim.text} | {cells[0]} | {cells[1]} |")
     return lines

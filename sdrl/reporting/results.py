@@ -1,17 +1,16 @@
 """Publish comparisons: the small files behind every figure and table, and the tables.
 
 From ``sdrl.compare`` output directories (one per scenario) this writes, under a results
-directory (``docs/results`` for the README):
+directory (``docs/results`` for the documentation):
 
     <scenario>/<label>-seed<k>/summary.json     the run's final evaluation
     <scenario>/<label>-seed<k>/metrics.csv.gz   its training episodes (gzip, no timestamp)
     <scenario>.png                              the four metrics (sdrl.reporting.figures)
-    results.md                                  the evaluation table and the claims table
+    paper.md                                    the evaluation table and the claims table
+    paper-headline.md                           a few headline rows of both
 
-and can put the same tables into a README between ``<!-- results:begin -->`` and
-``<!-- results:end -->`` (:func:`update_readme`, which other generated blocks use too).
 The tables and figures are drawn from the published files, so the committed data
-regenerate them (:func:`load_published`).
+regenerate them (:func:`load_published`, :func:`write_tables`).
 """
 
 from __future__ import annotations
@@ -28,24 +27,33 @@ from pathlib import Path
 import numpy as np
 
 from sdrl.common.runfiles import read_metrics, write_atomic
-from sdrl.errors import SdrlError
-from sdrl.reporting.claims import WINDOW, Results, RunData, claims_table, mean_reach
+from sdrl.reporting.claims import (
+    CLAIMS,
+    STATUSES,
+    WINDOW,
+    Results,
+    RunData,
+    claims_table,
+    mean_reach,
+    verdicts,
+)
 from sdrl.reporting.figures import write_figures
+from sdrl.training.registry import label_rank
+from warehouse.scenarios import PAPER_SCENARIOS
 
-SCENARIO_ORDER = ("dynamic", "simple-fixed", "complex-fixed")
 """The paper's order of its scenarios (others follow by name)."""
-LABEL_ORDER = ("sdrl", "sdrl+bc", "sdrl+oracle", "sdrl+anneal", "ppo", "ppo+bc", "gail",
-               "gail+bc", "bc", "sac")
 """The order of the rows of a scenario (other labels follow by name)."""
+HEADLINE_LABELS = ("sdrl", "ppo", "sdrl+bc", "ppo+bc")
+"""The runs of the headline table."""
+CHECKPOINT_NOTE = ("each run's final policy, after its whole budget (the actor `sdrl.train` "
+                   "evaluates into summary.json, not `best.pt`)")
+"""Which policy the paper tables score."""
 
 
-def _rank(order: tuple[str, ...], name: str) -> tuple[int, str]:
+def _scenario_rank(name: str) -> tuple[int, str]:
+    """The paper's order of its scenarios (:data:`warehouse.scenarios.PAPER_SCENARIOS`)."""
+    order = PAPER_SCENARIOS
     return (order.index(name) if name in order else len(order), name)
-
-
-def markers(block: str) -> tuple[str, str]:
-    """The lines that open and close a generated block of a README."""
-    return f"<!-- {block}:begin -->", f"<!-- {block}:end -->"
 
 
 def load_compare(out: Path, labels: Sequence[str], seeds: int) -> dict[str, list[RunData]]:
@@ -61,7 +69,8 @@ def load_compare(out: Path, labels: Sequence[str], seeds: int) -> dict[str, list
 
 
 def publish(results: Results, directory: Path) -> Path:
-    """Write the per-run files, the figures and ``results.md``; returns ``results.md``."""
+    """Write the per-run files, the figures, ``paper.md`` and ``paper-headline.md``; returns
+    ``paper.md``."""
     for scenario, labels in results.items():
         target = directory / scenario
         if target.exists():
@@ -78,8 +87,15 @@ def publish(results: Results, directory: Path) -> Path:
             figures = write_figures({k: [r.metrics for r in v] for k, v in labels.items()},
                                     Path(scratch), scenario)
             write_atomic(directory / f"{scenario}.png", figures["all"].read_bytes())
-    path = directory / "results.md"
-    write_atomic(path, "\n".join(tables(published)) + "\n")
+    return write_tables(published, directory)
+
+
+def write_tables(results: Results, directory: Path) -> Path:
+    """Write ``paper.md`` (:func:`tables`) and ``paper-headline.md`` (:func:`headline`) into
+    ``directory``; returns ``paper.md``."""
+    write_atomic(directory / "paper-headline.md", "\n".join(headline(results)) + "\n")
+    path = directory / "paper.md"
+    write_atomic(path, "\n".join(tables(results)) + "\n")
     return path
 
 
@@ -110,14 +126,24 @@ def load_published(directory: Path) -> dict[str, dict[str, list[RunData]]]:
         for runs in labels.values():
             runs.sort(key=lambda r: r.seed)
     return {scenario: {label: results[scenario][label]
-                       for label in sorted(results[scenario], key=lambda n: _rank(LABEL_ORDER, n))}
-            for scenario in sorted(results, key=lambda n: _rank(SCENARIO_ORDER, n))}
+                       for label in sorted(results[scenario], key=label_rank)}
+            for scenario in sorted(results, key=_scenario_rank)}
 
 
-def _spread(values: Sequence[float], digits: int = 2) -> str:
-    if len(values) == 1:
-        return f"{values[0]:.{digits}f}"
-    return f"{np.mean(values):.{digits}f} ± {np.std(values):.{digits}f}"
+def spread(values: Sequence[float], digits: int = 2, runs: int | None = None) -> str:
+    """``mean ± sample standard deviation`` (ddof=1) of ``values``; one value alone; with
+    ``runs``, ``(k/runs seeds)`` when fewer values than runs; ``n/a`` without values."""
+    if not len(values):
+        return "n/a"
+    cell = (f"{values[0]:.{digits}f}" if len(values) == 1 else
+            f"{np.mean(values):.{digits}f} ± {np.std(values, ddof=1):.{digits}f}")
+    return cell + (f" ({len(values)}/{runs} seeds)" if runs and len(values) < runs else "")
+
+
+def _reached(runs: Sequence[RunData]) -> str:
+    steps, reached = mean_reach(runs)
+    return "not reached" if not reached else f"{steps:,.0f}" + (
+        f" ({reached}/{len(runs)} seeds)" if reached < len(runs) else "")
 
 
 def evaluation_rows(results: Results) -> list[str]:
@@ -129,41 +155,54 @@ def evaluation_rows(results: Results) -> list[str]:
         for label, runs in labels.items():
             gaps = [float(r.summary["optimality_gap"]) for r in runs
                     if r.summary.get("optimality_gap") is not None]
-            steps, reached = mean_reach(runs)
-            reach = ("not reached" if not reached else f"{steps:,.0f}" + (
-                f" ({reached}/{len(runs)} seeds)" if reached < len(runs) else ""))
             cells = [scenario, label, str(len(runs)),
                      f"{int(runs[0].summary['global_step']):,}",
-                     *(_spread([float(r.summary[k]) for r in runs], d) for k, d in (
+                     *(spread([float(r.summary[k]) for r in runs], d) for k, d in (
                          ("completion_rate", 2), ("return", 1), ("steps", 1),
                          ("collisions_per_episode", 2))),
-                     _spread(gaps) if gaps else "n/a", reach]
+                     spread(gaps, runs=len(runs)), _reached(runs)]
             lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
 def tables(results: Results) -> list[str]:
-    """The generated block: the evaluation table, then the claims table."""
+    """The generated page: the evaluation table, then the claims table."""
     return [
-        "Final evaluation (mean ± std over seeds; 20 episodes on fixed seeds, sampled "
-        "actions). \"env steps to 0.9\": the first step at which the mean completion of the "
+        f"Final evaluation of {CHECKPOINT_NOTE}: 20 held-out episodes on fixed seeds, sampled "
+        "actions; mean ± sample standard deviation (ddof=1) over seeds. \"k/n seeds\": the "
+        "figure is over the k seeds that have it (the optimality gap needs a completed "
+        "episode). \"env steps to 0.9\": the first step at which the mean completion of the "
         f"last {WINDOW} training episodes reaches 0.9, mean over seeds, a seed that never "
         "does counted with its budget.", "", *evaluation_rows(results), "",
         "The paper's claims, judged from the same files by `sdrl.reporting.claims` (definitions "
-        "in its docstring); `sdrl` is Algorithm 1 against the baselines without a warm start, "
+        "and tie rules in its docstring: figures within 5% are *tied*, whichever leads, and a "
+        "tie never counts as held; a run that never reaches 0.9 is *not reached* and ranks "
+        "last); `sdrl` is Algorithm 1 against the baselines without a warm start, "
         "`sdrl+bc` the warm-started SDRL against `ppo+bc` (GAIL, BC and SAC have no warm "
-        "start here; claims about them read the same runs in both columns):", "",
+        "start here; claims about them read the same runs in both columns). Per-scenario "
+        "verdicts are in brackets:", "",
         *claims_table(results),
     ]
 
 
-def update_readme(readme: Path, results_md: Path, block: str = "results") -> None:
-    """Replace the block between the ``block`` markers of ``readme`` with ``results_md``."""
-    begin, end = markers(block)
-    text = readme.read_text()
-    if text.count(begin) != 1 or text.count(end) != 1 or text.index(begin) > text.index(end):
-        raise SdrlError(f"{readme}: needs one {begin} line and one {end} line after it")
-    head, rest = text.split(begin)
-    _, tail = rest.split(end)
-    content = results_md.read_text().rstrip("\n")
-    write_atomic(readme, f"{head}{begin}\n{content}\n{end}{tail}")
+def headline(results: Results) -> list[str]:
+    """A few rows for a front page: per scenario, completion and steps to 0.9 of the
+    :data:`HEADLINE_LABELS`, then how many claims each column found held."""
+    labels = [label for label in HEADLINE_LABELS
+              if any(label in runs for runs in results.values())]
+    lines = [f"Per scenario, completion / env steps to 0.9: the completion rate of "
+             f"{CHECKPOINT_NOTE}, mean over seeds, and the env steps until the mean completion "
+             f"of the last {WINDOW} training episodes reaches 0.9 (a seed that never does counted "
+             "with its budget):",
+             "",
+             "| scenario | " + " | ".join(labels) + " |", "|" + " --- |" * (len(labels) + 1)]
+    for scenario, runs in results.items():
+        cells = [f"{np.mean([float(r.summary['completion_rate']) for r in runs[label]]):.2f}"
+                 f" / {_reached(runs[label])}" if label in runs else "-" for label in labels]
+        lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
+    judged = verdicts(results)
+    for sdrl in ("sdrl", "sdrl+bc"):
+        found = [judged[claim.key][sdrl].status for claim in CLAIMS]
+        lines += ["", f"The paper's {len(CLAIMS)} claims, judged for `{sdrl}`: " + ", ".join(
+            f"{found.count(status)} {status}" for status in STATUSES if status in found) + "."]
+    return lines
