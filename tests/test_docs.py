@@ -3,7 +3,7 @@
 Commands are read from fenced code blocks (shell blocks and unlabelled ones; ``python``,
 ``yaml`` and other languages are code, not commands) and from inline code spans that start
 with a command. A command is ``python -m MODULE``, ``python path/to/script.py``, a bare
-``tools/…py`` / ``examples/…py`` / ``benchmarks/…py`` script or a console script
+``tools/…py`` / ``examples/…py`` / ``perf/…py`` script or a console script
 (``sdrl-train``, …); leading words that the command's ``--help`` lists as subcommands
 (``python -m planners solve``, ``python tools/bench.py env``) are part of it. Every
 ``--flag`` after it must appear in the help of the command or of one of its parent
@@ -34,10 +34,10 @@ DOCS = [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]
 _PYPROJECT = tomllib.loads((REPO / "pyproject.toml").read_text())
 CONSOLE_SCRIPTS = {
     name: target.split(":")[0] for name, target in _PYPROJECT["project"]["scripts"].items()}
-PROJECT_MODULES = ("sdrl", "planners", "warehouse", "benchmarks", "tools", "examples")
+PROJECT_MODULES = ("sdrl", "planners", "warehouse", "perf", "tools", "examples")
 SHELL_BLOCKS = {"", "bash", "sh", "shell", "console", "text"}
 
-_SCRIPT = r"(?:\./)?(?:tools|examples|benchmarks)/[\w-]+\.py"
+_SCRIPT = r"(?:\./)?(?:tools|examples|perf)/[\w-]+\.py"
 _START = re.compile(
     rf"(?:(?<![\w./-])python3?\s+-m\s+(?P<module>[\w.]+)"
     rf"|(?<![\w./-])(?:python3?\s+)?(?P<script>{_SCRIPT})"
@@ -151,6 +151,12 @@ def problems(shown: Shown) -> list[str]:
         path.append(word)
         helps.append(text)
     name = " ".join([program, *path])
+    for flag, value in zip(words, words[1:], strict=False):
+        if flag == "--algo":  # the trainer's flags are the chosen learner's
+            status, text = help_in_process(program, *path, "--algo", value)
+            if status == 0:
+                helps = [*helps[1:], text]  # not the default learner's
+                name = f"{name} --algo {value}"
     out = []
     for word in words:
         if word == "--":
@@ -173,6 +179,14 @@ def test_every_shown_command_and_flag_exists():
     found = [problem for path in DOCS for shown in shown_commands(path)
              for problem in problems(shown)]
     assert not found, "commands in the docs that their --help does not know:\n" + "\n".join(found)
+
+
+def test_a_learners_flags_are_checked_against_its_own_help():
+    ok = Shown("x.md:1", "python -m sdrl.train --algo sac --sac.q-lr 1e-3")
+    assert problems(ok) == []
+    wrong = Shown("x.md:2", "python -m sdrl.train --algo ppo --eta 0.5")
+    (problem,) = problems(wrong)
+    assert "--eta is not in `sdrl.train --algo ppo --help`" in problem
 
 
 def test_a_wrong_flag_is_reported_with_file_line_and_command():

@@ -18,13 +18,13 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 BENCHMARKS = {
-    "env": "benchmarks.env_bench",
-    "worlds": "benchmarks.worlds_bench",
-    "planners": "benchmarks.planners_bench",
-    "sampling": "benchmarks.sampling_bench",
-    "experts": "benchmarks.experts_bench",
-    "train": "benchmarks.train_bench",
-    "ablation": "benchmarks.ablation_bench",
+    "env": "perf.env_bench",
+    "worlds": "perf.worlds_bench",
+    "planners": "perf.planners_bench",
+    "sampling": "perf.sampling_bench",
+    "experts": "perf.experts_bench",
+    "train": "perf.train_bench",
+    "ablation": "perf.ablation_bench",
 }
 USAGE = f"usage: python tools/bench.py {{{','.join(BENCHMARKS)}}} [options]"
 

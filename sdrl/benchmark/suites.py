@@ -25,7 +25,7 @@ paper          ``dynamic``, ``simple-fixed``, ``complex-fixed``         10    ow
 
 Step limits are ``4 * (rows + cols)`` (the procedural default) except the paper scenarios'
 own (200, 100, 200). The MovingAI folder is ``--data``, else ``$MAPF_BENCHMARK_DIR``, else
-``shared/data/mapf-benchmark`` beside the repository (as ``benchmarks/planners_bench.py``).
+``shared/data/mapf-benchmark`` beside the repository (as ``perf/planners_bench.py``).
 """
 
 from __future__ import annotations

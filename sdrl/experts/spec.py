@@ -14,8 +14,8 @@ from planners.registry import saved_name, tour_planners
 from planners.sampling import SAMPLING_PLANNERS
 from sdrl.errors import GenerationError
 from warehouse.scenarios import EnvConfig, Motion, scenario_options
+from warehouse.sources import GeneratedWorlds
 from warehouse.spec import EnvSpec
-from warehouse.worlds import WorldParams
 
 GENERATOR_VERSION = "3"
 """Bumped whenever the planning or recording of an episode changes (invalidates caches)."""
@@ -64,10 +64,9 @@ def world_label(env: EnvSpec) -> str:
         value = options.get(key)
         if value is not None and value != getattr(base, key, None):
             parts.append(f"{tag}{value}")
-    if env.scenario == "procedural":
-        named = ("family", "min_size", "max_size", "split")
-        world = WorldParams(**{k: v for k, v in options.items() if k in named})
-        default = WorldParams()
+    source = env.world.source
+    if env.layout is None and isinstance(source, GeneratedWorlds):
+        world, default = source.params(options), source.world
         if (world.min_size, world.max_size) != (default.min_size, default.max_size):
             same = world.min_size == world.max_size
             parts.append(f"s{world.min_size}" if same else f"s{world.min_size}-{world.max_size}")

@@ -11,7 +11,7 @@ REPO = Path(__file__).resolve().parents[2]
 
 def _bench():
     spec = importlib.util.spec_from_file_location("planners_bench",
-                                                  REPO / "benchmarks" / "planners_bench.py")
+                                                  REPO / "perf" / "planners_bench.py")
     assert spec is not None and spec.loader is not None
     module = importlib.util.module_from_spec(spec)
     sys.modules["planners_bench"] = module  # dataclasses look their module up

@@ -1,6 +1,6 @@
 """A learner is one class, one config and one registry entry: a toy learner registered
-from inside this test trains through the loop, the CLI, the checkpoint and the labels
-without any other file knowing its name."""
+from inside this test trains through the loop, the CLI, the checkpoint, the held-out
+benchmark and the labels without any other file knowing its name."""
 
 from __future__ import annotations
 
@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 import torch
 
+from sdrl.benchmark.cli import main as benchmark_main
 from sdrl.learners.variants import variant
 from sdrl.nn.networks import Actor
 from sdrl.reporting.viz import algo_colour
@@ -101,6 +102,12 @@ def test_a_registered_learner_trains_through_the_cli(toy, tmp_path: Path) -> Non
     probs = torch.softmax(checkpoint.actor()(torch.as_tensor(obs)), -1)
     assert probs.argmax(-1).tolist() == [3] * 5  # it learned its favourite action
     assert probs[0, 3] > 1.5 / NUM_ACTIONS
+    scored = tmp_path / "scored"  # the held-out benchmark takes its checkpoint too
+    assert benchmark_main(["--checkpoint", str(out / "checkpoints" / "best.pt"), "--suite",
+                           "small", "--out", str(scored)]) == 0
+    result = json.loads((scored / "results" / "toy.json").read_text())
+    assert result["method"] == "toy" and len(result["instances"]) == 8
+    assert "| toy |" in (scored / "table.md").read_text()
 
 
 def test_a_registered_learner_has_a_label_colour_order_and_saved_form(toy) -> None:

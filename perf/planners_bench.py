@@ -1,11 +1,11 @@
 """Grid planner benchmark: CBS (with each improvement switched off) against pymapf's CBS, and
 the large-fleet solvers on warehouse-10-20-10-2-1, and how closely short time limits hold.
 
-``python tools/bench.py planners`` or ``python benchmarks/planners_bench.py``; the defaults
+``python tools/bench.py planners`` or ``python perf/planners_bench.py``; the defaults
 are the full protocol (every map of the MovingAI data, the first 5 random scenarios,
 K = 5..30, 60 s per instance; fleets of K = 50..200 in 10 s), which takes hours. A quick run:
 
-    python benchmarks/planners_bench.py --maps empty-8-8 random-32-32-10 --scens 1 2 \\
+    python perf/planners_bench.py --maps empty-8-8 random-32-32-10 --scens 1 2 \\
         --agents 5 10 15 --time-limit 5 --fleet-agents 50 200 --fleet-scens 1
 
 Protocol (as in the MovingAI MAPF papers): agents are the first K lines of a scenario; K

@@ -24,7 +24,7 @@ from typing import Any, Literal
 import numpy as np
 import tyro
 
-from benchmarks.train_bench import first_reach, run_jobs, spread, train_run, write_results
+from perf.train_bench import first_reach, run_jobs, spread, train_run, write_results
 
 ROWS: dict[str, tuple[str, list[str]]] = {
     "ppo": ("ppo", []),

@@ -1,1 +1,0 @@
-"""Benchmarks run by ``tools/bench.py``; each module exposes ``main(argv) -> int``."""
