@@ -345,7 +345,7 @@ def sac_fails(results: Results, sdrl: str) -> Verdict:
 
 def bc_poorest(results: Results, sdrl: str) -> Verdict:
     verdicts = []
-    for scenario in ("dynamic", "simple-fixed"):
+    for scenario in ("dynamic",):  # the paper's Figure 6, the dynamic scenario
         group = peers(results, scenario, sdrl)
         if "bc" in group and len(group) >= 2:
             verdicts.append(best_of("bc", group, evaluated("completion_rate"), True,
@@ -418,7 +418,7 @@ CLAIMS = (
     Claim("R5", "GAIL does not converge in the dynamic scenario", gail_no_dynamic),
     Claim("R6", "GAIL starts high, then degrades", gail_degrades),
     Claim("R7", "SAC completes the task in no episode (dynamic)", sac_fails),
-    Claim("R8", "BC has the poorest completion rate", bc_poorest),
+    Claim("R8", "BC has the poorest completion rate (dynamic)", bc_poorest),
     Claim("R9", "GAIL and BC collide more than SDRL and PPO (dynamic)", gail_bc_collide_most),
     Claim("R10", "complex-fixed: SDRL best and fastest, GAIL poorest completion",
           complex_ranking),
