@@ -4,9 +4,11 @@ Runs ``python -m sdrl.benchmark`` for every method on every suite, into
 ``OUT/<suite>/`` (``results/<method>.json``, ``table.md``, ``table.csv`` and the plots of
 success and cost against fleet size), reusing a method's results when they are there, and
 writes every suite's method table to ``OUT.md`` beside ``OUT`` (``--page``) and, with
-``--headline``, a few rows of success rates for a front page. The methods: each checkpoint
-given with ``--runs`` (``runs/procedural/<label>-seed<k>``, its ``best.pt``, named
-``<label>-seed<k>``), the prioritized planner ``pp``, LaCAM and the uniform-random policy.
+``--headline``, a few rows of success rates for a front page. The methods: each run given
+with ``--runs`` (``runs/procedural/<label>-seed<k>``) twice, its final policy
+(``latest.pt``, named ``<label>-seed<k>``) and its ``best.pt`` (named
+``<label>.best-seed<k>``), then the prioritized planner ``pp``, LaCAM and the
+uniform-random policy.
 Train the checkpoints first, e.g. ``python -m sdrl.train --scenario procedural --algo sdrl
 --seed 1 --out runs/procedural/sdrl-seed1``. Without ``--runs`` (and with every planner's
 result saved) nothing is scored: the pages are redrawn from the saved results.
@@ -25,7 +27,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from sdrl.benchmark.report import label_values, method_table, redraw, table_note
+from sdrl.benchmark.report import SEED_SUFFIX, label_values, method_table, redraw, table_note
 from sdrl.common.commands import run_cli
 from sdrl.common.runfiles import write_atomic
 from sdrl.errors import SdrlError
@@ -38,16 +40,17 @@ PLANNERS = (("pp", ["--planner", "pp"]), ("lacam", ["--planner", "lacam"]),
 """The reference methods: name and benchmark flags."""
 HEADLINE_LABELS = ("pp", "sdrl", "sdrl+anneal", "ppo", "random")
 """The rows of the headline table (labels without a result are left out)."""
+BEST = ".best"
+"""What a method's name carries when it scores a run's ``best.pt`` (``sdrl.best-seed1``)."""
 PAGE_NOTE = (
     "Every method on every held-out suite, redrawn from the saved results "
     "(`<suite>/results/*.json`; per-group tables in `<suite>/table.md`); one row per seed. "
-    "Policies are scored at their run's `checkpoints/best.pt`, the policy the run saved when "
-    "the completion, then return, of its recent training episodes was highest (the "
-    "`checkpoint` column gives the file and the env step it was saved at), not at the final "
-    "policy: the final policy (`latest.pt`) is not scored beside it, because the runs' "
-    "checkpoints are not committed and these tables are redrawn from the saved results, not "
-    "rescored.")
-"""The caption of the page: what it scores, and why not the final policy."""
+    "`<label>-seed<k>` is a run's final policy (`checkpoints/latest.pt`, after its whole "
+    "budget); `<label>.best-seed<k>` the same run's `checkpoints/best.pt`, the policy it "
+    "saved when the completion, then return, of its recent training episodes was highest "
+    "(picked on training episodes; the `checkpoint` column gives the file and the env step "
+    "it was saved at). Where a run has only the `.best` row, its final policy was not kept.")
+"""The caption of the page: what it scores."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +58,8 @@ class GeneralisationArgs:
     """Score checkpoints and planners on every held-out suite."""
 
     runs: tuple[Path, ...] = ()
-    """Run directories of ``--scenario procedural`` training (their best.pt is scored)."""
+    """Run directories of ``--scenario procedural`` training (their final policy and their
+    best.pt are scored)."""
     out: Path = Path("runs/generalisation")
     """One benchmark output directory per suite under it."""
     suites: tuple[str, ...] = SUITES
@@ -73,15 +77,21 @@ def methods(runs: tuple[Path, ...]) -> list[tuple[str, list[str]]]:
     """(name, flags) of every method: the checkpoints, then the planners and random.
 
     Raises:
-        SdrlError: a ``--runs`` entry without ``checkpoints/best.pt`` (a log file a glob
+        SdrlError: a ``--runs`` entry that is not a finished run (a log file a glob
             caught, an unfinished run), before anything is scored.
     """
-    missing = [str(run) for run in runs if not (run / "checkpoints" / "best.pt").is_file()]
+    missing = [str(run) for run in runs if not (run / "summary.json").is_file()
+               or not all((run / "checkpoints" / f).is_file() for f in ("best.pt", "latest.pt"))]
     if missing:
-        raise SdrlError(f"--runs {', '.join(missing)}: no checkpoints/best.pt (give run "
-                        "directories, e.g. runs/procedural/*-seed*/)")
-    found = [(run.name, ["--checkpoint", str(run / "checkpoints" / "best.pt")])
-             for run in sorted(runs)]
+        raise SdrlError(f"--runs {', '.join(missing)}: not a finished run (no summary.json, "
+                        "checkpoints/latest.pt and best.pt; give run directories, e.g. "
+                        "runs/procedural/*-seed*/)")
+    found = []
+    for run in sorted(runs):
+        label = SEED_SUFFIX.sub("", run.name)  # run.name is label + "-seed<k>"
+        seed = run.name[len(label):]
+        found += [(run.name, ["--checkpoint", str(run / "checkpoints" / "latest.pt")]),
+                  (f"{label}{BEST}{seed}", ["--checkpoint", str(run / "checkpoints" / "best.pt")])]
     return [*found, *((name, list(flags)) for name, flags in PLANNERS)]
 
 
@@ -121,8 +131,8 @@ def headline(found: dict[str, list[dict[str, Any]]]) -> list[str]:
     values = {suite: label_values(results, "success_rate") for suite, results in found.items()}
     labels = [label for label in HEADLINE_LABELS if any(label in v for v in values.values())]
     lines = ["Success rate on held-out warehouses: per label, mean ± sample standard deviation "
-             "(ddof=1) over its seeds (in brackets) of each seed's rate; policies at their "
-             "run's `best.pt`, not the final policy (see the full tables):", "",
+             "(ddof=1) over its seeds (in brackets) of each seed's rate; each run's final "
+             "policy (`latest.pt`; its `best.pt` is beside it in the full tables):", "",
              "| method | " + " | ".join(found) + " |", "|" + " --- |" * (len(found) + 1)]
     for label in labels:
         cells = []

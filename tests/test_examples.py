@@ -336,5 +336,5 @@ def test_generalisation_refuses_runs_without_a_checkpoint(tmp_path: Path) -> Non
     done = run_example("generalisation", "--runs", str(log), "--out", str(tmp_path / "gen"),
                        check=False)
     assert done.returncode == 2
-    assert f"--runs {log}: no checkpoints/best.pt" in done.stderr
+    assert f"--runs {log}: not a finished run" in done.stderr
     assert not (tmp_path / "gen").exists()

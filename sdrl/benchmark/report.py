@@ -178,8 +178,9 @@ def method_label(method: str) -> str:
 
 
 def colour(method: str) -> np.ndarray:
-    """The method's line colour (its label's) as RGB fractions."""
-    label = method_label(method)
+    """The method's line colour (its label's, whichever of the run's checkpoints it scores:
+    ``sdrl.best`` is drawn as ``sdrl``) as RGB fractions."""
+    label = method_label(method).split(".")[0]
     return np.array(METHOD_COLOURS.get(label, viz.algo_colour(label))) / 255
 
 
