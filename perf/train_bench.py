@@ -38,8 +38,7 @@ from tqdm import tqdm
 
 from sdrl.common.runfiles import write_atomic
 from sdrl.deploy.sb3 import WarehouseSB3VecEnv
-from sdrl.learners.variants import check_labels
-from sdrl.train import parse_config
+from sdrl.learners.variants import check_labels, parse_config
 from sdrl.training.config import to_dict
 from warehouse.vector import WarehouseVectorEnv
 

@@ -46,10 +46,9 @@ from sdrl.common.progress import bar_disabled
 from sdrl.common.runfiles import read_losses, read_metrics, write_atomic
 from sdrl.errors import SdrlError, TrainConfigError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
-from sdrl.learners.variants import check_labels
+from sdrl.learners.variants import check_labels, parse_config
 from sdrl.reporting import viz
 from sdrl.reporting.figures import steps_to_completion, write_figures
-from sdrl.train import parse_config
 from sdrl.training.config import TrainConfig, to_dict
 from warehouse.errors import ConfigError
 from warehouse.worlds import ScenarioName, world
@@ -199,9 +198,9 @@ def _store_run(config: CompareConfig, label: str, seed: int, result: dict[str, A
     return 0
 
 
-def _train(config: CompareConfig, label: str, seed: int) -> tuple[str, int, int]:
+def _train(config: CompareConfig, label: str, seed: int,
+           command: list[str]) -> tuple[str, int, int]:
     run_dir = config.run_dir(label, seed)
-    command = train_command(config, label, seed)
     if "--resume" not in command and run_dir.exists():
         shutil.rmtree(run_dir)
     log = config.out / "logs" / f"{label}-seed{seed}.log"
@@ -222,8 +221,11 @@ def _finished_runs(config: CompareConfig,
                                             strict=False):
                 yield algo, seed, _store_run(config, algo, seed, result)
         return
+    # The configs are parsed here, not in the workers: CPython 3.11's ast.parse (which tyro
+    # uses to read field docstrings) is not safe to run in two threads at once.
+    commands = [(algo, seed, train_command(config, algo, seed)) for algo, seed in todo]
     with ThreadPoolExecutor(max_workers=config.workers) as pool:
-        futures = [pool.submit(_train, config, algo, seed) for algo, seed in todo]
+        futures = [pool.submit(_train, config, *job) for job in commands]
         for future in as_completed(futures):
             yield future.result()
 

@@ -15,17 +15,12 @@ The run directory is described in :mod:`sdrl.training.rundir`; the evaluation in
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import sys
-import typing
-from collections.abc import Sequence
-from dataclasses import field, replace
-from pathlib import Path
-from typing import Annotated, Any, Literal
+from dataclasses import replace
+from typing import Any
 
 import torch
-import tyro
 
 from sdrl.common.commands import check_output_file, run_cli
 from sdrl.common.envs import obs_dim_of
@@ -33,38 +28,19 @@ from sdrl.common.runfiles import write_atomic
 from sdrl.errors import CheckpointError, DataError, TrainConfigError
 from sdrl.experts.cache import ensure_expert_dataset, planner_steps_for
 from sdrl.experts.data import ExpertTransitions, load_expert_transitions, resolve_dataset
-from sdrl.learners.variants import with_variant
 from sdrl.nn.networks import Actor
 from sdrl.reporting.recording import record_training_run
 from sdrl.training import registry
 from sdrl.training.callbacks import EvalCallback, StopOnCompletion
 from sdrl.training.checkpoint import Checkpoint, check_resumable, one_line
-from sdrl.training.config import DEFAULT_ALGO, TrainConfig, to_dict
+from sdrl.training.commandline import RESUME_FREE, command_line_class, config_of, flag_of, leaves
+from sdrl.training.config import TrainConfig, to_dict
 from sdrl.training.evaluation import evaluate_policy, format_summary
 from sdrl.training.loop import Callback, Learner, loss_columns, train_loop
-from sdrl.training.rundir import Run, check_new_run_dir, default_out, read_config, read_config_file
+from sdrl.training.rundir import Run, check_new_run_dir, default_out, read_config
 from sdrl.training.session import Session
-from warehouse.cli import UsageError, parse
+from warehouse.cli import UsageError
 from warehouse.vector import WarehouseVectorEnv
-
-_RESUME_FREE = {"resume", "out", "device", "torch_threads"}
-"""Flags that may differ between a run and its resumption."""
-
-
-def _leaves(values: dict[str, Any], prefix: str = "") -> dict[str, Any]:
-    """Flag name (``ppo.num_steps``; the learner's options sit at the root) to value."""
-    out: dict[str, Any] = {}
-    for key, value in values.items():
-        if isinstance(value, dict):
-            out.update(_leaves(value, "" if key == "learner" and not prefix
-                               else f"{prefix}{key}."))
-        else:
-            out[prefix + key] = value
-    return out
-
-
-def _flag(key: str) -> str:
-    return "--" + key.replace("_", "-")
 
 
 def resume_config(given: TrainConfig) -> TrainConfig:
@@ -72,11 +48,11 @@ def resume_config(given: TrainConfig) -> TrainConfig:
     if given.out is None:
         raise TrainConfigError("--resume needs --out RUN_DIR (the directory of the run)")
     saved = read_config(given.out)
-    default, cli, old = (_leaves(to_dict(c)) for c in (TrainConfig(algo=given.algo), given,
+    default, cli, old = (leaves(to_dict(c)) for c in (TrainConfig(algo=given.algo), given,
                                                           saved))
     for key, value in cli.items():
-        if key not in _RESUME_FREE and value != default[key] and value != old.get(key):
-            flag = _flag(key)
+        if key not in RESUME_FREE and value != default[key] and value != old.get(key):
+            flag = flag_of(key)
             raise TrainConfigError(
                 f"{given.out} was started with {flag} {old[key]}, not {value}; drop {flag} to "
                 "resume it, or start a new run with another --out"
@@ -149,11 +125,11 @@ def fit(config: TrainConfig, envs: WarehouseVectorEnv, experts: ExpertTransition
 
 def _check_same_run(checkpoint: Checkpoint, config: TrainConfig) -> None:
     """A checkpoint of another run (copied over latest.pt) does not resume this one."""
-    saved, ours = (_leaves(to_dict(c)) for c in (checkpoint.config, config))
+    saved, ours = (leaves(to_dict(c)) for c in (checkpoint.config, config))
     for key, value in saved.items():
-        if key not in _RESUME_FREE and ours.get(key) != value:
+        if key not in RESUME_FREE and ours.get(key) != value:
             raise CheckpointError(
-                f"{checkpoint.where} belongs to another run (its {_flag(key)} is "
+                f"{checkpoint.where} belongs to another run (its {flag_of(key)} is "
                 f"{value}, config.json's {ours.get(key)}); put the run's own latest.pt back, or "
                 "start a new run with another --out"
             )
@@ -192,114 +168,6 @@ def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
     return summary
 
 
-def cli_class(algo: str) -> type:
-    """The command line of ``--algo algo``: :class:`TrainConfig` with that learner's options as
-    root flags, ``--algo`` choosing among the registered learners, and ``--config``."""
-    options = registry.learner(algo).load_config()
-    names = registry.learner_names()
-    return dataclasses.make_dataclass(
-        "TrainConfig",
-        [("algo", Annotated[Literal[names], tyro.conf.arg(  # type: ignore[valid-type]
-            help=", ".join(f"{n}: {registry.learner(n).summary}" for n in names))],
-          field(default=algo)),
-         ("learner", Annotated[options, tyro.conf.arg(name="")], field(default_factory=options)),
-         ("config", Annotated[Path | None, tyro.conf.arg(
-             help="A config.json of a run (or one a driver wrote): train exactly that config "
-                  "(only --out, --resume, --device and --torch-threads may be given beside "
-                  "it).")], field(default=None))],
-        bases=(TrainConfig,), frozen=True, namespace={"__doc__": TrainConfig.__doc__})
-
-
-def algo_of(argv: Sequence[str]) -> str:
-    """The ``--algo`` value of a command line (the default learner without one, or for a
-    value the parser will refuse)."""
-    for k, arg in enumerate(argv):
-        value = argv[k + 1] if arg == "--algo" and k + 1 < len(argv) else (
-            arg.partition("=")[2] if arg.startswith("--algo=") else None)
-        if value is not None:
-            return value if value in registry.learner_names() else DEFAULT_ALGO
-    return DEFAULT_ALGO
-
-
-def config_of(parsed: TrainConfig) -> TrainConfig:
-    """The run's :class:`TrainConfig` from the parsed command line: as given, or the
-    ``--config`` file's with the flags a driver may add."""
-    values = {f.name: getattr(parsed, f.name) for f in dataclasses.fields(TrainConfig)}
-    given = TrainConfig(**values)
-    path = getattr(parsed, "config", None)
-    if path is None:
-        return given
-    loaded = read_config_file(path)
-    default, cli = (_leaves(to_dict(c)) for c in (TrainConfig(algo=given.algo), given))
-    extra = [key for key, value in cli.items()
-             if key not in _RESUME_FREE and value != default[key]]
-    if extra:
-        raise TrainConfigError(f"--config {path} holds the whole config; drop {_flag(extra[0])}")
-    return replace(loaded, out=given.out or loaded.out, resume=given.resume,
-                   device=given.device, torch_threads=given.torch_threads)
-
-
-def learner_flags(options: type) -> set[str]:
-    """The flags a learner's config adds to the root (``--eta``, ``--ppo.num-steps``, ...)."""
-    flags: set[str] = set()
-
-    def walk(cls: type, prefix: str) -> None:
-        hints = typing.get_type_hints(cls, include_extras=True)
-        for f in dataclasses.fields(cls):
-            hint = hints[f.name]
-            base = typing.get_args(hint)[0] if typing.get_origin(hint) is Annotated else hint
-            metadata = typing.get_args(hint)[1:] if typing.get_origin(hint) is Annotated else ()
-            name = next((m.name for m in metadata if getattr(m, "name", None)), None)
-            if dataclasses.is_dataclass(base):
-                walk(base, f"{prefix}{f.name}.")  # type: ignore[arg-type]
-            else:
-                flag = name if name is not None else prefix + f.name.replace("_", "-")
-                flags.update({f"--{flag}", f"--{prefix}no-{f.name.replace('_', '-')}"})
-
-    walk(options, "")
-    return flags
-
-
-def foreign_flags(argv: Sequence[str], algo: str) -> str | None:
-    """A message for the first flag of another learner given to ``--algo algo`` (None: no
-    such flag), so that ``--algo ppo --eta 0.5`` says where ``--eta`` belongs."""
-    own = learner_flags(registry.learner(algo).load_config())
-    others = {name: learner_flags(registry.learner(name).load_config())
-              for name in registry.learner_names() if name != algo}
-    for arg in argv:
-        flag = arg.partition("=")[0]
-        if not flag.startswith("--") or flag in own:
-            continue
-        takers = [name for name, flags in others.items() if flag in flags]
-        if takers:
-            return (f"{flag} applies to --algo {', '.join(takers)}, not --algo {algo}; drop "
-                    f"{flag} or choose --algo {takers[0]}")
-    return None
-
-
-def parse_config(flags: Sequence[str], label: str | None = None,
-                 prog: str = "python -m sdrl.train") -> TrainConfig:
-    """The config of ``python -m sdrl.train FLAGS``, running ``label``'s learner and
-    additions on top of them when a label is given (how drivers build their runs)."""
-    if label is not None:
-        flags = ["--algo", label.split("+")[0], *flags]
-    config = config_of(parse_command_line(flags, prog))
-    return config if label is None else with_variant(config, label)
-
-
-def parse_command_line(argv: Sequence[str], prog: str = "python -m sdrl.train") -> TrainConfig:
-    """``argv`` parsed for the learner its ``--algo`` names.
-
-    Raises:
-        UsageError: a bad flag (one of another learner's is named with its learner).
-    """
-    algo = algo_of(argv)
-    message = foreign_flags(argv, algo)
-    if message is not None:
-        raise UsageError(message)
-    return parse(cli_class(algo), argv, prog)
-
-
 def main(argv: list[str] | None = None) -> int:
     """Parse the flags, train, print the evaluation summary; 2 on a bad flag or input."""
     argv = sys.argv[1:] if argv is None else argv
@@ -315,12 +183,12 @@ def main(argv: list[str] | None = None) -> int:
             print(f"recording: rerun {summary['rrd']}")
         return 0
 
-    algo = algo_of(argv)
-    message = foreign_flags(argv, algo)
-    if message is not None:
-        print(f"python -m sdrl.train: error: {message}", file=sys.stderr)
+    try:
+        command = command_line_class(argv)
+    except UsageError as exc:
+        print(f"python -m sdrl.train: error: {exc}", file=sys.stderr)
         return 2
-    return run_cli(cli_class(algo), argv, "python -m sdrl.train", body)
+    return run_cli(command, argv, "python -m sdrl.train", body)
 
 
 if __name__ == "__main__":

@@ -13,10 +13,12 @@ take: ``sdrl``, ``sdrl+bc``, ``sdrl+oracle``, ``sdrl+anneal``, ``ppo``, ``ppo+bc
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import replace
 
 from sdrl.errors import TrainConfigError
 from sdrl.training import registry
+from sdrl.training.commandline import config_of, parse_command_line
 from sdrl.training.config import LearnerConfig, TrainConfig
 
 
@@ -70,3 +72,13 @@ def check_labels(labels: tuple[str, ...], flag: str) -> None:
             variant(label)
         except TrainConfigError as exc:
             raise TrainConfigError(f"{flag} {exc}") from None
+
+
+def parse_config(flags: Sequence[str], label: str | None = None,
+                 prog: str = "python -m sdrl.train") -> TrainConfig:
+    """The config of ``python -m sdrl.train FLAGS``, running ``label``'s learner and
+    additions on top of them when a label is given (how drivers build their runs)."""
+    if label is not None:
+        flags = ["--algo", label.split("+")[0], *flags]
+    config = config_of(parse_command_line(flags, prog))
+    return config if label is None else with_variant(config, label)
