@@ -1,9 +1,11 @@
 """``python -m sdrl.compare``: several algorithms x seeds on one scenario, side by side.
 
 An algorithm is given by its run label (:mod:`sdrl.learners.variants`: ``sdrl`` is Algorithm 1,
-``sdrl+bc`` and ``ppo+bc`` add the BC warm start). Every run is ``python -m sdrl.train
-<the label's flags> --scenario S --seed k --out DIR/runs/LABEL-seedk``
-in its own subprocess (``--workers`` at a time; its output goes to ``DIR/logs/A-seedk.log``).
+``sdrl+bc`` and ``ppo+bc`` add the BC warm start). Every run's config (``--train-args``
+parsed as trainer flags, the label's learner and additions, the scenario, seed and budget)
+is written to ``DIR/configs/LABEL-seedk.json`` and trained by ``python -m sdrl.train
+--config FILE`` in its own subprocess, started in ``DIR`` (``--workers`` at a time; its
+output goes to ``DIR/logs/LABEL-seedk.log``), so its records name ``runs/LABEL-seedk``.
 A run that already has ``summary.json`` is finished and reused; one with a checkpoint but no
 summary is resumed (``--resume``); any other leftover is started afresh. With ``--backend
 ray`` every run is a Ray task (one CPU) that trains in a scratch directory on its node and
