@@ -23,6 +23,7 @@ with ``--oracle.bc-coef``, a BC term of the PPO loss in step 4.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
 
@@ -43,7 +44,7 @@ from warehouse.vector import WarehouseVectorEnv
 
 
 @dataclass(frozen=True)
-class OnPolicyConfig(LearnerConfig):
+class OnPolicyConfig(LearnerConfig, ABC):
     """What SDRL, PPO and GAIL share: PPO as the policy module, the optional BC warm start
     and the planner oracle. eta of equation 4 is each learner's own."""
 
@@ -59,9 +60,9 @@ class OnPolicyConfig(LearnerConfig):
     oracle: OracleConfig = field(default_factory=OracleConfig)
     """The planner oracle (``--oracle planner``)."""
 
+    @abstractmethod
     def eta_at(self, progress: float) -> float:
-        """eta after ``progress`` (0 to 1) of the run."""
-        raise NotImplementedError
+        """eta after ``progress`` (0 to 1) of the run (each learner fixes or schedules it)."""
 
     @property
     def discriminator(self) -> GAILConfig | None:
