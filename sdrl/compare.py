@@ -129,6 +129,10 @@ def is_finished(run_dir: Path) -> bool:
     return (run_dir / "summary.json").is_file()
 
 
+PATH_FLAGS = ("layout", "experts", "rrd", "tensorboard")
+"""Path flags of a run, made absolute before it trains in another working directory."""
+
+
 def run_config(config: CompareConfig, label: str, seed: int) -> TrainConfig:
     """The config of one run: ``--train-args`` parsed as ``python -m sdrl.train`` flags, the
     label's learner and additions on top, the scenario, seed and budget of the grid, and
@@ -142,10 +146,6 @@ def run_config(config: CompareConfig, label: str, seed: int) -> TrainConfig:
     absolute = {name: getattr(run, name).resolve() for name in PATH_FLAGS
                 if getattr(run, name) is not None}
     return replace(run, **absolute, out=config.run_dir(label, seed).relative_to(config.out))
-
-
-PATH_FLAGS = ("layout", "experts", "rrd", "tensorboard")
-"""Path flags of a run, made absolute before it trains in another working directory."""
 
 
 def config_file(config: CompareConfig, label: str, seed: int) -> Path:

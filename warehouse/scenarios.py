@@ -20,8 +20,7 @@ entries of :mod:`warehouse.worlds`; this module names them and reads them from t
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
-from typing import TYPE_CHECKING, Any, Literal
+from typing import TYPE_CHECKING, Literal
 
 from warehouse.config import (
     CONTINUOUS_STEPS_FACTOR,
@@ -37,7 +36,7 @@ from warehouse.worlds import SCENARIOS, ScenarioName, world, worlds
 
 __all__ = ["CONTINUOUS_STEPS_FACTOR", "MAX_NEAREST_CARGO", "MAX_OBS_RADIUS", "MAX_STEPS",
            "MOTIONS", "PAPER_SCENARIOS", "SCENARIOS", "EnvConfig", "Motion", "PaperScenario",
-           "Scenario", "ScenarioName", "builtin_layout", "get_scenario", "resolve",
+           "Scenario", "ScenarioName", "builtin_layout", "get_scenario",
            "scenario_options"]
 
 PAPER_SCENARIOS: tuple[str, ...] = tuple(w.name for w in worlds() if w.paper)
@@ -71,16 +70,3 @@ def builtin_layout(name: ScenarioName) -> Layout:
 def get_scenario(name: PaperScenario) -> Scenario:
     """The paper's scenario ``name`` (``dynamic``, ``simple-fixed`` or ``complex-fixed``)."""
     return Scenario(name=name, layout=builtin_layout(name), config=world(name).defaults)
-
-
-def resolve(
-    scenario: ScenarioName | None, layout: Layout | str | Path | None, options: dict[str, Any]
-) -> tuple[Layout, EnvConfig]:
-    """The layout and options of an env: a scenario, a layout, or a scenario's options on a layout.
-
-    Args:
-        scenario: a registered scenario name, or None for a custom layout.
-        layout: a :class:`Layout` or a path to a layout file; replaces the scenario's layout.
-        options: :class:`EnvConfig` fields overriding the defaults.
-    """
-    return world(scenario).resolve(layout, options)

@@ -32,16 +32,14 @@ from warehouse.core import WarehouseCore
 from warehouse.errors import ConfigError
 from warehouse.layout import Layout
 from warehouse.sources import (
-    SPLIT_SEEDS,
     FixedLayout,
     GeneratedWorlds,
     LayoutArg,
-    WorldParams,
     WorldSource,
 )
 
-__all__ = ["BUILTIN", "CUSTOM", "CUSTOM_ENV_ID", "SCENARIOS", "SPLIT_SEEDS", "ScenarioName",
-           "World", "WorldParams", "register", "unregister", "world", "worlds"]
+__all__ = ["BUILTIN", "CUSTOM", "CUSTOM_ENV_ID", "SCENARIOS", "ScenarioName",
+           "World", "register", "unregister", "world", "worlds"]
 
 CUSTOM_ENV_ID = "warehouse/Custom-v0"
 """The registered id of a user's layout (``layout=<Layout or path>``)."""

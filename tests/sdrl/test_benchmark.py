@@ -21,8 +21,8 @@ from sdrl.benchmark.suites import SUITES, observation_options, suite_groups
 from sdrl.nn.networks import Actor
 from sdrl.train import main as train_main
 from sdrl.training.checkpoint import load_checkpoint, save_checkpoint
+from warehouse.sources import SPLIT_SEEDS
 from warehouse.spec import EnvSpec
-from warehouse.worlds import SPLIT_SEEDS
 
 TOP_KEYS = {*AGGREGATES, "method", "suite", "reference", "groups", "instances"}
 ROW_KEYS = {"group", "seed", "layout", "layout_seed", "vehicles", "cargo", "success",

@@ -15,8 +15,8 @@ from warehouse.draws import draw_cells
 from warehouse.env import WarehouseEnv
 from warehouse.geometry import FREE, occupancy_grid
 from warehouse.layout import Box, Layout
+from warehouse.sources import SPLIT_SEEDS
 from warehouse.vector import WarehouseVectorEnv
-from warehouse.worlds import SPLIT_SEEDS
 
 MAPS = Path(__file__).resolve().parents[3] / "shared" / "data" / "mapf-benchmark"
 
