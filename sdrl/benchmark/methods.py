@@ -28,11 +28,14 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from sdrl.benchmark.metrics import EpisodeTally, aggregate, join_reference
+from planners.shield import ShieldName
+from sdrl.benchmark.metrics import EpisodeTally, aggregate, join_reference, mean_ci
 from sdrl.benchmark.suites import InstanceGroup
 from sdrl.common.envs import check_obs_dim
 from sdrl.common.progress import bar_disabled
+from sdrl.deploy.controller import Controller, ControllerConfig
 from sdrl.deploy.policy import Policy
+from sdrl.errors import SdrlError
 from sdrl.experts.episode import plan_and_replay
 from sdrl.experts.spec import ExpertSpec
 from warehouse.actions import NUM_ACTIONS
@@ -54,6 +57,7 @@ class Method:
         planner: the planner, for a planner method.
         policy: the trained policy, for a checkpoint (None: uniform random when no planner).
         greedy: take the policy's most likely action instead of sampling.
+        shield: the collision shield over a policy's proposals (:mod:`planners.shield`).
         info: what else identifies it (the checkpoint path and its training env).
     """
 
@@ -61,20 +65,26 @@ class Method:
     planner: PlannerName | None = None
     policy: Policy | None = None
     greedy: bool = False
+    shield: ShieldName = "none"
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
     def kind(self) -> str:
         return "planner" if self.planner else "policy"
 
-    def decide(self, group: InstanceGroup) -> Decide:
-        """The joint decision of a group's batch; samples are seeded by the group's seed."""
+    def decide(self, group: InstanceGroup, envs: Any) -> tuple[Decide, Controller | None]:
+        """The joint decision of a group's batch ``envs`` (samples seeded by the group's
+        seed), and the shield's controller where one runs."""
         policy = self.policy
         if policy is None:
             rng = np.random.default_rng(group.seed)
-            return lambda obs: rng.integers(0, NUM_ACTIONS, obs.shape[:2])
+            return lambda obs: rng.integers(0, NUM_ACTIONS, obs.shape[:2]), None
         generator = torch.Generator().manual_seed(group.seed)
-        return lambda obs: policy.act(obs, self.greedy, generator=generator)
+        if self.shield == "none":
+            return lambda obs: policy.act(obs, self.greedy, generator=generator), None
+        controller = Controller(policy, envs, self.shield,
+                                ControllerConfig(greedy=self.greedy), generator)
+        return controller.joint, controller
 
 
 def instance_info(core: WarehouseCore, env: int, group: InstanceGroup, seed: int) -> dict[str, Any]:
@@ -105,7 +115,8 @@ def run_policy(
     core = envs.core
     infos = [instance_info(core, i, group, s) for i, s in enumerate(group.seeds)]
     tally = EpisodeTally(envs.num_envs, envs.n_vehicles, step_limits(core))
-    decide = method.decide(group)
+    decide, controller = method.decide(group, envs)
+    handovers = np.zeros(envs.num_envs, dtype=np.int64)
     actions_of: list[list[np.ndarray]] = [[] for _ in range(min(record, envs.num_envs))]
     while not tally.done:
         began = time.perf_counter()
@@ -116,10 +127,32 @@ def run_policy(
             if live[i]:
                 kept.append(np.array(actions[i]))
         obs, _, _, _, info = envs.step(actions)
-        bar.update(len(tally.observe(info, seconds / envs.num_envs)))
+        ended = tally.observe(info, seconds / envs.num_envs)
+        if controller is not None:
+            handovers[ended] = controller.handovers[ended]
+        bar.update(len(ended))
     envs.close()
-    rows = [{**infos[i], **tally.row(i)} for i in range(envs.num_envs)]
+    rows = [{**infos[i], **tally.row(i), "shield": method.shield,
+             "handovers": int(handovers[i]) if controller is not None else None}
+            for i in range(envs.num_envs)]
+    check_shielded(method, group, rows)
     return rows, [np.stack(a) for a in actions_of]
+
+
+def check_shielded(method: Method, group: InstanceGroup, rows: list[dict[str, Any]]) -> None:
+    """A shielded run's env recorded no collision, or this is a bug and says so.
+
+    Raises:
+        SdrlError: naming the shield, the group and the instance seed.
+    """
+    if method.shield == "none":
+        return
+    for row in rows:
+        if row["collisions_per_vehicle"] > 0:
+            raise SdrlError(
+                f"bug: the {method.shield} shield let a collision through in group "
+                f"{group.name}, instance seed {row['seed']} "
+                f"({row['collisions_per_vehicle']:.3f} per vehicle)")
 
 
 def run_planner(
@@ -186,7 +219,12 @@ def group_summary(group: InstanceGroup, rows: list[dict[str, Any]]) -> dict[str,
     """A group's aggregates, with its name and fleet size (the plots' x axis)."""
     return {"group": group.name, "vehicles": rows[0]["vehicles"] if rows else group.vehicles,
             "cargo": rows[0]["cargo"] if rows else None, "episodes": len(rows),
-            "env": group.env.to_dict(), **aggregate(rows)}
+            "env": group.env.to_dict(), **aggregate(rows), "handovers": handovers(rows)}
+
+
+def handovers(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Mean handovers to the planner per instance of a shielded policy (n 0 otherwise)."""
+    return mean_ci([r.get("handovers") for r in rows])
 
 
 def preflight(method: Method, groups: list[InstanceGroup]) -> None:
@@ -237,5 +275,6 @@ def benchmark(
             actions[group.name] = done.actions
     result = {"method": method.name, "kind": method.kind, "suite": suite,
               "reference": reference, "time_limit_s": time_limit, **method.info,
-              **aggregate(rows), "groups": summaries, "instances": rows}
+              **aggregate(rows), "handovers": handovers(rows), "groups": summaries,
+              "instances": rows}
     return result, actions

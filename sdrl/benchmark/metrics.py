@@ -16,6 +16,7 @@ A policy's episode and a planner's replayed plan are measured by the same
 * ``time_per_step_ms``: decision time per env step (the runner's, see :mod:`.run`).
 * ``cost_ratio``: ``sum_of_costs`` over the reference planner's on the same instance, where
   both succeeded (:func:`join_reference`).
+* ``makespan_ratio``: ``steps`` over the reference planner's, where both succeeded.
 
 A planner that returns no plan, or a plan that stops before the episode ends, leaves its
 vehicles standing: the episode counts to the step limit with what was collected so far.
@@ -30,7 +31,7 @@ import numpy as np
 import numpy.typing as npt
 
 AGGREGATES = ("success_rate", "completion_rate", "collisions_per_vehicle", "steps",
-              "sum_of_costs", "time_per_step_ms", "cost_ratio")
+              "sum_of_costs", "time_per_step_ms", "cost_ratio", "makespan_ratio")
 """The aggregated keys of a result, each ``{"mean", "ci95", "n"}``."""
 ROW_KEY = {"success_rate": "success"}
 """The instance column behind an aggregate, where its name differs."""
@@ -125,12 +126,15 @@ def join_reference(row: dict[str, Any], reference: Mapping[str, Any] | None) -> 
     succeeded; 1.0 when the method is the reference itself, ``reference is row``)."""
     if reference is None:
         return {**row, "reference_success": None, "reference_sum_of_costs": None,
-                "cost_ratio": None}
-    ratio = None
+                "reference_steps": None, "cost_ratio": None, "makespan_ratio": None}
+    ratio = makespan = None
     if row["success"] and reference["success"] and reference["sum_of_costs"] > 0:
         ratio = row["sum_of_costs"] / reference["sum_of_costs"]
+        makespan = row["steps"] / max(reference["steps"], 1)
     return {**row, "reference_success": reference["success"],
-            "reference_sum_of_costs": reference["sum_of_costs"], "cost_ratio": ratio}
+            "reference_sum_of_costs": reference["sum_of_costs"],
+            "reference_steps": reference["steps"], "cost_ratio": ratio,
+            "makespan_ratio": makespan}
 
 
 def mean_ci(values: Sequence[float | None], seed: int = 0) -> dict[str, Any]:
@@ -147,7 +151,8 @@ def mean_ci(values: Sequence[float | None], seed: int = 0) -> dict[str, Any]:
 
 
 def aggregate(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
-    """Every :data:`AGGREGATES` key over the instance rows."""
-    return {key: mean_ci([None if r[ROW_KEY.get(key, key)] is None
+    """Every :data:`AGGREGATES` key over the instance rows (a key a row lacks, as in results
+    written before it existed, counts as no value)."""
+    return {key: mean_ci([None if r.get(ROW_KEY.get(key, key)) is None
                           else float(r[ROW_KEY.get(key, key)]) for r in rows])
             for key in AGGREGATES}

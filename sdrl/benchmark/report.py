@@ -42,16 +42,17 @@ from sdrl.reporting.recording import EpisodeTrace, TraceRecorder, log_pairs, pla
 LABELS = {"success_rate": "success", "completion_rate": "completion",
           "collisions_per_vehicle": "collisions / vehicle", "steps": "steps",
           "sum_of_costs": "sum of costs", "time_per_step_ms": "ms / step",
-          "cost_ratio": "cost ratio"}
+          "cost_ratio": "cost ratio", "makespan_ratio": "makespan ratio"}
 """Column titles of the aggregates."""
 METHOD_COLOURS = {"pp": (20, 20, 20), "lacam": (120, 80, 40), "auto": (0, 150, 150),
                   "random": (160, 160, 160)}
 """Line colours of the planners and the random baseline (learned methods: sdrl.reporting.viz's)."""
 
 
-def cell(value: Mapping[str, Any]) -> str:
-    """``mean [lo, hi]`` of an aggregate (``-`` when it has no value)."""
-    if value["mean"] is None:
+def cell(value: Mapping[str, Any] | None) -> str:
+    """``mean [lo, hi]`` of an aggregate (``-`` when it has no value, or a result written
+    before the aggregate existed has none)."""
+    if value is None or value["mean"] is None:
         return "-"
     mean, (low, high) = value["mean"], value["ci95"]
     digits = 3 if abs(mean) < 10 else 1
@@ -82,7 +83,7 @@ def summary_rows(results: Sequence[Mapping[str, Any]], by_group: bool) -> list[l
             n = str(part["episodes"] if by_group else len(result["instances"]))
             lead = ([result["method"], part["group"]] if by_group else
                     [result["method"], checkpoint_cell(result)])
-            rows.append([*lead, n, *(cell(part[key]) for key in AGGREGATES)])
+            rows.append([*lead, n, *(cell(part.get(key)) for key in AGGREGATES)])
     return rows
 
 
@@ -151,7 +152,7 @@ def table_csv(results: Sequence[Mapping[str, Any]]) -> str:
             row: list[Any] = [result["method"], result["suite"], part["group"],
                               part["vehicles"], part["episodes"]]
             for key in AGGREGATES:
-                value = part[key]
+                value = part.get(key) or {"mean": None, "ci95": None}
                 row += [value["mean"], *(value["ci95"] or ("", ""))]
             rows.append(["" if v is None else v for v in row])
     return _csv(header, rows)
