@@ -43,6 +43,9 @@ class FallbackConfig:
 class Progress:
     """Per-vehicle progress towards the goal over a batch of ``(B, n)`` vehicles."""
 
+    FIELDS = ("best", "goal", "since", "handover", "handovers")
+    """The arrays that are the tracker's whole state."""
+
     def __init__(self, config: FallbackConfig, shape: tuple[int, int]):
         self.config = config
         self.best = np.zeros(shape, dtype=np.int64)
@@ -71,6 +74,24 @@ class Progress:
             self.handover[start] = self.config.window
             self.since[start] = 0
             self.handovers += start.sum(axis=1)
+
+    def snapshot(self) -> dict[str, np.ndarray]:
+        """The tracker's arrays (copies), for a checkpoint."""
+        return {name: getattr(self, name).copy() for name in self.FIELDS}
+
+    def restore(self, state: dict[str, np.ndarray]) -> None:
+        """Continue from a :meth:`snapshot` of a tracker of the same shape.
+
+        Raises:
+            InstanceError: a field is missing or has another shape.
+        """
+        for name in self.FIELDS:
+            value = np.asarray(state.get(name))
+            if value.shape != getattr(self, name).shape:
+                raise InstanceError(f"fallback state field {name!r}: expected shape "
+                                    f"{getattr(self, name).shape}, got {value.shape}")
+        for name in self.FIELDS:
+            getattr(self, name)[...] = state[name]
 
     @property
     def handed_over(self) -> np.ndarray:

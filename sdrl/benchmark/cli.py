@@ -92,9 +92,10 @@ class BenchmarkArgs:
     greedy: bool = False
     """A checkpoint's most likely action instead of sampling (seeded by --seed)."""
     shield: ShieldName = "none"
-    """A checkpoint's collision shield: none (the policy's own actions), naive (a move that
-    would collide waits) or pibt (CS-PIBT with the swap operation and the planner fallback;
-    docs/hybrid.md). The method is named LABEL+SHIELD."""
+    """The collision shield over a policy's actions (a checkpoint's or the random one's):
+    none (the policy's own actions), naive (a move that would collide waits) or pibt
+    (CS-PIBT with the swap operation and the planner fallback; docs/hybrid.md). The method
+    is named LABEL+SHIELD."""
     name: str | None = None
     """The method's label (default: the planner, random, or the checkpoint's run label)."""
     json: bool = False
@@ -124,20 +125,21 @@ def method_of(args: BenchmarkArgs) -> Method:
                                (f" (got {' and '.join(given)})" if given else ""))
     if args.name is not None and not _NAME.match(args.name):
         raise TrainConfigError(f"--name {args.name!r}: use letters, digits and _ . + - only")
-    if args.shield != "none" and args.checkpoint is None:
-        raise TrainConfigError(f"--shield {args.shield} shields a policy: give --checkpoint")
+    if args.shield != "none" and args.planner is not None:
+        raise TrainConfigError(f"--shield {args.shield} shields a policy (--checkpoint or "
+                               "--policy random), not a planner's plan")
     if args.planner is not None:
         return Method(args.name or args.planner, planner=args.planner)
+    suffix = "" if args.shield == "none" else f"+{args.shield}"
     if args.checkpoint is None:
-        return Method(args.name or "random")
+        return Method(args.name or f"random{suffix}", shield=args.shield)
     checkpoint = load_checkpoint(args.checkpoint)
     config = checkpoint.config
     policy = Policy(actor=checkpoint.actor(), env=config.env)
     info = {"checkpoint": str(args.checkpoint), "global_step": checkpoint.global_step,
             "trained_env": config.env.to_dict(), "greedy": args.greedy, "shield": args.shield}
-    label = config.label if args.shield == "none" else f"{config.label}+{args.shield}"
-    return Method(args.name or label, policy=policy, greedy=args.greedy, shield=args.shield,
-                  info=info)
+    return Method(args.name or config.label + suffix, policy=policy, greedy=args.greedy,
+                  shield=args.shield, info=info)
 
 
 def groups_of(args: BenchmarkArgs) -> tuple[str, list[InstanceGroup]]:

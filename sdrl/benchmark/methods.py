@@ -33,6 +33,7 @@ from sdrl.benchmark.metrics import EpisodeTally, aggregate, join_reference, mean
 from sdrl.benchmark.suites import InstanceGroup
 from sdrl.common.envs import check_obs_dim
 from sdrl.common.progress import bar_disabled
+from sdrl.common.shielding import Shielder
 from sdrl.deploy.controller import Controller, ControllerConfig
 from sdrl.deploy.policy import Policy
 from sdrl.errors import SdrlError
@@ -72,13 +73,17 @@ class Method:
     def kind(self) -> str:
         return "planner" if self.planner else "policy"
 
-    def decide(self, group: InstanceGroup, envs: Any) -> tuple[Decide, Controller | None]:
+    def decide(self, group: InstanceGroup, envs: Any
+               ) -> tuple[Decide, Controller | Shielder | None]:
         """The joint decision of a group's batch ``envs`` (samples seeded by the group's
-        seed), and the shield's controller where one runs."""
+        seed), and what runs the shield, where one does (its ``handovers`` are counted)."""
         policy = self.policy
         if policy is None:
             rng = np.random.default_rng(group.seed)
-            return lambda obs: rng.integers(0, NUM_ACTIONS, obs.shape[:2]), None
+            if self.shield == "none":
+                return lambda obs: rng.integers(0, NUM_ACTIONS, obs.shape[:2]), None
+            shielder = Shielder(envs.core, self.shield)
+            return lambda obs: shielder(rng.integers(0, NUM_ACTIONS, obs.shape[:2])), shielder
         generator = torch.Generator().manual_seed(group.seed)
         if self.shield == "none":
             return lambda obs: policy.act(obs, self.greedy, generator=generator), None

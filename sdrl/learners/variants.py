@@ -4,9 +4,10 @@
 the actor (``--bc-warm-start``, for sdrl, ppo and gail), ``+oracle`` the planner oracle
 (``--oracle planner``: the planners label the states the policy visits), ``+anneal`` (sdrl
 only) eta annealed linearly over the run to 0 (``--eta-final 0``: supervision that hands
-over to the env's reward alone). A label is what every table, figure legend, curve name,
-``summary.md`` and Rerun path shows (:func:`sdrl.training.config.label_of` derives it from a
-config), and what ``python -m sdrl.compare --algos`` and ``tools/bench.py train --algos``
+over to the env's reward alone), ``+shield`` (any learner) the env stepping the actions
+through the CS-PIBT collision shield (``--shield pibt``). A label is what every table, figure
+legend, curve name, ``summary.md`` and Rerun path shows
+(:func:`sdrl.training.config.label_of` derives it from a config), and what ``python -m sdrl.compare --algos`` and ``tools/bench.py train --algos``
 take: ``sdrl``, ``sdrl+bc``, ``sdrl+oracle``, ``sdrl+anneal``, ``ppo``, ``ppo+bc``,
 ``ppo+oracle``, ``gail``, ``gail+bc``, ``bc``, ``sac``, and any registered learner's name.
 """
@@ -19,7 +20,7 @@ from dataclasses import replace
 from sdrl.errors import TrainConfigError
 from sdrl.training import registry
 from sdrl.training.commandline import config_of, parse_command_line
-from sdrl.training.config import LearnerConfig, TrainConfig
+from sdrl.training.config import LearnerConfig, TrainConfig, TrainShield
 
 
 def variant(label: str, base: LearnerConfig | None = None) -> LearnerConfig:
@@ -41,7 +42,8 @@ def variant(label: str, base: LearnerConfig | None = None) -> LearnerConfig:
     if unknown:
         raise TrainConfigError(f"{label!r}: unknown addition {unknown[0]!r} (known: "
                                f"{', '.join('+' + name for name in registry.ADDITIONS)})")
-    refused = [name for name in additions if name not in options.takes]
+    refused = [name for name in additions
+               if name not in options.takes and name not in registry.RUN_ADDITIONS]
     if refused:
         takers = [name for name in registry.learner_names()
                   if refused[0] in registry.learner(name).load_config().takes]
@@ -51,16 +53,20 @@ def variant(label: str, base: LearnerConfig | None = None) -> LearnerConfig:
     if additions != canonical:
         raise TrainConfigError(f"{label!r}: write it {'+'.join([algo, *canonical])!r}")
     for name in additions:
-        options = options.with_addition(name)
+        if name not in registry.RUN_ADDITIONS:
+            options = options.with_addition(name)
     return options
 
 
 def with_variant(config: TrainConfig, label: str) -> TrainConfig:
     """``config`` running the label's learner and additions (its own options kept when the
     learner is the same)."""
-    algo = label.split("+")[0]
+    algo, *additions = label.split("+")
     base = config.options if config.algo == algo else None
-    return replace(config, algo=algo, learner=variant(label, base))
+    shield: TrainShield = "pibt" if "shield" in additions else "none"
+    evaluation = config.eval if shield == config.shield else replace(config.eval, shield=shield)
+    return replace(config, algo=algo, learner=variant(label, base), shield=shield,
+                   eval=evaluation)
 
 
 def check_labels(labels: tuple[str, ...], flag: str) -> None:

@@ -21,16 +21,21 @@ import dataclasses
 import math
 import types
 import typing
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Literal
 
+from planners.shield import ShieldName
 from sdrl.common.envflags import env_options
 from sdrl.errors import TrainConfigError
 from sdrl.training.registry import ADDITIONS, learner
 from warehouse.scenarios import Motion, ScenarioName
 from warehouse.spec import EnvSpec
+
+TrainShield = Literal["none", "pibt"]
+"""The shields a run may train under (naive would only hide the collision penalties: its
+trajectories are the unshielded ones)."""
 
 DEFAULT_ALGO = "sdrl"
 """The learner of a run that names none."""
@@ -93,6 +98,9 @@ class EvalConfig:
     every: int = 0
     """Also evaluate every this many env steps during training, logging ``eval/*`` columns
     in losses.csv (0: only the final evaluation)."""
+    shield: ShieldName = "none"
+    """Run the policy's actions through a collision shield (none, naive, pibt;
+    planners.shield); a run trained with ``--shield pibt`` is evaluated with it."""
 
     def __post_init__(self) -> None:
         check_positive(self, "episodes", prefix="eval.")
@@ -169,6 +177,10 @@ class TrainConfig:
     training episodes) reaches this; None: train for the whole budget."""
     learner: LearnerConfig | None = None
     """The learner's own options (default: the ``algo``'s defaults)."""
+    shield: TrainShield = "none"
+    """pibt: the env executes the policy's sampled actions through the CS-PIBT collision
+    shield (planners.shield), and the learner is trained on the sampled actions, the shield
+    being part of the env's dynamics (label ``+shield``; docs/hybrid.md)."""
     eval: EvalConfig = field(default_factory=EvalConfig)
     """Final evaluation settings."""
 
@@ -200,6 +212,8 @@ class TrainConfig:
                 f"--stop-at-completion must be in (0, 1], got {self.stop_at_completion}"
             )
         options.check_run(self)
+        if self.shield == "pibt" and self.eval.shield == "none":
+            object.__setattr__(self, "eval", replace(self.eval, shield="pibt"))
 
     @property
     def options(self) -> LearnerConfig:
@@ -238,7 +252,7 @@ class TrainConfig:
 def label_of(config: TrainConfig) -> str:
     """A run's label: its learner and the additions its options report, in
     :data:`~sdrl.training.registry.ADDITIONS` order (``sdrl``, ``sdrl+bc``, ``ppo+oracle``)."""
-    additions = config.options.additions()
+    additions = (*config.options.additions(), *(("shield",) if config.shield == "pibt" else ()))
     ordered = [name for name in ADDITIONS if name in additions]
     return "+".join([str(config.algo), *ordered])
 

@@ -3,7 +3,8 @@
 Episode ``i`` of an evaluation is the first episode of env ``i`` of a vector env reset with
 ``seed``, i.e. the single env reset with ``seed + i``: the same instances for every policy
 and every run. By default the policy samples its actions with a torch generator seeded by
-``seed``, so an evaluation is exactly reproducible; ``greedy`` takes the most likely action
+``seed``, so an evaluation is exactly reproducible (``shield`` runs them through a collision
+shield, :mod:`sdrl.common.shielding`); ``greedy`` takes the most likely action
 instead. Sampling is the default because a greedy policy on a partially observed grid
 loops wherever two states look alike (measured: PPO on ``dynamic`` after 200k steps
 completes 1.000 of the cargo sampling, 0.745 greedily).
@@ -28,6 +29,7 @@ from tqdm import tqdm
 
 from sdrl.common.envs import EPISODE_KEYS, check_obs_dim
 from sdrl.common.progress import bar_disabled
+from sdrl.common.shielding import Shielder
 from sdrl.experts.cache import PlannerSteps
 from sdrl.nn.networks import Actor, sample_actions
 from sdrl.training.config import EvalConfig
@@ -42,13 +44,18 @@ def run_episodes(
     num_envs, n = envs.num_envs, envs.n_vehicles
     generator = torch.Generator().manual_seed(config.seed)
     obs, _ = envs.reset(seed=config.seed)
+    shielder = Shielder(envs.core, config.shield) if config.shield != "none" else None
     results: list[dict[str, float] | None] = [None] * num_envs
     actor.eval()
     while any(r is None for r in results):
         with torch.no_grad():
             logits = actor(torch.as_tensor(obs.reshape(num_envs * n, -1), device=device))
             actions = logits.argmax(-1) if config.greedy else sample_actions(logits, generator)
-        obs, _, _, _, info = envs.step(actions.cpu().numpy().reshape(num_envs, n))
+        joint = actions.cpu().numpy().reshape(num_envs, n)
+        if shielder is not None:
+            probs = torch.softmax(logits, -1).cpu().numpy().reshape(num_envs, n, -1)
+            joint = shielder(joint, probs)
+        obs, _, _, _, info = envs.step(joint)
         if "_metrics" in info:
             for i in np.flatnonzero(info["_metrics"]):
                 if results[i] is None:

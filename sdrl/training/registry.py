@@ -21,10 +21,13 @@ from typing import Any
 
 from sdrl.errors import TrainConfigError
 
-ADDITIONS = ("bc", "oracle", "anneal")
+ADDITIONS = ("bc", "oracle", "anneal", "shield")
 """Additions a label can carry, in the order labels write them: ``+bc`` the behaviour-cloning
 warm start (``--bc-warm-start``), ``+oracle`` the planner oracle (``--oracle planner``),
-``+anneal`` eta annealed over the run (``--eta-final``)."""
+``+anneal`` eta annealed over the run (``--eta-final``), ``+shield`` training through the
+CS-PIBT collision shield (``--shield pibt``)."""
+RUN_ADDITIONS = ("shield",)
+"""The additions that are run options (``TrainConfig``), open to every learner."""
 OTHER_COLOUR = (110, 110, 110)
 """Curve colour of a label whose learner has no entry."""
 
@@ -143,10 +146,10 @@ for _entry in (
     LearnerEntry("sdrl", f"{_ONPOLICY}:OnPolicy", f"{_ONPOLICY}:SDRLConfig", (220, 40, 40),
                  "the paper's Algorithm 1: PPO on eta * w_in + (1 - eta) * w_ex",
                  (("sdrl+bc", (130, 20, 20)), ("sdrl+oracle", (240, 120, 170)),
-                  ("sdrl+anneal", (250, 90, 20)))),
+                  ("sdrl+anneal", (250, 90, 20)), ("sdrl+shield", (150, 30, 200)))),
     LearnerEntry("ppo", f"{_ONPOLICY}:OnPolicy", f"{_ONPOLICY}:PPOBaselineConfig",
                  (40, 110, 220), "PPO on the env reward alone (eta = 0)",
-                 (("ppo+bc", (20, 50, 130)),)),
+                 (("ppo+bc", (20, 50, 130)), ("ppo+shield", (0, 170, 220)))),
     LearnerEntry("gail", f"{_ONPOLICY}:OnPolicy", f"{_ONPOLICY}:GAILBaselineConfig",
                  (40, 170, 70), "PPO on the discriminator's reward alone (eta = 1)",
                  (("gail+bc", (20, 100, 40)),)),

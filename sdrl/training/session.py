@@ -15,6 +15,7 @@ import numpy as np
 import torch
 
 from sdrl.common.envs import finished_episodes, obs_dim_of, per_agent
+from sdrl.common.shielding import Shielder
 from sdrl.errors import CheckpointError
 from sdrl.training.checkpoint import (
     Checkpoint,
@@ -63,6 +64,10 @@ class Session:
         envs: the training vector env.
         obs: ``(num_envs * n, obs_dim)`` current per-agent observations.
         global_step: env steps so far.
+        shielder: the collision shield the env's actions pass through (``--shield``), or
+            None. The learner is trained on the actions it sampled: the shield is part of
+            the env's dynamics, and the executed action has no probability under the policy
+            for PPO's ratio or the discriminator's pairs.
     """
 
     config: TrainConfig
@@ -73,6 +78,7 @@ class Session:
     envs: WarehouseVectorEnv
     obs: np.ndarray
     global_step: int = 0
+    shielder: Shielder | None = None
     returns: list[float] = field(default_factory=list)
     completions: list[float] = field(default_factory=list)
 
@@ -83,8 +89,10 @@ class Session:
         """The session of a run: ``generator`` (already seeded, it drew the learner's initial
         weights), a numpy generator seeded by ``config.seed``, the envs reset with it."""
         obs, _ = envs.reset(seed=config.seed)
+        shielder = Shielder(envs.core, config.shield) if config.shield != "none" else None
         return cls(config, run, torch.device(config.device), generator,
-                   np.random.default_rng(config.seed), envs, obs.reshape(-1, obs.shape[-1]))
+                   np.random.default_rng(config.seed), envs, obs.reshape(-1, obs.shape[-1]),
+                   shielder=shielder)
 
     @property
     def num_envs(self) -> int:
@@ -106,7 +114,10 @@ class Session:
     def step(self, actions: np.ndarray) -> Transition:
         """Step every env with ``(A,)`` actions; log the episodes that ended."""
         n = self.n_vehicles
-        obs, _, terminated, truncated, info = self.envs.step(actions.reshape(self.num_envs, n))
+        joint = actions.reshape(self.num_envs, n)
+        if self.shielder is not None:
+            joint = self.shielder(joint)
+        obs, _, terminated, truncated, info = self.envs.step(joint)
         self.obs = obs.reshape(self.agents, -1)
         self.global_step += self.num_envs
         episodes = finished_episodes(info)
@@ -140,10 +151,16 @@ class Session:
         set_numpy_rng_state(self.rng, learner["numpy_rng"])
         self.obs = restore_env(self.envs, checkpoint.env).reshape(self.agents, -1)
         self.global_step = checkpoint.global_step
+        if self.shielder is not None and "shield" in learner:
+            self.shielder.progress.restore(
+                {name: tensor.numpy() for name, tensor in learner["shield"].items()})
         return learner
 
     def checkpoint(self, policy: dict[str, Any], learner: dict[str, Any]) -> None:
         """Save the policy, the learner state with both generators, and the envs."""
         learner = {**learner, "torch_rng": self.generator.get_state(),
                    "numpy_rng": numpy_rng_state(self.rng)}
+        if self.shielder is not None:
+            learner["shield"] = {name: torch.from_numpy(array) for name, array
+                                 in self.shielder.progress.snapshot().items()}
         self.run.save(self.global_step, policy, learner, env_snapshot(self.envs))
