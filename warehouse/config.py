@@ -17,6 +17,9 @@ from warehouse.validate import check_option
 Motion = Literal["lattice", "continuous"]
 """The motion models (DESIGN: planner outputs are executable in both)."""
 MOTIONS: tuple[Motion, ...] = get_args(Motion)
+Assignment = Literal["nearest", "greedy", "tours"]
+"""Which cargo each vehicle aims at (:mod:`warehouse.assignment`)."""
+ASSIGNMENTS: tuple[Assignment, ...] = get_args(Assignment)
 CONTINUOUS_STEPS_FACTOR = 3
 """A continuous episode's default step limit is the scenario's times this: half-cell drives
 and turns need about three actions per lattice move."""
@@ -50,6 +53,11 @@ class EnvConfig:
     guidance: bool = False
     """Append, for each of the nearest cargoes, which of the four moves start a shortest
     path to it (read from the geodesic distance fields; :mod:`warehouse.observe`)."""
+    assignment: Assignment = "nearest"
+    """The cargo a vehicle aims at (first in its observed cargoes, and the ``closer``
+    shaping's target): ``nearest``; ``greedy``, a unique one per vehicle, closest pairs
+    first; ``tours``, the next of a plan given by ``WarehouseCore.set_tours`` (greedy until
+    then). See :mod:`warehouse.assignment`."""
     n_vehicles: int | None = None
     """Vehicles per episode, drawn from the layout's start zone (needs ``randomize``); None:
     the layout's own vehicles."""
@@ -78,6 +86,9 @@ class EnvConfig:
                              note=" (or None for the layout's)")
         if self.motion not in MOTIONS:
             raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
+        if self.assignment not in ASSIGNMENTS:
+            raise ConfigError(f"assignment must be one of {', '.join(ASSIGNMENTS)}, got "
+                              f"{self.assignment!r}")
         check_option("linear_step", self.linear_step, 0.0, MAX_LENGTH, above=True, note=" metres")
         check_option("angular_step_deg", self.angular_step_deg, 0.0, 180.0, above=True)
         check_option("pick_radius", self.pick_radius, 0.0, MAX_LENGTH, above=True, note=" metres")

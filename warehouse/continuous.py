@@ -18,10 +18,10 @@ vehicle when two reach one cargo at once).
 
 Distances (shaping and observations), in cells: with ``geodesic`` the grid distance from
 the vehicle's cell to the cargo's, and the straight-line distance once in the cargo's cell;
-with ``manhattan`` the straight-line distance. Everything else (rewards, metrics, reset
-rules, observation windows over the cell grid) is the lattice engine's; the observation adds
-the exact offsets to the nearest cargoes and the vehicle's own position, and the heading as
-``(cos, sin)``.
+with ``manhattan`` the straight-line distance; ``assignment`` matches targets on these
+distances too. Everything else (rewards, metrics, reset rules, observation windows over the
+cell grid) is the lattice engine's; the observation adds the exact offsets to the observed
+cargoes and the vehicle's own position, and the heading as ``(cos, sin)``.
 """
 
 from __future__ import annotations

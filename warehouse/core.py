@@ -15,6 +15,12 @@ cell (vertex conflict) or swap cells (swap conflict) all stay with the agent pen
 repeats until no conflict is left (a vehicle bumped back can block another, at most n
 rounds). A vehicle that ends on an uncollected cargo picks it.
 
+Targets: at reset and after every step each vehicle's observed cargoes (``near_idx``,
+``near_dist``) are recomputed. Slot 0 is the vehicle's target, the cargo ``EnvConfig.
+assignment`` gives it (:mod:`warehouse.assignment`: the nearest, a greedy matching, or a
+tour plan from :meth:`WarehouseCore.set_tours`), the other slots its nearest other
+uncollected cargoes; :meth:`WarehouseCore.targets` reads the targets.
+
 Resets draw positions with each env's own ``np.random.Generator`` (a short loop over the
 envs being reset); ``step`` itself has no Python loop over envs or vehicles. The arrays named
 in ``STATE_FIELDS`` and those generators are the episodes' whole state, which
@@ -30,6 +36,7 @@ import numpy as np
 from gymnasium.utils import seeding
 
 from warehouse.actions import ACTION_NAMES, MOVES, validate_actions
+from warehouse.assignment import assign, check_tours, target_first, tour_targets
 from warehouse.config import EnvConfig
 from warehouse.conflicts import resolve_conflicts
 from warehouse.distances import FAR, padded_distances
@@ -68,7 +75,10 @@ class WarehouseCore:
         "near_dist", "left", "steps", "ep_return", "ep_collisions", "needs_reset",
     )
     """The per-env arrays (env axis first) that reset and step change: with the generators,
-    the whole state of the episodes (:meth:`snapshot`)."""
+    the whole state of the episodes (:meth:`snapshot`). With ``assignment="tours"`` an
+    engine's own tuple adds :attr:`TOUR_FIELDS`."""
+    TOUR_FIELDS: tuple[str, ...] = ("owner", "rank")
+    """The tour plans (:meth:`set_tours`): ``(B, k)`` owner vehicle (-1: none) and rank."""
     distance_dtype: type[np.generic] = np.int64
     """Type of the distances to cargo (whole cells on the lattice)."""
 
@@ -142,6 +152,12 @@ class WarehouseCore:
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(b)]
         self.action_names = ACTION_NAMES
         self._not_self = ~np.eye(n, dtype=bool)[None]
+        self.assigned = config.assignment != "nearest"
+        self.tours = config.assignment == "tours"
+        self.owner = np.full((b, k), -1, dtype=np.int64)
+        self.rank = np.zeros((b, k), dtype=np.int64)
+        if self.tours:  # nearest and greedy snapshots stay as they were
+            self.STATE_FIELDS = (*self.STATE_FIELDS, *self.TOUR_FIELDS)
 
     # ------------------------------------------------------------------ coordinates
     def to_flat(self, cells: np.ndarray) -> np.ndarray:
@@ -208,9 +224,9 @@ class WarehouseCore:
         self.layer[envs[:, None], cargo] |= CARGO_BIT
         self.layer[envs[:, None], vehicles] |= VEHICLE_BIT
         self._place(envs)
-        self.near_idx[envs], self.near_dist[envs] = nearest_cargo(
-            self.distances(envs), self.nearest_count
-        )
+        self.owner[envs] = -1
+        self.rank[envs] = 0
+        self.near_idx[envs], self.near_dist[envs] = self._aim(envs, self.distances(envs))
         self.left[envs] = k
         self.steps[envs] = 0
         self.ep_return[envs] = 0.0
@@ -278,6 +294,14 @@ class WarehouseCore:
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
         """Advance every env one step.
 
+        The ``closer`` shaping measures the distance before and after the move to the same
+        cargo, the vehicle's target before the step (``paper``: pays ``closer`` when it
+        shrank; ``potential`` with an assignment: ``closer * (d - gamma * d')``, 0 where the
+        target is out of reach). A target that changes after the step (reassigned, or taken
+        by another vehicle) is measured from the next step on, so the change itself pays
+        nothing. ``potential`` with ``nearest`` keeps the potential of the nearest cargo
+        (:mod:`warehouse.rewards`).
+
         Returns:
             ``(vehicle_rewards (B, n), terminated (B,), truncated (B,), terms)`` where
             ``terms`` maps each reward term to its ``(B, n)`` values.
@@ -304,19 +328,20 @@ class WarehouseCore:
         self.cell = target
 
         d_after_all = self.distances(slice(None))
-        alive_mask = self.alive[:, None, :]
+        before = self.near_dist[:, :, 0]
+        # the target held before the move, even if the move (or another vehicle) took it
+        same = np.take_along_axis(d_after_all, self.near_idx[:, :, :1], axis=2)[:, :, 0]
         if self.paper_shaping:
-            before = self.near_dist[:, :, 0]
-            after = np.take_along_axis(d_after_all, self.near_idx[:, :, :1], axis=2)[:, :, 0]
-            closer = np.where(after < before, rewards_cfg.closer, 0.0)
+            closer = np.where(same < before, rewards_cfg.closer, 0.0)
+        elif self.assigned:
+            reach = (before < FAR) & (same < FAR)
+            closer = np.where(reach, rewards_cfg.closer * (before - rewards_cfg.gamma * same),
+                              0.0)
         else:
-            before = self.near_dist[:, :, 0]
-            after = np.where(alive_mask, d_after_all, FAR).min(axis=2)
+            after = np.where(self.alive[:, None, :], d_after_all, FAR).min(axis=2)
             after = np.where(after >= FAR, 0, after)
             closer = rewards_cfg.closer * (before - rewards_cfg.gamma * after)
-        self.near_idx, self.near_dist = nearest_cargo(
-            np.where(alive_mask, d_after_all, FAR), self.nearest_count
-        )
+        self.near_idx, self.near_dist = self._aim(slice(None), d_after_all)
 
         all_done = self.left == 0
         terms = {
@@ -340,6 +365,58 @@ class WarehouseCore:
         truncated = (self.steps >= self.max_steps) & ~terminated
         self.needs_reset |= terminated | truncated
         return vehicle_rewards, terminated, truncated, terms
+
+    # ------------------------------------------------------------------ targets
+    def _aim(self, rows: slice | np.ndarray, dist: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(near_idx, near_dist)`` of the given envs from their ``(b, n, k)`` distances:
+        the target first, then the nearest other uncollected cargo."""
+        alive = self.alive[rows]
+        dist = np.where(alive[:, None, :], dist, FAR)
+        if not self.assigned:
+            return nearest_cargo(dist, self.nearest_count)
+        fixed = (tour_targets(self.owner[rows], self.rank[rows], alive, self.n_vehicles)
+                 if self.tours else None)
+        return target_first(dist, assign(dist, alive, fixed), self.nearest_count)
+
+    def set_tours(self, envs: np.ndarray, owner: np.ndarray, rank: np.ndarray) -> None:
+        """Give running episodes a plan (``assignment="tours"``) until their next reset.
+
+        A vehicle's target is then its uncollected owned cargo of lowest rank (ties: lowest
+        index); vehicles that own none left are matched greedily to the uncollected cargo no
+        tour targets (the nearest one beyond that). :func:`warehouse.assignment.plan_arrays`
+        turns a planner's per-vehicle tours into one env's row of ``owner`` and ``rank``.
+
+        Args:
+            envs: ``(b,)`` env indices.
+            owner: ``(b, k)`` the vehicle that collects each cargo, -1 for none.
+            rank: ``(b, k)`` the cargo's place in its owner's visiting order (lowest first).
+
+        Raises:
+            ConfigError: another assignment, or an argument of the wrong shape or range.
+            ResetNeededError: an env not started or ended (its reset would drop the plan).
+        """
+        if not self.tours:
+            raise ConfigError(f"set_tours needs assignment='tours', this env has "
+                              f"assignment={self.config.assignment!r}")
+        envs, owner, rank = check_tours(envs, owner, rank, self.num_envs, self.n_vehicles,
+                                        self.n_cargo)
+        if self.needs_reset[envs].any():
+            env = int(envs[self.needs_reset[envs]][0])
+            raise ResetNeededError(f"env {env} must be reset before set_tours (its reset would "
+                                   "drop the plan)")
+        self.owner[envs], self.rank[envs] = owner, rank
+        self.near_idx[envs], self.near_dist[envs] = self._aim(envs, self.distances(envs))
+
+    def targets(self) -> np.ndarray:
+        """``(B, n)`` the cargo each vehicle aims at (its first observed cargo, the ``closer``
+        shaping's target), -1 where no uncollected cargo is in reach."""
+        return np.where(self.near_dist[:, :, 0] < FAR, self.near_idx[:, :, 0], -1)
+
+    def target_cells(self) -> np.ndarray:
+        """``(B, n, 2)`` ``(col, row)`` cells of :meth:`targets`, ``(-1, -1)`` where none."""
+        target = self.targets()
+        flat = np.take_along_axis(self.cargo_cell, np.maximum(target, 0), axis=1)
+        return np.where(target[..., None] >= 0, self.to_cells(flat), -1)
 
     # ------------------------------------------------------------------ state
     def snapshot(self) -> dict[str, Any]:

@@ -1,10 +1,11 @@
 """Each vehicle's goal as a controller sees it: the cargo it heads for, and distance fields.
 
-A vehicle's goal is slot 0 of its cargo list (its nearest uncollected cargo, or its
-assigned one under ``EnvConfig.assignment``). :class:`EngineGoals` reads the goals and the
-shortest-path fields to them from an engine without changing it: the engine's own geodesic
-tables where it keeps them, else breadth-first fields from each episode's cargo, built once
-per episode.
+A vehicle's goal is its target (:meth:`WarehouseCore.targets`): its nearest uncollected
+cargo, or its assigned one under ``EnvConfig.assignment``; a vehicle with no cargo in
+reach keeps the field of cargo 0, whose distances then only break ties.
+:class:`EngineGoals` reads the goals and the shortest-path fields to them from an engine
+without changing it: the engine's own geodesic tables where it keeps them, else
+breadth-first fields from each episode's cargo, built once per episode.
 """
 
 from __future__ import annotations
@@ -56,12 +57,19 @@ class EngineGoals:
     def view(self) -> GoalView:
         """The goals and fields now."""
         core = self.core
-        goals = core.near_idx[:, :, 0].copy()
+        goals = np.maximum(core.targets(), 0)
         if core.geodesic:
             rows = np.take_along_axis(core.cargo_row, goals, axis=1)
             return GoalView(goals, rows, (core.table,), core.cells_per_env)
         tables = tuple(self._episode_fields(e) for e in range(core.num_envs))
         return GoalView(goals, goals, tables, core.cells_per_env)
+
+    def cargo_fields(self, env: int) -> tuple[np.ndarray, np.ndarray]:
+        """Env ``env``'s flat distance fields and the ``(k,)`` row of each of its cargoes."""
+        core = self.core
+        if core.geodesic:
+            return core.table, core.cargo_row[env]
+        return self._episode_fields(env), np.arange(core.n_cargo)
 
     def _episode_fields(self, env: int) -> np.ndarray:
         """Breadth-first fields from env ``env``'s cargo cells, cached for its episode."""

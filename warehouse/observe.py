@@ -32,6 +32,9 @@ start a shortest path to it (several where paths branch: no tie-breaking needed)
 ignores other vehicles (the window shows them) and needs ``rewards.distance="geodesic"``.
 
 Nearest means by the reward's distance (geodesic by default), ties broken by cargo index.
+With ``EnvConfig.assignment`` other than ``nearest``, cargo 0 of the list is instead the
+vehicle's assigned target (:mod:`warehouse.assignment`) and the others its nearest other
+uncollected cargoes, so the vector and the guidance point at the target first.
 The window is a gather of fixed flat offsets from the padded grids, so observing costs
 one fancy-index per channel for the whole batch; guidance is one more gather of
 ``(B, n, m, 5)`` distances.
@@ -66,7 +69,8 @@ class ObsArrays:
         layer: ``(B, cells)`` uint8 ``BLOCKED_BIT | VEHICLE_BIT | CARGO_BIT`` grid of each env.
         cell: ``(B, n)`` cell of each vehicle.
         cargo_cell: ``(B, k)`` cell of each cargo.
-        near_idx: ``(B, n, m)`` indices of each vehicle's nearest uncollected cargoes.
+        near_idx: ``(B, n, m)`` indices of each vehicle's observed cargoes: its target
+            first, then its nearest other uncollected ones (``nearest``: all nearest first).
         near_dist: ``(B, n, m)`` their distances, ``FAR`` where there is none.
         cargo_left: ``(B,)`` number of uncollected cargoes.
         table: flat int16 geodesic distance fields (None without geodesic distances): the

@@ -29,8 +29,9 @@ HANDOVER_BOOST = 1.0e6
 class FallbackConfig:
     """When a stuck vehicle is handed to the planner, and for how long."""
 
-    patience: int = 8
-    """Steps without progress before the handover (0: never hand over)."""
+    patience: int = 2
+    """Steps without progress before the handover (0: never hand over). 2 was chosen on
+    training-split procedural worlds (docs/hybrid.md), never on the benchmark's."""
     window: int = 8
     """Steps the planner then drives the vehicle."""
 
@@ -43,7 +44,7 @@ class FallbackConfig:
 class Progress:
     """Per-vehicle progress towards the goal over a batch of ``(B, n)`` vehicles."""
 
-    FIELDS = ("best", "goal", "since", "handover", "handovers")
+    FIELDS = ("best", "goal", "since", "handover", "handovers", "driven", "steps")
     """The arrays that are the tracker's whole state."""
 
     def __init__(self, config: FallbackConfig, shape: tuple[int, int]):
@@ -53,13 +54,14 @@ class Progress:
         self.since = np.zeros(shape, dtype=np.int64)
         self.handover = np.zeros(shape, dtype=np.int64)
         self.handovers = np.zeros(shape[0], dtype=np.int64)
+        self.driven = np.zeros(shape[0], dtype=np.int64)
+        self.steps = np.zeros(shape[0], dtype=np.int64)
 
     def reset(self, envs: np.ndarray) -> None:
         """Forget the envs whose episodes restart."""
-        for array in (self.best, self.since, self.handover):
-            array[envs] = 0
+        for name in ("best", "since", "handover", "handovers", "driven", "steps"):
+            getattr(self, name)[envs] = 0
         self.goal[envs] = -1
-        self.handovers[envs] = 0
 
     def update(self, goal: np.ndarray, distance: np.ndarray) -> None:
         """Record the vehicles' goals and distances after a step (or at the start)."""
@@ -74,6 +76,13 @@ class Progress:
             self.handover[start] = self.config.window
             self.since[start] = 0
             self.handovers += start.sum(axis=1)
+        self.driven += self.handed_over.sum(axis=1)
+        self.steps += 1
+
+    @property
+    def planner_share(self) -> np.ndarray:
+        """``(B,)`` the share of vehicle-steps the planner drove in each env's episode."""
+        return self.driven / np.maximum(self.steps * self.best.shape[1], 1)
 
     def snapshot(self) -> dict[str, np.ndarray]:
         """The tracker's arrays (copies), for a checkpoint."""

@@ -30,6 +30,7 @@ from sdrl.deploy.policy import Policy
 from sdrl.errors import TrainConfigError
 from sdrl.experts.spec import lattice_planners
 from sdrl.training.checkpoint import load_checkpoint
+from warehouse.config import Assignment
 
 PROG = "python -m sdrl.benchmark"
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
@@ -91,6 +92,11 @@ class BenchmarkArgs:
     """Planning seconds per instance."""
     greedy: bool = False
     """A checkpoint's most likely action instead of sampling (seeded by --seed)."""
+    assignment: Assignment | None = None
+    """A policy's cargo assignment (the target its observation points at): nearest,
+    greedy or tours (the tour planner's assignment, planned per episode); default the
+    checkpoint's own (nearest unless it was trained otherwise). The method is named
+    LABEL+ASSIGNMENT when it differs."""
     shield: ShieldName = "none"
     """The collision shield over a policy's actions (a checkpoint's or the random one's):
     none (the policy's own actions), naive (a move that would collide waits) or pibt
@@ -125,12 +131,17 @@ def method_of(args: BenchmarkArgs) -> Method:
                                (f" (got {' and '.join(given)})" if given else ""))
     if args.name is not None and not _NAME.match(args.name):
         raise TrainConfigError(f"--name {args.name!r}: use letters, digits and _ . + - only")
+    if args.assignment is not None and args.planner is not None:
+        raise TrainConfigError("--assignment sets a policy's targets; a planner assigns its "
+                               "own tours")
     if args.shield != "none" and args.planner is not None:
         raise TrainConfigError(f"--shield {args.shield} shields a policy (--checkpoint or "
                                "--policy random), not a planner's plan")
     if args.planner is not None:
         return Method(args.name or args.planner, planner=args.planner)
     suffix = "" if args.shield == "none" else f"+{args.shield}"
+    if args.assignment not in (None, "nearest"):
+        suffix += f"+{args.assignment}"
     if args.checkpoint is None:
         return Method(args.name or f"random{suffix}", shield=args.shield)
     checkpoint = load_checkpoint(args.checkpoint)
@@ -185,9 +196,10 @@ def run(args: BenchmarkArgs) -> int:
     torch.set_num_threads(args.torch_threads)
     method = method_of(args)
     suite, groups = groups_of(args)
-    if method.policy is not None:
-        options = observation_options(method.policy.env)
-        groups = [with_options(g, options) for g in groups]
+    options = observation_options(method.policy.env) if method.policy is not None else {}
+    if args.assignment is not None:
+        options["assignment"] = args.assignment
+    groups = [with_options(g, options) for g in groups] if options else groups
     reference = args.reference_planner if args.reference else None
     record = args.record if args.out is not None else 0
     result, actions = benchmark(method, groups, suite=suite, reference=reference,

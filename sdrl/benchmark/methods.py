@@ -1,7 +1,9 @@
 """Running a method on a suite's instances: a policy batched in the vector env, a planner one
 instance at a time, replayed in the env by the expert generator's own code.
 
-**Policies** (a checkpoint's network, or the uniform-random baseline) are decentralised:
+**Policies** (a checkpoint's network, or the uniform-random baseline) are decentralised
+(under ``assignment="tours"`` each episode first gets the tour planner's cargo assignment,
+:class:`sdrl.common.assigning.TourAssigner`, its planning time charged to the decisions):
 every vehicle's action comes from its own observation through the shared network
 (:meth:`sdrl.deploy.policy.Policy.act`). All ``E`` instances of a group run at once as the ``E``
 envs of one vector env; an env's first episode is its instance. Decision time per step is
@@ -31,6 +33,7 @@ from tqdm import tqdm
 from planners.shield import ShieldName
 from sdrl.benchmark.metrics import EpisodeTally, aggregate, join_reference, mean_ci
 from sdrl.benchmark.suites import InstanceGroup
+from sdrl.common.assigning import TourAssigner
 from sdrl.common.envs import check_obs_dim
 from sdrl.common.progress import bar_disabled
 from sdrl.common.shielding import Shielder
@@ -118,13 +121,17 @@ def run_policy(
         check_obs_dim(envs, method.policy.obs_dim, "the checkpoint's policy")
     obs, _ = envs.reset(seed=group.seed)
     core = envs.core
+    assigner = TourAssigner(core) if core.config.assignment == "tours" else None
     infos = [instance_info(core, i, group, s) for i, s in enumerate(group.seeds)]
     tally = EpisodeTally(envs.num_envs, envs.n_vehicles, step_limits(core))
     decide, controller = method.decide(group, envs)
     handovers = np.zeros(envs.num_envs, dtype=np.int64)
+    planner_share = np.zeros(envs.num_envs)
     actions_of: list[list[np.ndarray]] = [[] for _ in range(min(record, envs.num_envs))]
     while not tally.done:
         began = time.perf_counter()
+        if assigner is not None and (fresh := assigner()).size:
+            obs[fresh] = core.observe(fresh)
         actions = decide(obs)
         seconds = time.perf_counter() - began
         live = tally.live
@@ -135,10 +142,14 @@ def run_policy(
         ended = tally.observe(info, seconds / envs.num_envs)
         if controller is not None:
             handovers[ended] = controller.handovers[ended]
+            planner_share[ended] = controller.planner_share[ended]
         bar.update(len(ended))
     envs.close()
+    shielded = controller is not None
     rows = [{**infos[i], **tally.row(i), "shield": method.shield,
-             "handovers": int(handovers[i]) if controller is not None else None}
+             "assignment": core.config.assignment,
+             "handovers": int(handovers[i]) if shielded else None,
+             "planner_share": float(planner_share[i]) if shielded else None}
             for i in range(envs.num_envs)]
     check_shielded(method, group, rows)
     return rows, [np.stack(a) for a in actions_of]
@@ -224,12 +235,13 @@ def group_summary(group: InstanceGroup, rows: list[dict[str, Any]]) -> dict[str,
     """A group's aggregates, with its name and fleet size (the plots' x axis)."""
     return {"group": group.name, "vehicles": rows[0]["vehicles"] if rows else group.vehicles,
             "cargo": rows[0]["cargo"] if rows else None, "episodes": len(rows),
-            "env": group.env.to_dict(), **aggregate(rows), "handovers": handovers(rows)}
+            "env": group.env.to_dict(), **aggregate(rows), **fallback_means(rows)}
 
 
-def handovers(rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Mean handovers to the planner per instance of a shielded policy (n 0 otherwise)."""
-    return mean_ci([r.get("handovers") for r in rows])
+def fallback_means(rows: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """A shielded policy's mean handovers to the planner per instance and the share of
+    vehicle-steps the planner drove (n 0 without a shield)."""
+    return {key: mean_ci([r.get(key) for r in rows]) for key in ("handovers", "planner_share")}
 
 
 def preflight(method: Method, groups: list[InstanceGroup]) -> None:
@@ -280,6 +292,6 @@ def benchmark(
             actions[group.name] = done.actions
     result = {"method": method.name, "kind": method.kind, "suite": suite,
               "reference": reference, "time_limit_s": time_limit, **method.info,
-              **aggregate(rows), "handovers": handovers(rows), "groups": summaries,
+              **aggregate(rows), **fallback_means(rows), "groups": summaries,
               "instances": rows}
     return result, actions

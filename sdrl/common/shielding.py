@@ -132,3 +132,8 @@ class Shielder:
     def handovers(self) -> np.ndarray:
         """``(B,)`` handovers to the planner in each env's current episode."""
         return self.progress.handovers.copy()
+
+    @property
+    def planner_share(self) -> np.ndarray:
+        """``(B,)`` the share of vehicle-steps the planner drove in each env's episode."""
+        return self.progress.planner_share

@@ -115,6 +115,11 @@ class Controller:
         return self.shielder.handovers
 
     @property
+    def planner_share(self) -> np.ndarray:
+        """``(B,)`` the share of vehicle-steps the planner drove in each env's episode."""
+        return self.shielder.planner_share
+
+    @property
     def changed_share(self) -> float:
         """The share of proposed actions the shield changed so far."""
         return self.shielder.changed / max(self.shielder.decided, 1)
@@ -143,5 +148,6 @@ def drive(policy: Policy, env: Any, *, shield: ShieldName = "pibt", seed: int | 
             terminated, truncated = any(terminated.values()), any(truncated.values())
         if terminated or truncated:
             return {**info.get("metrics", {}), "handovers": int(controller.handovers[0]),
+                    "planner_share": float(controller.planner_share[0]),
                     "shield_changed": controller.changed_share}
     raise SdrlError(f"the episode did not end within max_steps={max_steps}")

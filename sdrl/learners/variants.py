@@ -7,9 +7,10 @@ only) eta annealed linearly over the run to 0 (``--eta-final 0``: supervision th
 over to the env's reward alone), ``+shield`` (any learner) the env stepping the actions
 through the CS-PIBT collision shield (``--shield pibt``). A label is what every table, figure
 legend, curve name, ``summary.md`` and Rerun path shows
-(:func:`sdrl.training.config.label_of` derives it from a config), and what ``python -m sdrl.compare --algos`` and ``tools/bench.py train --algos``
-take: ``sdrl``, ``sdrl+bc``, ``sdrl+oracle``, ``sdrl+anneal``, ``ppo``, ``ppo+bc``,
-``ppo+oracle``, ``gail``, ``gail+bc``, ``bc``, ``sac``, and any registered learner's name.
+(:func:`sdrl.training.config.label_of` derives it from a config), and what
+``python -m sdrl.compare --algos`` and ``tools/bench.py train --algos`` take: ``sdrl``,
+``sdrl+bc``, ``sdrl+oracle``, ``sdrl+anneal``, ``ppo``, ``ppo+bc``, ``ppo+oracle``, ``gail``,
+``gail+bc``, ``bc``, ``sac``, any registered learner's name, and any of them ``+shield``.
 """
 
 from __future__ import annotations

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 import torch
 
+from planners.shield import Progress
 from sdrl.benchmark.cli import main as benchmark_main
 from sdrl.benchmark.methods import Method, check_shielded
 from sdrl.deploy.controller import Controller, ControllerConfig, drive
@@ -113,8 +114,7 @@ def test_training_through_the_shield_is_labelled_and_evaluated_with_it(shielded_
     config = load_checkpoint(shielded_run / "checkpoints" / "latest.pt").config
     assert config.shield == "pibt" and config.eval.shield == "pibt"
     learner = load_checkpoint(shielded_run / "checkpoints" / "latest.pt").learner
-    assert learner is not None and set(learner["shield"]) == {
-        "best", "goal", "since", "handover", "handovers"}
+    assert learner is not None and set(learner["shield"]) == set(Progress.FIELDS)
 
 
 def test_the_shielded_runs_episodes_record_no_collision(shielded_run) -> None:
