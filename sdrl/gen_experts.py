@@ -23,7 +23,7 @@ from typing import Annotated, Any, Literal
 import tyro
 
 from sdrl.common.commands import run_cli
-from sdrl.common.envflags import env_options
+from sdrl.common.envflags import TrainAssignment, env_options
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName
 from sdrl.experts.generate import Backend, generate
@@ -63,6 +63,9 @@ class GenExpertsArgs:
     guidance: bool | None = None
     """Record observations with the shortest-path moves to each nearest cargo (default:
     the scenario's; see warehouse.observe)."""
+    assignment: TrainAssignment | None = None
+    """The observations' target cargo: nearest (default) or greedy (as ``sdrl.train
+    --assignment``, so that a run finds the dataset it asks for)."""
     motion: Motion = "lattice"
     """Motion model of the env."""
     planner: Annotated[str | None, tyro.conf.arg(constructor_factory=planner_choices)] = None
@@ -94,6 +97,7 @@ class GenExpertsArgs:
         return env_options(self.scenario, n_vehicles=self.n_vehicles, n_cargo=self.n_cargo,
                            min_size=self.min_size, max_size=self.max_size,
                            max_steps=self.max_steps, guidance=self.guidance,
+                           assignment=self.assignment,
                            error=GenerationError)
 
     def spec(self) -> ExpertSpec:

@@ -1,7 +1,8 @@
 """The env flags every sdrl command shares, as :class:`~warehouse.spec.EnvSpec` options.
 
 ``python -m sdrl.train`` and ``tools/gen_experts.py`` both take ``--n-vehicles``,
-``--n-cargo``, ``--min-size``, ``--max-size``, ``--max-steps`` and ``--guidance``; this one
+``--n-cargo``, ``--min-size``, ``--max-size``, ``--max-steps``, ``--guidance`` and
+``--assignment``; this one
 function turns them into the spec's options, so a trainer's env, the expert dataset it
 asks for (and that dataset's cache key), the checkpoint's saved config, the evaluation and
 the replay all describe the same worlds. A flag left unset (None) is not an option at all:
@@ -10,11 +11,15 @@ the scenario's own value applies and the spec (and its cache key) stays as befor
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Literal
 
 from sdrl.errors import SdrlError
 from warehouse.errors import ConfigError
 from warehouse.worlds import world, worlds
+
+TrainAssignment = Literal["nearest", "greedy"]
+"""The assignments training and expert generation take (tours needs a planner per episode,
+which deployment runs: :mod:`sdrl.common.assigning`)."""
 
 
 def env_options(
@@ -26,6 +31,7 @@ def env_options(
     max_size: int | None = None,
     max_steps: int | None = None,
     guidance: bool | None = None,
+    assignment: TrainAssignment | None = None,
     error: type[SdrlError] = SdrlError,
 ) -> dict[str, Any]:
     """The :class:`EnvSpec` options the flags set.
@@ -54,4 +60,6 @@ def env_options(
         options["max_steps"] = max_steps
     if guidance is not None:
         options["guidance"] = guidance
+    if assignment is not None:
+        options["assignment"] = assignment
     return {**options, **sizes}

@@ -54,8 +54,8 @@ def world_label(env: EnvSpec) -> str:
     """The scenario or layout name (:func:`safe_name`), with the counts and world sizes that
     differ from its defaults: ``k<vehicles>``, ``c<cargo>``, ``s<size>`` (or
     ``s<min>-<max>``), a procedural world's non-default family and split, and ``guided`` /
-    ``unguided`` where the observation's guidance differs from the world's default, e.g.
-    ``procedural-k64-c128-s64``."""
+    ``unguided`` where the observation's guidance differs from the world's default, and the
+    assignment where it is not ``nearest``, e.g. ``procedural-k64-c128-s64``."""
     options = env.options
     # a layout file's own counts are its vehicles and cargo; a scenario's are its options
     base = scenario_options(env.scenario) if env.layout is None and env.scenario else None
@@ -76,6 +76,9 @@ def world_label(env: EnvSpec) -> str:
     usual = (scenario_options(env.scenario) if env.scenario else EnvConfig()).guidance
     if guidance is not None and guidance != usual:
         parts.append("guided" if guided(env) else "unguided")
+    assignment = options.get("assignment", "nearest")
+    if assignment != "nearest":
+        parts.append(assignment)
     return "-".join(parts)
 
 

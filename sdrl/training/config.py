@@ -27,7 +27,7 @@ from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 from planners.shield import ShieldName
-from sdrl.common.envflags import env_options
+from sdrl.common.envflags import TrainAssignment, env_options
 from sdrl.errors import TrainConfigError
 from sdrl.training.registry import ADDITIONS, learner
 from warehouse.scenarios import Motion, ScenarioName
@@ -142,6 +142,11 @@ class TrainConfig:
     guidance: bool | None = None
     """Add the shortest-path moves to each nearest cargo to the observation (default: the
     scenario's; see warehouse.observe)."""
+    assignment: TrainAssignment | None = None
+    """Each vehicle's target cargo, the one its observation and guidance point at: nearest
+    (default) or greedy (a unique greedy assignment, recomputed every step; warehouse's
+    ``EnvConfig.assignment``). The tour planner's assignment (tours) is planned per episode
+    at deployment (``python -m sdrl.benchmark --assignment tours``), not in training."""
     total_steps: int | None = None
     """Env-step budget (default: dynamic 1M, simple-fixed 200k, complex-fixed 3M, procedural
     500k, custom 1M)."""
@@ -227,7 +232,8 @@ class TrainConfig:
         options = env_options(self.scenario, n_vehicles=self.n_vehicles,
                               n_cargo=self.n_cargo, min_size=self.min_size,
                               max_size=self.max_size, max_steps=self.max_steps,
-                              guidance=self.guidance, error=TrainConfigError)
+                              guidance=self.guidance, assignment=self.assignment,
+                              error=TrainConfigError)
         return EnvSpec.of(self.scenario, self.layout, self.motion, options)
 
     @property
