@@ -5,22 +5,27 @@ internal reward that is mixed with the environment's reward (equation 4) and opt
 PPO (Schulman et al. 2017). Baselines: PPO, GAIL, behaviour cloning and discrete SAC
 (Christodoulou 2019). ``python -m sdrl.train`` trains, ``python -m sdrl.evaluate`` evaluates,
 ``sdrl.load_policy(CHECKPOINT)`` gives the trained policy for inference
-(:mod:`sdrl.deploy.policy`) and ``python -m sdrl.export`` writes it as ONNX; this package is
-the only one that imports torch.
+(:mod:`sdrl.deploy.policy`), ``sdrl.Controller`` drives any warehouse env with it under a
+collision shield (:mod:`sdrl.deploy.controller`) and ``python -m sdrl.export`` writes it as
+ONNX; this package is the only one that imports torch.
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-__all__ = ["Policy", "load_policy"]
+__all__ = ["Controller", "ControllerConfig", "Policy", "drive", "load_policy"]
 
 
 def __getattr__(name: str) -> Any:
-    """``sdrl.load_policy`` and ``sdrl.Policy``, imported on first use (PEP 562): importing the
-    torch-free :mod:`sdrl.experts` must not load torch."""
-    if name in __all__:
+    """``sdrl.load_policy``, ``sdrl.Policy``, ``sdrl.Controller`` and ``sdrl.drive``, imported
+    on first use (PEP 562): importing the torch-free :mod:`sdrl.experts` must not load torch."""
+    if name in ("Policy", "load_policy"):
         from sdrl.deploy import policy
 
         return getattr(policy, name)
+    if name in __all__:
+        from sdrl.deploy import controller
+
+        return getattr(controller, name)
     raise AttributeError(f"module 'sdrl' has no attribute {name!r}")

@@ -1,5 +1,5 @@
 """Benchmarks: ``python tools/bench.py NAME [options]``, NAME one of env, worlds, planners,
-sampling, experts, train, ablation.
+sampling, experts, train, ablation, shield.
 
 Each benchmark takes ``--help``; ``python tools/bench.py --help`` lists them.
 
@@ -25,6 +25,7 @@ BENCHMARKS = {
     "experts": "perf.experts_bench",
     "train": "perf.train_bench",
     "ablation": "perf.ablation_bench",
+    "shield": "perf.shield_bench",
 }
 USAGE = f"usage: python tools/bench.py {{{','.join(BENCHMARKS)}}} [options]"
 

@@ -61,8 +61,10 @@ class BenchmarkArgs:
         None)
     """A tour planner of planners.registry (docs/planners.md), e.g. pp (prioritized SIPP),
     lacam, auto (CBS up to 32 vehicles, then prioritized, then LaCAM)."""
-    policy: Literal["random"] | None = None
-    """A baseline policy: random (uniform over the five actions)."""
+    policy: Literal["random", "shortest"] | None = None
+    """A baseline policy: random (uniform over the five actions) or shortest (each vehicle
+    proposes a move along a shortest path to its target; under --shield pibt this is PIBT
+    itself, a planner)."""
     suite: SuiteName | None = None
     """Built-in instances (default procedural-32 unless --layout or --map is given): small,
     procedural-32, procedural-64, movingai, fleet, paper."""
@@ -127,7 +129,7 @@ def method_of(args: BenchmarkArgs) -> Method:
              if value is not None]
     if len(given) != 1:
         raise TrainConfigError("give one method: --checkpoint CKPT, --planner "
-                               f"{'|'.join(lattice_planners())} or --policy random" +
+                               f"{'|'.join(lattice_planners())} or --policy random|shortest" +
                                (f" (got {' and '.join(given)})" if given else ""))
     if args.name is not None and not _NAME.match(args.name):
         raise TrainConfigError(f"--name {args.name!r}: use letters, digits and _ . + - only")
@@ -143,7 +145,8 @@ def method_of(args: BenchmarkArgs) -> Method:
     if args.assignment not in (None, "nearest"):
         suffix += f"+{args.assignment}"
     if args.checkpoint is None:
-        return Method(args.name or f"random{suffix}", shield=args.shield)
+        return Method(args.name or f"{args.policy}{suffix}", shield=args.shield,
+                      baseline=args.policy or "random")
     checkpoint = load_checkpoint(args.checkpoint)
     config = checkpoint.config
     policy = Policy(actor=checkpoint.actor(), env=config.env)
@@ -217,7 +220,8 @@ def run(args: BenchmarkArgs) -> int:
         print(format_tables(results))
         if args.out is not None:
             print(f"\nwrote {args.out}/table.md, table.csv, instances.csv, "
-                  f"success_vs_fleet.png, cost_ratio_vs_fleet.png, results/{method.name}.json"
+                  f"success_vs_fleet.png, cost_ratio_vs_fleet.png, makespan_ratio_vs_fleet.png, "
+                  f"time_per_step_ms_vs_fleet.png, results/{method.name}.json"
                   + (", rrd/" if record else ""))
     return 0
 

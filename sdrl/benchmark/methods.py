@@ -24,7 +24,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -42,10 +42,12 @@ from sdrl.deploy.policy import Policy
 from sdrl.errors import SdrlError
 from sdrl.experts.episode import plan_and_replay
 from sdrl.experts.spec import ExpertSpec
-from warehouse.actions import NUM_ACTIONS
+from warehouse.actions import MOVES, NUM_ACTIONS
 from warehouse.core import WarehouseCore
 from warehouse.procedural import ProceduralCore
 
+Baseline = Literal["random", "shortest"]
+"""The policy-free baselines."""
 PlannerName = str
 """A lattice tour planner (:func:`sdrl.experts.spec.lattice_planners`), by its registry name."""
 Decide = Callable[[np.ndarray], np.ndarray]
@@ -62,6 +64,8 @@ class Method:
         policy: the trained policy, for a checkpoint (None: uniform random when no planner).
         greedy: take the policy's most likely action instead of sampling.
         shield: the collision shield over a policy's proposals (:mod:`planners.shield`).
+        baseline: without a policy or planner: random (uniform actions) or shortest (a move
+            along a shortest path to each vehicle's target).
         info: what else identifies it (the checkpoint path and its training env).
     """
 
@@ -70,6 +74,7 @@ class Method:
     policy: Policy | None = None
     greedy: bool = False
     shield: ShieldName = "none"
+    baseline: Baseline = "random"
     info: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -83,16 +88,32 @@ class Method:
         policy = self.policy
         if policy is None:
             rng = np.random.default_rng(group.seed)
-            if self.shield == "none":
-                return lambda obs: rng.integers(0, NUM_ACTIONS, obs.shape[:2]), None
             shielder = Shielder(envs.core, self.shield)
-            return lambda obs: shielder(rng.integers(0, NUM_ACTIONS, obs.shape[:2])), shielder
+
+            def propose(obs: np.ndarray) -> np.ndarray:
+                if self.baseline == "shortest":
+                    return shortest_moves(shielder)
+                return rng.integers(0, NUM_ACTIONS, obs.shape[:2])
+
+            if self.shield == "none":
+                return propose, None
+            return lambda obs: shielder(propose(obs)), shielder
         generator = torch.Generator().manual_seed(group.seed)
         if self.shield == "none":
             return lambda obs: policy.act(obs, self.greedy, generator=generator), None
         controller = Controller(policy, envs, self.shield,
                                 ControllerConfig(greedy=self.greedy), generator)
         return controller.joint, controller
+
+
+def shortest_moves(shielder: Shielder) -> np.ndarray:
+    """``(B, n)`` each vehicle's move along a shortest path to its target (ties: the lower
+    action; blocked cells are never nearer)."""
+    core = shielder.core
+    view = shielder.goals.view()
+    moves = (MOVES[:, 1] * core.padded_cols + MOVES[:, 0])
+    distance = np.stack([view.distance(core.cell + m) for m in moves], axis=2)
+    return np.argmin(distance, axis=2).astype(np.int64)
 
 
 def instance_info(core: WarehouseCore, env: int, group: InstanceGroup, seed: int) -> dict[str, Any]:

@@ -10,6 +10,8 @@ invocations (a planner, then a checkpoint) end in one table and one plot::
     DIR/instances.csv              every method's instance rows
     DIR/success_vs_fleet.png       success rate against fleet size, a line per label
     DIR/cost_ratio_vs_fleet.png    cost over the reference planner's against fleet size
+    DIR/makespan_ratio_vs_fleet.png   makespan over the reference planner's, likewise
+    DIR/time_per_step_ms_vs_fleet.png decision time per env step, likewise
     DIR/rrd/<method>-<group>-<seed>.rrd   a few instances: the method beside the reference
 
 Text files are written atomically (:func:`sdrl.common.runfiles.write_atomic`), figures through a
@@ -44,9 +46,14 @@ LABELS = {"success_rate": "success", "completion_rate": "completion",
           "sum_of_costs": "sum of costs", "time_per_step_ms": "ms / step",
           "cost_ratio": "cost ratio", "makespan_ratio": "makespan ratio"}
 """Column titles of the aggregates."""
+FLEET_PLOTS = ("cost_ratio", "makespan_ratio", "time_per_step_ms")
+"""Aggregates drawn against fleet size besides the success rate (``KEY_vs_fleet.png``)."""
 METHOD_COLOURS = {"pp": (20, 20, 20), "lacam": (120, 80, 40), "auto": (0, 150, 150),
-                  "random": (160, 160, 160)}
-"""Line colours of the planners and the random baseline (learned methods: sdrl.reporting.viz's)."""
+                  "random": (160, 160, 160), "random+pibt": (110, 110, 110),
+                  "sdrl+pibt": (150, 30, 200), "sdrl+pibt+tours": (250, 150, 0),
+                  "sdrl+naive": (200, 120, 120)}
+"""Line colours of the planners, the random baseline and the shielded default policy (other
+learned methods: sdrl.reporting.viz's)."""
 
 
 def cell(value: Mapping[str, Any] | None) -> str:
@@ -280,7 +287,8 @@ def redraw(out_dir: Path, suite: str) -> list[dict[str, Any]]:
     write_atomic(out_dir / "table.csv", table_csv(results))
     write_atomic(out_dir / "instances.csv", instances_csv(results))
     plot_against_fleet(results, "success_rate", out_dir / "success_vs_fleet.png")
-    plot_against_fleet(results, "cost_ratio", out_dir / "cost_ratio_vs_fleet.png")
+    for key in FLEET_PLOTS:
+        plot_against_fleet(results, key, out_dir / f"{key}_vs_fleet.png")
     return results
 
 

@@ -20,9 +20,14 @@ procedural-32  held-out racks 32 x 32: K 8, C 24                        20    25
 procedural-64  held-out racks 64 x 64: K 32, C 96                       10    512
 movingai       ``warehouse-10-20-10-2-1.map``: K 32, C 64, drawn         10    896
 fleet          held-out racks 32 x 32: K 4, 8, 16, 32 with C = 3 K      10    256
+scale-64       held-out racks 64 x 64: K 32, 64, 128 with C = K         3     512
+scale-128      held-out racks 128 x 128: K 64, 128, 256 with C = K      3     1024
+scale-movingai the MovingAI map: K 128, 256, 512 with C = K             3     896
 paper          ``dynamic``, ``simple-fixed``, ``complex-fixed``         10    own
 ============== ======================================================= ===== ====== ========
 
+A racks layout's start zone holds 2 x side vehicles, which caps the scale suites' generated
+fleets (128 on 64 x 64, 256 on 128 x 128); the MovingAI map draws from all its free cells.
 Step limits are ``4 * (rows + cols)`` (the procedural default) except the paper scenarios'
 own (200, 100, 200). The MovingAI folder is ``--data``, else ``$MAPF_BENCHMARK_DIR``, else
 ``shared/data/mapf-benchmark`` beside the repository (as ``perf/planners_bench.py``).
@@ -41,7 +46,8 @@ from warehouse.loaders import load_layout
 from warehouse.spec import EnvSpec
 from warehouse.worlds import world, worlds
 
-SuiteName = Literal["small", "procedural-32", "procedural-64", "movingai", "fleet", "paper"]
+SuiteName = Literal["small", "procedural-32", "procedural-64", "movingai", "fleet", "scale-64",
+                    "scale-128", "scale-movingai", "paper"]
 """The built-in suites (see the module doc)."""
 SUITES: tuple[SuiteName, ...] = get_args(SuiteName)
 MOVINGAI_MAP = "warehouse-10-20-10-2-1.map"
@@ -136,6 +142,20 @@ def paper_groups(episodes: int, seed: int) -> list[InstanceGroup]:
             for w in worlds() if w.paper]
 
 
+def movingai_map(data_dir: Path | None) -> Path:
+    """The MovingAI warehouse map in ``data_dir`` (default: :func:`default_data_dir`).
+
+    Raises:
+        TrainConfigError: it is not there.
+    """
+    folder = data_dir or default_data_dir()
+    path = folder / MOVINGAI_MAP
+    if not path.is_file():
+        raise TrainConfigError(f"the movingai and scale suites need {MOVINGAI_MAP}, not found "
+                               f"in {folder}; give --data DIR or set $MAPF_BENCHMARK_DIR")
+    return path
+
+
 def suite_groups(name: SuiteName, episodes: int | None = None, seed: int = DEFAULT_SEED,
                  data_dir: Path | None = None) -> list[InstanceGroup]:
     """The groups of a built-in suite (``episodes`` overrides each group's count).
@@ -154,15 +174,17 @@ def suite_groups(name: SuiteName, episodes: int | None = None, seed: int = DEFAU
         return [generated(64, 32, 96, eps(10), seed)]
     if name == "fleet":
         return [generated(32, k, 3 * k, eps(10), seed) for k in (4, 8, 16, 32)]
+    if name == "scale-64":
+        return [generated(64, k, k, eps(3), seed) for k in (32, 64, 128)]
+    if name == "scale-128":
+        return [generated(128, k, k, eps(3), seed) for k in (64, 128, 256)]
+    if name == "scale-movingai":
+        return [layout_group(movingai_map(data_dir), k, k, eps(3), seed)
+                for k in (128, 256, 512)]
     if name == "paper":
         return paper_groups(eps(10), seed)
     if name == "movingai":
-        folder = data_dir or default_data_dir()
-        path = folder / MOVINGAI_MAP
-        if not path.is_file():
-            raise TrainConfigError(f"the movingai suite needs {MOVINGAI_MAP}, not found in "
-                                   f"{folder}; give --data DIR or set $MAPF_BENCHMARK_DIR")
-        return [layout_group(path, 32, 64, eps(10), seed)]
+        return [layout_group(movingai_map(data_dir), 32, 64, eps(10), seed)]
     raise TrainConfigError(f"unknown suite {name!r}; choose one of {', '.join(SUITES)}")
 
 
