@@ -179,7 +179,8 @@ def document(out: Path) -> str:
              "planner fallback; `+tours`: with the tour planner's cargo assignment; "
              "`random+pibt`: the uniform random policy under the same shield (the fallback "
              "alone); `shortest+pibt`: every vehicle proposing a shortest-path move, i.e. "
-             "PIBT itself, a planner with no policy. Numbers are means over instances, then over seeds (the seeds column); "
+             "PIBT itself, a planner with no policy. Numbers are means over instances, "
+             "then over seeds (the seeds column); "
              "`makespan / pp` and `sum of costs / pp` are over instances both solved; "
              "`planner-driven share` is the share of vehicle-steps the fallback drove.", ""]
     for suite in (*SUITES, *SCALE_SUITES):
