@@ -69,12 +69,17 @@ def measure(runs: Path, out: Path, seeds: list[int], scale_seed: int) -> None:
                 flags = ["--checkpoint", str(checkpoint), "--shield", shield]
                 flags += ["--assignment", assignment] if assignment else []
                 run(out, suite, f"sdrl{suffix}-seed{seed}", *flags)
+        for seed in seeds:  # trained through the shield, where such a run exists
+            checkpoint = runs / f"sdrl+shield-seed{seed}" / "checkpoints" / "latest.pt"
+            for suffix, shield, assignment in WAYS[1:] if checkpoint.is_file() else ():
+                flags = ["--checkpoint", str(checkpoint), "--shield", shield]
+                flags += ["--assignment", assignment] if assignment else []
+                run(out, suite, f"sdrl+shield{suffix}-seed{seed}", *flags)
     checkpoint = runs / f"sdrl-seed{scale_seed}" / "checkpoints" / "latest.pt"
     limit = ["--time-limit", str(SCALE_LIMIT)]
     for suite in SCALE_SUITES:
         for planner in ("pp", "lacam"):
             run(out, suite, planner, "--planner", planner, *limit)
-        shortest(out, suite, *limit)
         for suffix, shield, assignment in SCALE_WAYS:
             flags = ["--checkpoint", str(checkpoint), "--shield", shield, *limit]
             flags += ["--assignment", assignment] if assignment else []
@@ -177,6 +182,8 @@ def document(out: Path) -> str:
              "checkpoint (`latest.pt`, 500k env steps) of each default procedural SDRL run "
              "(`sdrl-seedK`), sampled actions; `+pibt`: under the CS-PIBT shield with the "
              "planner fallback; `+tours`: with the tour planner's cargo assignment; "
+             "`sdrl+shield`: trained through the shield (`--shield pibt`, only the seeds "
+             "listed; trained with the fallback's earlier patience of 8 steps); "
              "`random+pibt`: the uniform random policy under the same shield (the fallback "
              "alone); `shortest+pibt`: every vehicle proposing a shortest-path move, i.e. "
              "PIBT itself, a planner with no policy. Numbers are means over instances, "
@@ -198,8 +205,8 @@ def document(out: Path) -> str:
     return "\n".join(parts)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="hybrid.py", description=__doc__.split("\n\n")[0])
     parser.add_argument("--runs", type=Path, default=Path("runs/procedural"))
     parser.add_argument("--out", type=Path, default=Path("docs/results/hybrid"))
     parser.add_argument("--doc", type=Path, default=Path("docs/results/hybrid.md"))
@@ -207,12 +214,13 @@ def main() -> None:
     parser.add_argument("--scale-seed", type=int, default=1)
     parser.add_argument("--republish", action="store_true",
                         help="only rewrite the document from the saved results")
-    args = parser.parse_args()
+    args = parser.parse_args(argv)
     if not args.republish:
         measure(args.runs, args.out, args.seeds, args.scale_seed)
     write_atomic(args.doc, document(args.out))
     print(f"wrote {args.doc}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

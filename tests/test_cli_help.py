@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train", "ablation")
+BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train", "ablation", "shield")
 
 COMMANDS = [
     (["-m", "warehouse"], "python -m warehouse"),

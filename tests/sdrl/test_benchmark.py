@@ -135,9 +135,12 @@ def test_observation_options_come_from_the_checkpoints_env():
                                              "n_vehicles": 3, "n_cargo": 5, "min_size": 20,
                                              "max_steps": 50})
     assert observation_options(trained) == {"obs_radius": 2, "nearest_cargo": 1,
-                                            "guidance": True}
+                                            "guidance": True, "assignment": "nearest"}
     assert observation_options(EnvSpec("dynamic")) == {"obs_radius": 3, "nearest_cargo": 3,
-                                                       "guidance": False}
+                                                       "guidance": False,
+                                                       "assignment": "nearest"}
+    greedy = EnvSpec("procedural", options={"assignment": "greedy"})
+    assert observation_options(greedy)["assignment"] == "greedy"  # the target slot is seen
 
 
 def test_mean_ci_is_a_bootstrap_interval_of_the_mean():
