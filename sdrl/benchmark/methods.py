@@ -42,7 +42,7 @@ from sdrl.deploy.policy import Policy
 from sdrl.errors import SdrlError
 from sdrl.experts.episode import plan_and_replay
 from sdrl.experts.spec import ExpertSpec
-from warehouse.actions import MOVES, NUM_ACTIONS
+from warehouse.actions import NUM_ACTIONS
 from warehouse.core import WarehouseCore
 from warehouse.procedural import ProceduralCore
 
@@ -111,8 +111,7 @@ def shortest_moves(shielder: Shielder) -> np.ndarray:
     action; blocked cells are never nearer)."""
     core = shielder.core
     view = shielder.goals.view()
-    moves = (MOVES[:, 1] * core.padded_cols + MOVES[:, 0])
-    distance = np.stack([view.distance(core.cell + m) for m in moves], axis=2)
+    distance = np.stack([view.distance(core.cell + m) for m in core.moves], axis=2)
     return np.argmin(distance, axis=2).astype(np.int64)
 
 

@@ -29,7 +29,7 @@ collisions is the same zero the planners score.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -73,7 +73,7 @@ class Controller:
                  generator: torch.Generator | None = None):
         config = config or ControllerConfig()
         if shield is not None:
-            config = ControllerConfig(shield, config.greedy, config.swap, config.fallback)
+            config = replace(config, shield=shield)
         if not config.greedy and generator is None:
             raise SdrlError("a sampling controller needs generator=torch.Generator()."
                             "manual_seed(s)")
