@@ -17,6 +17,10 @@ from warehouse.validate import check_option
 Motion = Literal["lattice", "continuous"]
 """The motion models (DESIGN: planner outputs are executable in both)."""
 MOTIONS: tuple[Motion, ...] = get_args(Motion)
+Task = Literal["collect", "lifelong"]
+"""What an episode asks of the fleet: collect the cargo on the floor (the paper's task), or
+deliver a never-ending stream of pickup-and-drop tasks (:mod:`warehouse.lifelong`)."""
+TASKS: tuple[Task, ...] = get_args(Task)
 Assignment = Literal["nearest", "greedy", "tours"]
 """Which cargo each vehicle aims at (:mod:`warehouse.assignment`)."""
 ASSIGNMENTS: tuple[Assignment, ...] = get_args(Assignment)
@@ -64,6 +68,10 @@ class EnvConfig:
     n_cargo: int | None = None
     """Cargoes per episode, drawn from the layout's cargo zone (needs ``randomize``); None:
     the layout's own cargo."""
+    task: Task = "collect"
+    """``collect`` (episodes end when the cargo is gone) or ``lifelong`` (``n_cargo`` tasks open
+    at every step, each a pickup and a delivery; episodes truncate at ``max_steps``; see
+    :mod:`warehouse.lifelong`)."""
     motion: Motion = "lattice"
     """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
     linear_step: float = 0.5
@@ -86,6 +94,8 @@ class EnvConfig:
                              note=" (or None for the layout's)")
         if self.motion not in MOTIONS:
             raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
+        if self.task not in TASKS:
+            raise ConfigError(f"task must be one of {', '.join(TASKS)}, got {self.task!r}")
         if self.assignment not in ASSIGNMENTS:
             raise ConfigError(f"assignment must be one of {', '.join(ASSIGNMENTS)}, got "
                               f"{self.assignment!r}")

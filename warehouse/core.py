@@ -412,6 +412,14 @@ class WarehouseCore:
         shaping's target), -1 where no uncollected cargo is in reach."""
         return np.where(self.near_dist[:, :, 0] < FAR, self.near_idx[:, :, 0], -1)
 
+    def point_cells(self) -> np.ndarray:
+        """``(B, k)`` flat cells of the points :meth:`targets` index (the cargo here)."""
+        return self.cargo_cell
+
+    def point_rows(self) -> np.ndarray:
+        """``(B, k)`` the distance-table row of every point (geodesic distances only)."""
+        return self.cargo_row
+
     def target_cells(self) -> np.ndarray:
         """``(B, n, 2)`` ``(col, row)`` cells of :meth:`targets`, ``(-1, -1)`` where none."""
         target = self.targets()

@@ -59,7 +59,7 @@ class EngineGoals:
         core = self.core
         goals = np.maximum(core.targets(), 0)
         if core.geodesic:
-            rows = np.take_along_axis(core.cargo_row, goals, axis=1)
+            rows = np.take_along_axis(core.point_rows(), goals, axis=1)
             return GoalView(goals, rows, (core.table,), core.cells_per_env)
         tables = tuple(self._episode_fields(e) for e in range(core.num_envs))
         return GoalView(goals, goals, tables, core.cells_per_env)

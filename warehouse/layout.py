@@ -62,6 +62,8 @@ class Layout:
         start_zone: cells ``(col, row)`` that vehicle starts are drawn from when positions are
             randomised, sorted; None: every free cell.
         cargo_zone: cells that cargo is drawn from, sorted; None: every free cell.
+        drop_zone: cells where lifelong tasks deliver (``EnvConfig.task="lifelong"``),
+            sorted; None: the start zone's cells.
         source: where the layout came from (a file path or ``"<builtin>"``), for messages.
     """
 
@@ -75,6 +77,7 @@ class Layout:
     wall_thickness: float = 0.5
     start_zone: tuple[Cell, ...] | None = None
     cargo_zone: tuple[Cell, ...] | None = None
+    drop_zone: tuple[Cell, ...] | None = None
     source: str = field(default="<builtin>", compare=False)
 
     @property
@@ -118,5 +121,6 @@ class Layout:
             wall_thickness=self.wall_thickness,
             start_zone=self.start_zone,
             cargo_zone=self.cargo_zone,
+            drop_zone=self.drop_zone,
             source=self.source,
         )

@@ -27,7 +27,7 @@ from warehouse.layout import Box, Cell, Layout, Point
 from warehouse.readers import read_structured
 from warehouse.textgrid import GridCells, load_movingai_map, parse_grid, run_boxes, zone_cells
 from warehouse.validate import Blame, validate_layout, validate_world
-from warehouse.zones import ZONES, ZoneName
+from warehouse.zones import ALL_ZONES, ZONES, ZoneName
 
 LAYOUT_KEYS = frozenset(
     {
@@ -40,6 +40,7 @@ LAYOUT_KEYS = frozenset(
         "obstacles",
         "start_zone",
         "cargo_zone",
+        "drop_zone",
         "cargo",
         "vehicles",
         "description",
@@ -47,7 +48,7 @@ LAYOUT_KEYS = frozenset(
 )
 OBSTACLE_KEYS = frozenset({"center", "size", "yaw"})
 RECTANGLE_KEYS = ("from", "to")
-_ZONE_CHARS = {"start_zone": "'.' or '@'", "cargo_zone": "'.' or '$'"}
+_ZONE_CHARS = {"start_zone": "'.' or '@'", "cargo_zone": "'.' or '$'", "drop_zone": "none"}
 
 
 class _Where:
@@ -252,7 +253,7 @@ def _zones(
         }
     zones: dict[str, tuple[Cell, ...] | None] = {}
     items: dict[str, np.ndarray] = {}
-    for zone in ZONES:
+    for zone in ALL_ZONES:
         if zone in data:
             zones[zone], items[zone] = _zone(where, zone, data[zone], base.shape)
         elif zone in narrowed and narrowed[zone][0]:
@@ -343,7 +344,8 @@ def parse_layout(
         raise where.fail("cargo", f"field 'cargo' needs at least one cargo position{drop}")
     validate_world(base, where.fail)
     zones, blame = _zones(where, data, base, cells)
-    layout = replace(base, start_zone=zones["start_zone"], cargo_zone=zones["cargo_zone"])
+    layout = replace(base, start_zone=zones["start_zone"], cargo_zone=zones["cargo_zone"],
+                     drop_zone=zones["drop_zone"])
     validate_layout(layout, where.fail, blame)
     return layout
 

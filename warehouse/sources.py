@@ -34,6 +34,7 @@ from warehouse.core import WarehouseCore
 from warehouse.errors import ConfigError
 from warehouse.generate import GeneratorParams, family, generate_world
 from warehouse.layout import Layout
+from warehouse.lifelong import LifelongCore, ProceduralLifelongCore
 from warehouse.loaders import load_layout
 from warehouse.procedural import ProceduralCore, SourcedLayout
 from warehouse.validate import validate_layout
@@ -113,14 +114,20 @@ class FixedLayout(WorldSource):
 
     def make_core(self, config: EnvConfig, given: LayoutArg, options: Mapping[str, Any],
                   num_envs: int) -> WarehouseCore:
-        engine = ContinuousCore if config.motion == "continuous" else WarehouseCore
+        engine: type[WarehouseCore] = WarehouseCore
+        if config.motion == "continuous":
+            engine = ContinuousCore
+        if config.task == "lifelong":
+            engine = LifelongCore
         return engine(self.layout(given), config, num_envs)
 
     def content(self, given: LayoutArg, options: Mapping[str, Any]) -> str:
         layout = self.layout(given)
-        return repr((layout.size, layout.cell_size, layout.vehicle_radius, layout.obstacles,
-                     layout.cargo, layout.vehicles, layout.wall_thickness, layout.start_zone,
-                     layout.cargo_zone))
+        fields = (layout.size, layout.cell_size, layout.vehicle_radius, layout.obstacles,
+                  layout.cargo, layout.vehicles, layout.wall_thickness, layout.start_zone,
+                  layout.cargo_zone)
+        # a drop zone joins the key only where there is one, so older keys stay as they were
+        return repr(fields if layout.drop_zone is None else (*fields, layout.drop_zone))
 
 
 @dataclass(frozen=True)
@@ -225,7 +232,8 @@ class GeneratedWorlds(WorldSource):
         if given is not None:
             raise ConfigError("procedural worlds generate their layouts; drop layout=")
         source = GeneratedSource(self.params(options), options.get("max_steps"))
-        return ProceduralCore(source, config, num_envs)
+        engine = ProceduralLifelongCore if config.task == "lifelong" else ProceduralCore
+        return engine(source, config, num_envs)
 
     def content(self, given: LayoutArg, options: Mapping[str, Any]) -> str:
         usual = WorldParams()
@@ -233,3 +241,23 @@ class GeneratedWorlds(WorldSource):
                if getattr(self.world, f.name) != getattr(usual, f.name)}
         given_world = {k: v for k, v in options.items() if k in WORLD_KEYS}
         return json.dumps({"generator": GENERATOR_VERSION, **own, **given_world}, sort_keys=True)
+
+
+@dataclass(frozen=True)
+class LifelongWorlds(GeneratedWorlds):
+    """The lifelong world (``warehouse/Lifelong-v0``): generated layouts, one per episode, or
+    a user's layout given as ``layout=`` (then every episode runs on it)."""
+
+    def layout(self, given: LayoutArg = None) -> Layout:
+        return super().layout() if given is None else open_layout(given)
+
+    def make_core(self, config: EnvConfig, given: LayoutArg, options: Mapping[str, Any],
+                  num_envs: int) -> WarehouseCore:
+        if given is None:
+            return super().make_core(config, given, options, num_envs)
+        return LifelongCore(open_layout(given), config, num_envs)
+
+    def content(self, given: LayoutArg, options: Mapping[str, Any]) -> str:
+        if given is None:
+            return super().content(given, options)
+        return FixedLayout().content(given, options)

@@ -12,7 +12,7 @@ import numpy as np
 from warehouse.errors import ConfigError, LayoutError
 from warehouse.geometry import FREE, bounds_problem, occupancy_grid
 from warehouse.layout import Cell, Layout
-from warehouse.zones import ZONES, ZoneName, drawing_component, zone_mask
+from warehouse.zones import ALL_ZONES, ZONES, ZoneName, drawing_component, zone_mask
 
 Fail = Callable[[str, str], LayoutError]
 """Builds the error for ``(field path, problem)``; a loader's adds the file and line."""
@@ -115,11 +115,12 @@ def validate_layout(layout: Layout, fail: Fail | None = None, blame: Blame | Non
     validate_world(layout, fail)
     grid = occupancy_grid(layout)
     _check_points(layout, grid, fail)
-    for zone in ZONES:
+    for zone in ALL_ZONES:
         _check_zone(layout, grid, zone, fail, blame)
     component = drawing_component(layout, grid)
     source = "the vehicle starts" if layout.vehicles else "the start zone"
-    for zone in ZONES:
+    drawn = ZONES if layout.drop_zone is None else ALL_ZONES
+    for zone in drawn:
         if not (zone_mask(layout, zone, grid == FREE) & component).any():
             path, label = blame(zone, None)
             every = " (every free cell)" if getattr(layout, zone) is None else ""

@@ -35,6 +35,7 @@ from warehouse.sources import (
     FixedLayout,
     GeneratedWorlds,
     LayoutArg,
+    LifelongWorlds,
     WorldSource,
 )
 
@@ -143,6 +144,10 @@ BUILTIN = (
           EnvConfig(randomize=True, reset_on_collision=False, n_vehicles=8, n_cargo=24,
                     guidance=True), 500_000, held_out={"split": "eval"},
           summary="a fresh generated layout every episode"),
+    World("lifelong", LifelongWorlds(), "warehouse/Lifelong-v0",
+          EnvConfig(randomize=True, reset_on_collision=False, n_vehicles=8, n_cargo=8,
+                    guidance=True, task="lifelong"), 500_000, held_out={"split": "eval"},
+          summary="never-ending pickup-and-drop tasks; generated layouts, or layout="),
 )
 """The worlds that ship with the package."""
 

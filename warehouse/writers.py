@@ -23,7 +23,7 @@ from warehouse.geometry import FREE, occupancy_grid
 from warehouse.layout import Box, Cell, Layout, Point
 from warehouse.textgrid import grid_text, rectangles, zone_cells
 from warehouse.validate import validate_layout
-from warehouse.zones import ZONES, zone_mask
+from warehouse.zones import ALL_ZONES, ZONES, zone_mask
 
 _TOL = 1e-9
 
@@ -97,6 +97,8 @@ def layout_to_dict(layout: Layout) -> dict[str, Any]:
     }
     if is_grid_aligned(layout):
         _grid_zones(layout, out)
+        if layout.drop_zone is not None:  # the grid block has no drop character
+            out["drop_zone"] = _zone_items(layout.drop_zone, layout.shape)
     else:
         zoned = layout.start_zone is not None or layout.cargo_zone is not None
         if not zoned and not (layout.vehicles and layout.cargo):
@@ -109,7 +111,7 @@ def layout_to_dict(layout: Layout) -> dict[str, Any]:
             | ({"yaw": float(box.yaw_deg)} if box.yaw_deg else {})
             for box in layout.obstacles
         ]
-        for zone in ZONES:
+        for zone in ALL_ZONES:
             if getattr(layout, zone) is not None:
                 out[zone] = _zone_items(getattr(layout, zone), layout.shape)
     for key in ("vehicles", "cargo"):

@@ -22,10 +22,12 @@ from warehouse.errors import ConfigError, LayoutError
 from warehouse.geometry import FREE
 from warehouse.layout import Layout
 
-ZoneName = Literal["start_zone", "cargo_zone"]
+ZoneName = Literal["start_zone", "cargo_zone", "drop_zone"]
 """The zone fields of a :class:`~warehouse.layout.Layout`."""
 ZONES: tuple[ZoneName, ...] = ("start_zone", "cargo_zone")
-"""Both zone fields, starts first."""
+"""The zones episodes draw from, starts first."""
+ALL_ZONES: tuple[ZoneName, ...] = (*ZONES, "drop_zone")
+"""Every zone field: the drawn ones and the lifelong tasks' drop zone (None: the starts)."""
 
 
 def zone_mask(layout: Layout, zone: ZoneName, free: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import warehouse
+from warehouse import worlds
 from warehouse import ActionError, ConfigError, ResetNeededError
 from warehouse.actions import EAST, NORTH, SOUTH, WAIT, WEST
 from warehouse.env import WarehouseEnv
@@ -32,8 +33,8 @@ def cell_layout(
 
 
 CASES = [(s, m) for s in warehouse.SCENARIOS for m in warehouse.MOTIONS
-         if (s, m) != ("procedural", "continuous")]
-"""Every scenario in every motion model it runs (procedural worlds are lattice-only)."""
+         if not (worlds.world(s).fresh_layouts and m == "continuous")]
+"""Every scenario in every motion model it runs (generated worlds are lattice-only)."""
 CORRIDOR = cell_layout((5, 3), vehicles=[(1, 1)], cargo=[(3, 1), (4, 2)], blocked=[(2, 0)])
 
 

@@ -9,9 +9,10 @@ import pytest
 from pettingzoo.test import api_test, parallel_api_test, render_test
 
 import warehouse
+from warehouse import worlds
 
 CASES = [(s, m) for s in warehouse.SCENARIOS for m in warehouse.MOTIONS
-         if (s, m) != ("procedural", "continuous")]
+         if not (worlds.world(s).fresh_layouts and m == "continuous")]
 
 
 @pytest.mark.parametrize(("scenario", "motion"), CASES)

@@ -7,12 +7,13 @@ import numpy as np
 import pytest
 
 import warehouse
+from warehouse import worlds
 from warehouse import ResetNeededError
 from warehouse.env import WarehouseEnv
 from warehouse.vector import DEFAULT_NUM_ENVS, WarehouseVectorEnv
 
 CASES = [(s, m) for s in warehouse.SCENARIOS for m in warehouse.MOTIONS
-         if (s, m) != ("procedural", "continuous")]
+         if not (worlds.world(s).fresh_layouts and m == "continuous")]
 
 
 @pytest.mark.parametrize(("scenario", "motion"), CASES)
@@ -42,7 +43,7 @@ def test_vector_env_equals_single_envs_step_by_step(scenario, motion):
                 assert info["_metrics"][i] and info["_final_obs"][i]
                 assert np.array_equal(info["final_obs"][i], s_obs)
                 for key, value in s_info["metrics"].items():
-                    assert info["metrics"][key][i] == pytest.approx(value), key
+                    assert info["metrics"][key][i] == pytest.approx(value, nan_ok=True), key
                 s_obs, _ = env.reset()
             assert np.array_equal(obs[i], s_obs)
     assert episodes >= 3

@@ -122,9 +122,10 @@ def test_scenario_choices_and_ids_come_from_the_registry():
 def test_default_budgets_and_held_out_splits_are_entries():
     budgets = {w.name: w.budget for w in worlds()}
     assert budgets == {"dynamic": 1_000_000, "simple-fixed": 200_000,
-                       "complex-fixed": 3_000_000, "procedural": 500_000}
+                       "complex-fixed": 3_000_000, "procedural": 500_000,
+                       "lifelong": 500_000}
     assert world(None).budget == 1_000_000 and world(None).env_id == warehouse.CUSTOM_ENV_ID
-    assert [w.name for w in worlds() if w.held_out] == ["procedural"]
+    assert [w.name for w in worlds() if w.held_out] == ["procedural", "lifelong"]
     assert EnvSpec("dynamic").held_out == EnvSpec("dynamic")
 
 
