@@ -1,5 +1,5 @@
 """Benchmarks: ``python tools/bench.py NAME [options]``, NAME one of env, worlds, planners,
-sampling, experts, train, ablation, shield.
+sampling, experts, train, ablation, shield, lifelong.
 
 Each benchmark takes ``--help``; ``python tools/bench.py --help`` lists them.
 
@@ -26,6 +26,7 @@ BENCHMARKS = {
     "train": "perf.train_bench",
     "ablation": "perf.ablation_bench",
     "shield": "perf.shield_bench",
+    "lifelong": "perf.lifelong_bench",
 }
 USAGE = f"usage: python tools/bench.py {{{','.join(BENCHMARKS)}}} [options]"
 

@@ -8,8 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import warehouse
-from warehouse import worlds
-from warehouse import ActionError, ConfigError, ResetNeededError
+from warehouse import ActionError, ConfigError, ResetNeededError, worlds
 from warehouse.actions import EAST, NORTH, SOUTH, WAIT, WEST
 from warehouse.env import WarehouseEnv
 from warehouse.layout import Box, Layout

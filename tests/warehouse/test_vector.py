@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 import warehouse
-from warehouse import worlds
-from warehouse import ResetNeededError
+from warehouse import ResetNeededError, worlds
 from warehouse.env import WarehouseEnv
 from warehouse.vector import DEFAULT_NUM_ENVS, WarehouseVectorEnv
 

@@ -1,0 +1,146 @@
+"""Lifelong tasks: env agent-steps/s against the cargo-collection engine, and large fleets.
+
+Part 1 times random-action rollouts (observations and autoresets included) of
+``warehouse/Lifelong-v0`` and, as the baseline in the same run, ``warehouse/Procedural-v0``
+at the same batch B, vehicles K, cargo/tasks C and layout sizes; the target is a ratio of
+at least ``TARGET_RATIO``. Part 2 runs one lifelong env of K vehicles on a generated
+``side x side`` rack warehouse (vehicles start on any free cell, pickups at the rack faces,
+deliveries at the stations) and times, per step, the env step and the PIBT shield driving
+every vehicle by its shortest-path ranking (what a shielded policy adds besides its forward
+pass), beside the env step of the cargo engine on the same layout and fleet.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+import tyro
+from tqdm import tqdm
+
+from planners.shield import PIBTShield
+from planners.shield.fallback import planner_preferences
+from planners.shield.frame import Frame, GoalDistances
+from warehouse.generate import RackParams, generate_world
+from warehouse.geometry import FREE
+from warehouse.goals import EngineGoals
+from warehouse.vector import WarehouseVectorEnv
+
+TARGET_RATIO = 0.5
+"""Lifelong agent-steps/s must be at least this times the cargo engine's at the same B, K."""
+TARGET_MS = 50.0
+"""Milliseconds per step for a shielded fleet of ``TARGET_FLEET`` vehicles."""
+TARGET_FLEET = 1000
+
+
+@dataclass(frozen=True)
+class LifelongBenchArgs:
+    """Flags of ``bench.py lifelong``."""
+
+    batches: tuple[int, ...] = (64, 256)
+    """Batch sizes B of part 1."""
+    vehicles: int = 8
+    """Vehicles K per env in part 1."""
+    tasks: int = 8
+    """Open tasks (lifelong) and cargo (collect) C per env in part 1."""
+    seconds: float = 2.0
+    """Time per measurement of part 1."""
+    fleets: tuple[int, ...] = (256, 1000)
+    """Vehicles of part 2 (one env each)."""
+    side: int = 128
+    """Side of part 2's generated warehouse, cells."""
+    steps: int = 30
+    """Steps timed per fleet in part 2."""
+
+
+def _rate(envs: WarehouseVectorEnv, agents: int, seconds: float) -> float:
+    envs.reset(seed=0)
+    actions = np.random.default_rng(0).integers(0, 5, size=(32, envs.num_envs, agents))
+    for i in range(3):
+        envs.step(actions[i])
+    count, start = 0, time.perf_counter()
+    while (elapsed := time.perf_counter() - start) < seconds or count < 5:
+        envs.step(actions[count % 32])
+        count += 1
+    return count * envs.num_envs * agents / elapsed
+
+
+def engine_rates(args: LifelongBenchArgs) -> list[tuple[int, float, float]]:
+    """``(B, lifelong rate, collect rate)`` per batch size."""
+    rows = []
+    options: dict[str, Any] = {"n_vehicles": args.vehicles, "n_cargo": args.tasks, "min_size": 16,
+               "max_size": 32}
+    for batch in tqdm(args.batches, desc="engine rates", unit="B"):
+        lifelong = _rate(WarehouseVectorEnv(batch, scenario="lifelong", **options),
+                         args.vehicles, args.seconds)
+        collect = _rate(WarehouseVectorEnv(batch, scenario="procedural", **options),
+                        args.vehicles, args.seconds)
+        rows.append((batch, lifelong, collect))
+    return rows
+
+
+def fleet_times(args: LifelongBenchArgs) -> list[tuple[int, float, float, float]]:
+    """``(K, lifelong step ms, shield ms, collect step ms)`` per fleet."""
+    world = generate_world(7, RackParams(width=args.side, height=args.side))
+    layout = replace(world.layout, start_zone=None, drop_zone=world.layout.start_zone)
+    rows = []
+    for k in tqdm(args.fleets, desc="fleets", unit="fleet"):
+        options = {"layout": layout, "randomize": True, "n_vehicles": k, "n_cargo": k,
+                   "max_steps": 10_000, "guidance": True}
+        env = WarehouseVectorEnv(1, task="lifelong", **options)
+        env.reset(seed=0)
+        core = env.core
+        frame = Frame.from_padded(core.static_of(0) == FREE, core.padded_cols)
+        shield, goals = PIBTShield(), EngineGoals(core)
+        step_s = shield_s = 0.0
+        for _ in range(args.steps):
+            began = time.perf_counter()
+            view = goals.view()
+            distances = GoalDistances(view.table(0), view.rows[0], core.cells_per_env)
+            moves = core.cell[0][:, None] + frame.moves
+            prefs = planner_preferences(distances.at(moves))
+            actions = shield(frame, core.cell[0], prefs, distances,
+                             np.zeros(k, dtype=np.float64))
+            shield_s += time.perf_counter() - began
+            began = time.perf_counter()
+            env.step(actions[None])
+            step_s += time.perf_counter() - began
+        collect = WarehouseVectorEnv(1, **{**options, "max_steps": 10_000})
+        collect.reset(seed=0)
+        actions = np.zeros((1, k), dtype=np.int64)
+        began = time.perf_counter()
+        for _ in range(args.steps):
+            collect.step(actions)
+        collect_s = time.perf_counter() - began
+        rows.append((k, 1e3 * step_s / args.steps, 1e3 * shield_s / args.steps,
+                     1e3 * collect_s / args.steps))
+    return rows
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark and print its tables; returns 0."""
+    args = tyro.cli(LifelongBenchArgs, args=argv, prog="bench.py lifelong",
+                    description=__doc__.split("\n\n")[0])
+    rates = engine_rates(args)
+    print(f"\nK={args.vehicles} C={args.tasks}, generated 16-32 cell worlds, random actions")
+    print(f"{'B':>6}{'lifelong steps/s':>18}{'collect steps/s':>18}{'ratio':>8}")
+    for batch, lifelong, collect in rates:
+        verdict = "met" if lifelong >= TARGET_RATIO * collect else "NOT met"
+        print(f"{batch:>6}{lifelong:>18,.0f}{collect:>18,.0f}{lifelong / collect:>7.2f}x  "
+              f"(target >= {TARGET_RATIO}x: {verdict})")
+    fleets = fleet_times(args)
+    print(f"\n{args.side} x {args.side} generated warehouse, one env, C = K, {args.steps} steps")
+    print(f"{'K':>6}{'env step ms':>13}{'PIBT ms':>10}{'total ms':>10}{'collect step ms':>17}"
+          f"{'ratio':>8}")
+    for k, step_ms, shield_ms, collect_ms in fleets:
+        print(f"{k:>6}{step_ms:>13.2f}{shield_ms:>10.2f}{step_ms + shield_ms:>10.2f}"
+              f"{collect_ms:>17.2f}{step_ms / collect_ms:>7.2f}x")
+    target = [row for row in fleets if row[0] == TARGET_FLEET]
+    if target:
+        total = target[0][1] + target[0][2]
+        verdict = "met" if total <= TARGET_MS else "NOT met"
+        print(f"\ntarget <= {TARGET_MS:.0f} ms per step at {TARGET_FLEET} vehicles (env + shield,"
+              f" without a policy's forward pass): {total:.1f} ms, {verdict}")
+    return 0

@@ -1,0 +1,214 @@
+"""Lifelong tasks: pickups and deliveries, the task stream, metrics, snapshots, drop zones."""
+
+from __future__ import annotations
+
+import textwrap
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import warehouse  # noqa: F401  (registers the ids)
+from warehouse import ConfigError
+from warehouse.errors import LayoutError
+from warehouse.lifelong import LifelongCore, ProceduralLifelongCore
+from warehouse.loaders import load_layout
+from warehouse.observe import observation_size
+from warehouse.writers import save_layout
+
+DEPOT = textwrap.dedent("""\
+    name: depot
+    grid: |
+      @@@.......$$
+      @@@.##.##.$$
+      @@@.##.##.$$
+      @@@.......$$
+    drop_zone:
+      - {from: [0, 0], to: [0, 3]}
+    """)
+"""Starts in the west, cargo in the east, deliveries on the west edge."""
+
+
+def depot(tmp_path, text: str = DEPOT):
+    path = tmp_path / "depot.yaml"
+    path.write_text(text)
+    return path
+
+
+def lifelong_env(path, num_envs: int = 1, **options):
+    options = {"randomize": True, "n_vehicles": 3, "n_cargo": 3, "max_steps": 120,
+               "guidance": True, **options}
+    if num_envs == 1:
+        return gym.make("warehouse/Lifelong-v0", layout=str(path), **options).unwrapped
+    return gym.make_vec("warehouse/Lifelong-v0", num_envs=num_envs,
+                        vectorization_mode="vector_entry_point", layout=str(path), **options)
+
+
+def guided(core) -> np.ndarray:
+    """Each vehicle's first shortest-path move to its target (ignoring the others)."""
+    rows = np.take_along_axis(core.point_rows(), np.maximum(core.targets(), 0), axis=1)
+    here = core.table[rows * core.cells_per_env + core.cell]
+    around = core.table[(rows * core.cells_per_env + core.cell)[..., None] + core.moves[1:]]
+    step = np.where((around < here[..., None]).any(-1), (around < here[..., None]).argmax(-1) + 1,
+                    0)
+    return np.where(core.targets() >= 0, step, 0)
+
+
+def check_invariants(core) -> None:
+    assert (core.task_count.sum(axis=1) == core.alive.sum(axis=1)).all()
+    assert (core.left == core.alive.sum(axis=1)).all()
+    for env in range(core.num_envs):
+        carried = core.carry[env][core.carry[env] >= 0]
+        assert len(set(carried.tolist())) == len(carried)
+        assert not core.alive[env][carried].any()
+        assert core.alive[env].sum() + len(carried) == core.n_cargo
+        claimed = core.claim[env][core.claim[env] >= 0]
+        assert len(set(claimed.tolist())) == len(claimed) and core.alive[env][claimed].all()
+
+
+def test_a_lifelong_episode_picks_delivers_and_reissues_tasks(tmp_path):
+    env = lifelong_env(depot(tmp_path))
+    core = env.core
+    assert isinstance(core, LifelongCore)
+    env.reset(seed=3)
+    drops = {tuple(c) for c in core.to_cells(core.drop_cell[0])}
+    assert all(col == 0 for col, _ in drops)  # the drop zone, not the start zone
+    while True:
+        _, _, terminated, truncated, info = env.step(guided(core)[0])
+        check_invariants(core)
+        assert not terminated
+        if truncated:
+            break
+    metrics = info["metrics"]
+    delivered = metrics["deliveries"]
+    assert delivered >= 2 and metrics["steps"] == 120
+    assert metrics["throughput"] == pytest.approx(delivered / 120)
+    assert metrics["throughput_per_vehicle"] == pytest.approx(delivered / 360)
+    assert 0 < metrics["service_time"] < 120
+    assert metrics["completion_rate"] == pytest.approx(delivered / core.issued[0])
+    assert core.issued[0] == 3 + delivered
+
+
+def test_pickup_and_delivery_pay_table_1_rewards(tmp_path):
+    env = lifelong_env(depot(tmp_path), n_vehicles=1, n_cargo=1)
+    core = env.core
+    env.reset(seed=0)
+    seen = {"pick": 0.0, "complete": 0.0}
+    for _ in range(60):
+        before = core.carry[0, 0]
+        actions = guided(core)[0]
+        _, _, _, terms = core.step(actions[None])
+        if before < 0 <= core.carry[0, 0]:
+            seen["pick"] += 1
+            assert terms["pick"][0, 0] == 30
+        if before >= 0 > core.carry[0, 0]:
+            seen["complete"] += 1
+            assert terms["complete"][0, 0] == 30
+        assert terms["pick"].sum() + terms["complete"].sum() == 30 * (before != core.carry[0, 0])
+    assert seen["pick"] >= 1 and seen["complete"] >= 1
+    assert core.episode_metrics()["deliveries"][0] == seen["complete"]
+
+
+def test_the_task_stream_depends_on_the_seed_only(tmp_path):
+    path = depot(tmp_path)
+    streams = []
+    for policy in ("guided", "random"):
+        env = lifelong_env(path)
+        core = env.core
+        env.reset(seed=11)
+        issued = [tuple(core.queue_pick[0, :8]), tuple(core.queue_drop[0, :8])]
+        rng = np.random.default_rng(0)
+        for _ in range(80):
+            actions = guided(core)[0] if policy == "guided" else rng.integers(0, 5, 3)
+            env.step(actions)
+        streams.append(issued)
+        if policy == "guided":  # the tasks issued after deliveries are the queue's, in order
+            consumed = int(core.queue_next[0])
+            assert consumed == core.issued[0] - 3 > 0
+    assert streams[0] == streams[1]
+    env = lifelong_env(path)
+    env.reset(seed=12)
+    assert tuple(env.core.queue_pick[0, :8]) != streams[0][0]
+
+
+def test_snapshot_resumes_a_lifelong_episode_exactly(tmp_path):
+    path = depot(tmp_path)
+    env = lifelong_env(path, num_envs=2)
+    env.reset(seed=5)
+    core = env.unwrapped.core
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        env.step(guided(core))
+    snapshot = core.snapshot()
+    plan = [np.where(rng.random((2, 3)) < 0.2, rng.integers(0, 5, (2, 3)), 0) for _ in range(60)]
+    first = []
+    for noise in plan:
+        obs, reward, *_ = env.step(np.where(noise > 0, noise, guided(core)))
+        first.append((obs.copy(), reward.copy()))
+    fresh = lifelong_env(path, num_envs=2)
+    fresh.reset(seed=99)
+    other = fresh.unwrapped.core
+    other.restore(snapshot)
+    for (obs, reward), noise in zip(first, plan, strict=True):
+        again, again_reward, *_ = fresh.step(np.where(noise > 0, noise, guided(other)))
+        assert np.array_equal(again, obs) and np.array_equal(again_reward, reward)
+
+
+def test_procedural_lifelong_worlds_step_resume_and_match_the_collect_observation():
+    options = {"n_vehicles": 4, "n_cargo": 4, "min_size": 16, "max_size": 20}
+    env = gym.make_vec("warehouse/Lifelong-v0", num_envs=3,
+                       vectorization_mode="vector_entry_point", **options)
+    obs, _ = env.reset(seed=2)
+    core = env.unwrapped.core
+    assert isinstance(core, ProceduralLifelongCore)
+    procedural = gym.make("warehouse/Procedural-v0", **options)
+    assert obs.shape[-1] == procedural.observation_space.shape[-1] == observation_size(3, 3, True)
+    for _ in range(40):
+        env.step(guided(core))
+        check_invariants(core)
+    snapshot = core.snapshot()
+    actions = [guided(core)]
+    after, *_ = env.step(actions[0])
+    fresh = gym.make_vec("warehouse/Lifelong-v0", num_envs=3,
+                         vectorization_mode="vector_entry_point", **options)
+    fresh.reset(seed=0)
+    fresh.unwrapped.core.restore(snapshot)
+    again, *_ = fresh.step(actions[0])
+    assert np.array_equal(after, again)
+
+
+def test_observed_target_is_the_drop_while_carrying(tmp_path):
+    env = lifelong_env(depot(tmp_path), n_vehicles=1, n_cargo=2)
+    core = env.core
+    env.reset(seed=4)
+    for _ in range(60):
+        env.step(guided(core)[0])
+        if core.carry[0, 0] >= 0:
+            break
+    assert core.carry[0, 0] >= 0
+    slot = core.carry[0, 0]
+    assert core.targets()[0, 0] == core.n_cargo + slot
+    target = core.target_cells()[0, 0]
+    assert tuple(target) == tuple(core.to_cells(core.drop_cell[0, slot]))
+
+
+def test_drop_zone_loads_saves_and_is_checked(tmp_path):
+    layout = load_layout(depot(tmp_path))
+    assert layout.drop_zone == ((0, 0), (0, 1), (0, 2), (0, 3))
+    again = load_layout(save_layout(layout, tmp_path / "again.yaml"))
+    assert again.drop_zone == layout.drop_zone and again == layout
+    blocked = DEPOT.replace("{from: [0, 0], to: [0, 3]}", "[4, 1]")
+    with pytest.raises(LayoutError, match="drop_zone"):
+        load_layout(depot(tmp_path, blocked))
+
+
+def test_lifelong_refuses_options_it_cannot_honour(tmp_path):
+    path = depot(tmp_path)
+    with pytest.raises(ConfigError, match="geodesic"):
+        lifelong_env(path, guidance=False, rewards={"distance": "manhattan"})
+    with pytest.raises(ConfigError, match="task must be one of"):
+        lifelong_env(path, task="forever")
+    env = lifelong_env(path)
+    env.reset(seed=0)
+    with pytest.raises(ConfigError, match="assigned by the world"):
+        env.core.set_tours(np.array([0]), np.zeros((1, 3), np.int64), np.zeros((1, 3), np.int64))
