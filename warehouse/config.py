@@ -17,9 +17,10 @@ from warehouse.validate import check_option
 Motion = Literal["lattice", "continuous"]
 """The motion models (DESIGN: planner outputs are executable in both)."""
 MOTIONS: tuple[Motion, ...] = get_args(Motion)
-Task = Literal["collect", "lifelong"]
-"""What an episode asks of the fleet: collect the cargo on the floor (the paper's task), or
-deliver a never-ending stream of pickup-and-drop tasks (:mod:`warehouse.lifelong`)."""
+Task = Literal["collect", "lifelong", "mapf"]
+"""What an episode asks of the fleet: collect the cargo on the floor (the paper's task),
+deliver a never-ending stream of pickup-and-drop tasks (:mod:`warehouse.lifelong`), or bring
+each vehicle to its own goal (one-shot MAPF, :mod:`warehouse.mapf`)."""
 TASKS: tuple[Task, ...] = get_args(Task)
 Assignment = Literal["nearest", "greedy", "tours"]
 """Which cargo each vehicle aims at (:mod:`warehouse.assignment`)."""
@@ -69,9 +70,10 @@ class EnvConfig:
     """Cargoes per episode, drawn from the layout's cargo zone (needs ``randomize``); None:
     the layout's own cargo."""
     task: Task = "collect"
-    """``collect`` (episodes end when the cargo is gone) or ``lifelong`` (``n_cargo`` tasks open
+    """``collect`` (episodes end when the cargo is gone), ``lifelong`` (``n_cargo`` tasks open
     at every step, each a pickup and a delivery; episodes truncate at ``max_steps``; see
-    :mod:`warehouse.lifelong`)."""
+    :mod:`warehouse.lifelong`) or ``mapf`` (cargo ``i`` is vehicle ``i``'s goal; success when
+    all stand on their goals; :mod:`warehouse.mapf`)."""
     motion: Motion = "lattice"
     """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
     linear_step: float = 0.5

@@ -36,6 +36,7 @@ from warehouse.generate import GeneratorParams, family, generate_world
 from warehouse.layout import Layout
 from warehouse.lifelong import LifelongCore, ProceduralLifelongCore
 from warehouse.loaders import load_layout
+from warehouse.mapf import MapfCore
 from warehouse.procedural import ProceduralCore, SourcedLayout
 from warehouse.validate import validate_layout
 
@@ -117,8 +118,7 @@ class FixedLayout(WorldSource):
         engine: type[WarehouseCore] = WarehouseCore
         if config.motion == "continuous":
             engine = ContinuousCore
-        if config.task == "lifelong":
-            engine = LifelongCore
+        engine = {"lifelong": LifelongCore, "mapf": MapfCore}.get(config.task, engine)
         return engine(self.layout(given), config, num_envs)
 
     def content(self, given: LayoutArg, options: Mapping[str, Any]) -> str:
@@ -232,6 +232,9 @@ class GeneratedWorlds(WorldSource):
         if given is not None:
             raise ConfigError("procedural worlds generate their layouts; drop layout=")
         source = GeneratedSource(self.params(options), options.get("max_steps"))
+        if config.task == "mapf":
+            raise ConfigError("task='mapf' runs on a layout with a start and goal per vehicle "
+                              "(layout=, e.g. warehouse/Custom-v0); generated worlds have none")
         engine = ProceduralLifelongCore if config.task == "lifelong" else ProceduralCore
         return engine(source, config, num_envs)
 
@@ -255,7 +258,7 @@ class LifelongWorlds(GeneratedWorlds):
                   num_envs: int) -> WarehouseCore:
         if given is None:
             return super().make_core(config, given, options, num_envs)
-        return LifelongCore(open_layout(given), config, num_envs)
+        return FixedLayout().make_core(config, given, options, num_envs)
 
     def content(self, given: LayoutArg, options: Mapping[str, Any]) -> str:
         if given is None:

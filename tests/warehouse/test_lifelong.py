@@ -3,16 +3,22 @@
 from __future__ import annotations
 
 import textwrap
+from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import pytest
 
 import warehouse  # noqa: F401  (registers the ids)
+from planners.actions import paths_to_actions
+from planners.scen import load_problem
+from planners.solvers import solve
 from warehouse import ConfigError
 from warehouse.errors import LayoutError
 from warehouse.lifelong import LifelongCore, ProceduralLifelongCore
 from warehouse.loaders import load_layout
+from warehouse.mapf import MapfCore
+from warehouse.textgrid import load_movingai_map
 from warehouse.observe import observation_size
 from warehouse.writers import save_layout
 
@@ -212,3 +218,54 @@ def test_lifelong_refuses_options_it_cannot_honour(tmp_path):
     env.reset(seed=0)
     with pytest.raises(ConfigError, match="assigned by the world"):
         env.core.set_tours(np.array([0]), np.zeros((1, 3), np.int64), np.zeros((1, 3), np.int64))
+
+
+# ---------------------------------------------------------------- one-shot MAPF tasks
+MAPS = Path(__file__).resolve().parents[3] / "shared" / "data" / "mapf-benchmark"
+
+
+def mapf_env(agents: int, scen: str = "empty-8-8-random-1.scen", **options):
+    problem = load_problem(MAPS / "empty-8-8.map", MAPS / scen, agents)
+    layout = load_movingai_map(MAPS / "empty-8-8.map")
+    layout = layout.replace_agents(problem.starts, problem.goals)
+    env = gym.make("warehouse/Custom-v0", layout=layout, task="mapf", guidance=True,
+                   max_steps=64, **options).unwrapped
+    return env, problem
+
+
+def test_a_cbs_plan_replays_as_a_successful_mapf_episode_at_its_own_cost():
+    env, problem = mapf_env(6)
+    assert isinstance(env.core, MapfCore)
+    plan = solve(problem.grid, problem.starts, problem.goals, solver="cbs", time_limit=30)
+    env.reset(seed=0)
+    actions = paths_to_actions(plan.paths)
+    for t, joint in enumerate(actions):
+        _, _, terminated, truncated, info = env.step(joint)
+        if terminated:
+            break
+    assert terminated and not truncated and t == len(actions) - 1
+    metrics = info["metrics"]
+    assert metrics["csr"] == 1.0 and metrics["isr"] == 1.0 and metrics["collisions"] == 0
+    assert metrics["sum_of_costs"] == plan.sum_of_costs
+    assert metrics["makespan"] == plan.makespan
+
+
+def test_a_waiting_fleet_fails_mapf_with_its_individual_success_counted():
+    env, problem = mapf_env(5)
+    env.reset(seed=0)
+    on_goal = (problem.starts == problem.goals).all(axis=1).mean()
+    for _ in range(64):
+        _, _, terminated, truncated, info = env.step(np.zeros(5, dtype=np.int64))
+    assert truncated and not terminated
+    metrics = info["metrics"]
+    assert metrics["csr"] == 0.0 and metrics["isr"] == pytest.approx(on_goal)
+    assert np.isnan(metrics["sum_of_costs"])
+    assert env.core.targets()[0].tolist() == list(range(5))  # each its own goal
+
+
+def test_mapf_refuses_goal_counts_other_than_the_fleet(tmp_path):
+    with pytest.raises(ConfigError, match="n_cargo must equal n_vehicles"):
+        gym.make("warehouse/Custom-v0", layout=depot(tmp_path), task="mapf", randomize=True,
+                 n_vehicles=3, n_cargo=2)
+    with pytest.raises(ConfigError, match="generated worlds have none"):
+        gym.make("warehouse/Procedural-v0", task="mapf", n_vehicles=2, n_cargo=2)
