@@ -12,7 +12,8 @@ Priorities (goal persistence, as in PIBT and LaCAM): a vehicle's priority is the
 steps since it last reached a goal or was given one, plus a fixed per-vehicle fraction in
 [0, 1) drawn from the seed at reset, so it rises while the vehicle is kept from its goal
 and falls back when it gets there. A vehicle without a goal (``-1``) prefers to wait and
-has the lowest priority, so the others push it out of their way.
+has the lowest priority, so the others push it out of their way; pushed, it prefers the
+least connected free cell (a pocket or a wall side), out of the through traffic.
 
 Traffic guidance (penalising moves against the neighbours' flow) is not included: the
 plain distance ranking is what runs.
@@ -64,8 +65,10 @@ class GuidedPIBT:
     def __init__(self, config: GuidedPIBTConfig | None = None):
         self.config = config if config is not None else GuidedPIBTConfig()
         self._shield = PIBTShield(swap=self.config.swap)
+        self._degree_frame: Frame | None = None
+        self._degree = np.zeros(0, dtype=np.int64)
         self.reset(0)
-        self._n: int | None = None
+        self._n: int | None = None  # until reset() or the first call sizes the episode
 
     def reset(self, n_vehicles: int) -> None:
         """Start an episode of ``n_vehicles``: new priority fractions, clock and stats."""
@@ -105,7 +108,8 @@ class GuidedPIBT:
     def preferences(self, frame: Frame, cells: np.ndarray, goals: np.ndarray,
                     distances: GoalDistances) -> np.ndarray:
         """``(n, 5)`` action scores: nearer the goal first, equal distances in random order;
-        a vehicle without a goal prefers to wait, then any move."""
+        a vehicle without a goal prefers to wait, then the moves to the cells with the fewest
+        free neighbours."""
         n = len(cells)
         noise = TIE_NOISE * self._rng.random((n, 5))
         if not n:
@@ -113,7 +117,18 @@ class GuidedPIBT:
         candidate = distances.at(cells[:, None] + frame.moves)
         score = planner_preferences(candidate) + noise
         idle = goals == NO_GOAL
-        if idle.any():
-            score[idle] = noise[idle]
-            score[idle, 0] = 1.0
+        if idle.any():  # stay; pushed, prefer the least connected cell: out of the traffic
+            targets = cells[idle, None] + frame.moves
+            score[idle] = noise[idle] - self._degrees(frame)[targets]
+            score[idle, 0] = 5.0
         return score
+
+    def _degrees(self, frame: Frame) -> np.ndarray:
+        """``(cells,)`` free 4-neighbours of every cell of ``frame`` (kept per frame)."""
+        if self._degree_frame is not frame:
+            free = frame.free.astype(np.int64)
+            degrees = np.zeros_like(free)
+            for move in frame.moves[1:].tolist():
+                degrees += np.roll(free, -move)
+            self._degree_frame, self._degree = frame, degrees
+        return self._degree

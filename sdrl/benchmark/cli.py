@@ -13,16 +13,34 @@ from typing import Annotated, Any, Literal
 import torch
 import tyro
 
+from planners.lifelong import LIFELONG_PLANNERS
 from planners.shield import ShieldName
+from sdrl.benchmark.lifelong import LifelongMethod, benchmark_lifelong, planner_method
 from sdrl.benchmark.methods import Method, PlannerName, benchmark
-from sdrl.benchmark.report import format_tables, write_out, write_recordings
+from sdrl.benchmark.report import (
+    format_lifelong_tables,
+    format_tables,
+    lifelong_files,
+    write_lifelong_out,
+    write_lifelong_recordings,
+    write_out,
+    write_recordings,
+)
 from sdrl.benchmark.suites import (
     DEFAULT_SEED,
+    LIFELONG_EPISODES,
+    LIFELONG_HORIZON,
+    LIFELONG_SUITES,
     InstanceGroup,
+    LifelongGroup,
+    LifelongSuiteName,
     SuiteName,
     layout_group,
+    lifelong_file_group,
+    lifelong_groups,
     observation_options,
     suite_groups,
+    with_lifelong_options,
     with_options,
 )
 from sdrl.common.commands import run_cli
@@ -30,15 +48,17 @@ from sdrl.deploy.policy import Policy
 from sdrl.errors import TrainConfigError
 from sdrl.experts.spec import lattice_planners
 from sdrl.training.checkpoint import load_checkpoint
-from warehouse.config import Assignment
+from warehouse.config import Assignment, Task
 
 PROG = "python -m sdrl.benchmark"
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
 
 
 def planner_choices() -> Any:
-    """``--planner``'s choices: the lattice tour planners registered when flags are parsed."""
-    return Literal[lattice_planners()] | None
+    """``--planner``'s choices: the lattice tour planners registered when flags are parsed,
+    and the lifelong planners (``--task lifelong``)."""
+    tours = lattice_planners()
+    return Literal[(*tours, *(n for n in LIFELONG_PLANNERS if n not in tours))] | None
 
 
 def reference_choices() -> Any:
@@ -51,8 +71,15 @@ class BenchmarkArgs:
     """Score a checkpoint, a planner or a random policy on instances it was not trained on.
 
     Give one method (--checkpoint, --planner or --policy random) and one set of instances
-    (--suite, or --layout / --map with --vehicles, --cargo, --episodes, --seed).
+    (--suite, or --layout / --map with --vehicles, --cargo, --episodes, --seed). With --task
+    lifelong the instances are never-ending pickup-and-drop tasks over --horizon steps,
+    scored by throughput (docs/lifelong.md).
     """
+
+    task: Task = "collect"
+    """collect (collect the cargo on the floor, scored by success and cost) or lifelong
+    (a never-ending stream of pickup-and-drop tasks for --horizon steps, scored by
+    throughput; default suite lifelong; docs/lifelong.md)."""
 
     checkpoint: Path | None = None
     """A checkpoint of ``python -m sdrl.train`` (RUN/checkpoints/best.pt); it runs with its
@@ -60,26 +87,36 @@ class BenchmarkArgs:
     planner: Annotated[PlannerName | None, tyro.conf.arg(constructor_factory=planner_choices)] = (
         None)
     """A tour planner of planners.registry (docs/planners.md), e.g. pp (prioritized SIPP),
-    lacam, auto (CBS up to 32 vehicles, then prioritized, then LaCAM)."""
+    lacam, auto (CBS up to 32 vehicles, then prioritized, then LaCAM); with --task lifelong a
+    lifelong planner of planners.lifelong: rhcr (windowed prioritized planning, --window,
+    --period) or pibt."""
     policy: Literal["random", "shortest"] | None = None
     """A baseline policy: random (uniform over the five actions) or shortest (each vehicle
     proposes a move along a shortest path to its target; under --shield pibt this is PIBT
     itself, a planner)."""
-    suite: SuiteName | None = None
-    """Built-in instances (default procedural-32 unless --layout or --map is given): small,
-    procedural-32, procedural-64, movingai, fleet, paper."""
+    suite: SuiteName | LifelongSuiteName | None = None
+    """Built-in instances (default procedural-32, or lifelong with --task lifelong, unless
+    --layout or --map is given): small, procedural-32, procedural-64, movingai, fleet,
+    scale-64, scale-128, scale-movingai, paper; lifelong (--task lifelong only)."""
     layout: Path | None = None
     """A layout file (YAML/JSON) instead of a suite."""
     map: Path | None = None
-    """A MovingAI .map file instead of a suite (needs --vehicles and --cargo)."""
+    """A MovingAI .map file instead of a suite (needs --vehicles and --cargo; with --task
+    lifelong, --vehicles, and pickups beside the racks, drops in the side columns)."""
     vehicles: int | None = None
     """With --layout / --map: vehicles per instance, drawn from the start zone."""
     cargo: int | None = None
     """With --layout / --map: cargoes per instance, drawn from the cargo zone."""
+    tasks: int | None = None
+    """--task lifelong with --layout / --map: tasks open at every step (default
+    --vehicles)."""
     max_steps: int | None = None
     """With --layout / --map: the step limit (default 4 x (rows + cols))."""
+    horizon: int | None = None
+    """--task lifelong: steps per episode (default 500)."""
     episodes: int | None = None
-    """Instances per group (default: the suite's; 10 for --layout / --map)."""
+    """Instances per group (default: the suite's; 10 for --layout / --map, 5 for --task
+    lifelong)."""
     seed: int = DEFAULT_SEED
     """First env seed of every group: instance i is the env reset with seed + i."""
     data: Path | None = None
@@ -90,8 +127,13 @@ class BenchmarkArgs:
     reference_planner: Annotated[PlannerName, tyro.conf.arg(
         constructor_factory=reference_choices)] = "pp"
     """The planner whose sum of costs divides the method's (cost_ratio)."""
-    time_limit: float = 10.0
-    """Planning seconds per instance."""
+    time_limit: float | None = None
+    """Planning seconds: per instance for a tour planner (default 10), per replan for
+    --planner rhcr (default 1)."""
+    window: int | None = None
+    """--planner rhcr: steps within which conflicts are resolved (default 10)."""
+    period: int | None = None
+    """--planner rhcr: steps executed between replans (default 5)."""
     greedy: bool = False
     """A checkpoint's most likely action instead of sampling (seeded by --seed)."""
     assignment: Assignment | None = None
@@ -112,7 +154,8 @@ class BenchmarkArgs:
     """Write results/<method>.json, the tables, plots and recordings here; results of
     earlier invocations of the same suite are kept and drawn too."""
     record: int = 1
-    """With --out: instances per group recorded to DIR/rrd (0: none)."""
+    """With --out: instances per group recorded to DIR/rrd (0: none); lifelong recordings
+    hold the vehicles, the throughput curve and the congestion heat maps."""
     torch_threads: int = 1
     """Torch intra-op threads."""
 
@@ -128,8 +171,9 @@ def method_of(args: BenchmarkArgs) -> Method:
                                       ("--planner", args.planner), ("--policy", args.policy))
              if value is not None]
     if len(given) != 1:
+        planners = lattice_planners() if args.task == "collect" else tuple(LIFELONG_PLANNERS)
         raise TrainConfigError("give one method: --checkpoint CKPT, --planner "
-                               f"{'|'.join(lattice_planners())} or --policy random|shortest" +
+                               f"{'|'.join(planners)} or --policy random|shortest" +
                                (f" (got {' and '.join(given)})" if given else ""))
     if args.name is not None and not _NAME.match(args.name):
         raise TrainConfigError(f"--name {args.name!r}: use letters, digits and _ . + - only")
@@ -156,35 +200,81 @@ def method_of(args: BenchmarkArgs) -> Method:
                   shield=args.shield, info=info)
 
 
+LIFELONG_FLAGS = (("--horizon", "horizon"), ("--tasks", "tasks"), ("--window", "window"),
+                  ("--period", "period"))
+"""Flags of --task lifelong only."""
+COLLECT_FLAGS = (("--cargo", "cargo"), ("--max-steps", "max_steps"),
+                 ("--assignment", "assignment"))
+"""Flags of --task collect only (lifelong tasks are assigned by the world)."""
+TOUR_TIME_LIMIT = 10.0
+"""A tour planner's default planning seconds per instance."""
+
+
+def check_flags(args: BenchmarkArgs) -> None:
+    """Refuse what no task accepts, and flags or choices of the other task.
+
+    Raises:
+        TrainConfigError: naming the flag and the fix.
+    """
+    if args.episodes is not None and args.episodes < 1:
+        raise TrainConfigError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.seed < 0:
+        raise TrainConfigError(f"--seed must be >= 0 (env reset seeds are), got {args.seed}")
+    if args.time_limit is not None and not 0 < args.time_limit <= 1e6:
+        raise TrainConfigError(f"--time-limit must be in (0, 1e6] seconds, got {args.time_limit}")
+    if args.record < 0:
+        raise TrainConfigError(f"--record must be >= 0, got {args.record}")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise TrainConfigError(f"--out {args.out} is a file; give a directory")
+    if args.task == "lifelong":
+        other = [flag for flag, key in COLLECT_FLAGS if getattr(args, key) is not None]
+        if other:
+            raise TrainConfigError(f"{' and '.join(other)} go with --task collect; lifelong "
+                                   "tasks are assigned by the world (use --tasks and --horizon)")
+        return
+    other = [flag for flag, key in LIFELONG_FLAGS if getattr(args, key) is not None]
+    if other:
+        raise TrainConfigError(f"{' and '.join(other)} go with --task lifelong")
+    if args.planner is not None and args.planner not in lattice_planners():
+        raise TrainConfigError(f"--planner {args.planner} is a lifelong planner: add --task "
+                               f"lifelong, or choose a tour planner "
+                               f"({'|'.join(lattice_planners())})")
+    if args.suite in LIFELONG_SUITES:
+        raise TrainConfigError(f"--suite {args.suite} is a suite of --task lifelong; add "
+                               "--task lifelong")
+
+
+def instance_files(args: BenchmarkArgs) -> list[tuple[str, Path]]:
+    """The --layout or --map given (at most one, and not with --suite).
+
+    Raises:
+        TrainConfigError: several of them, or a --map that is not a .map file.
+    """
+    files = [(flag, path) for flag, path in (("--layout", args.layout), ("--map", args.map))
+             if path is not None]
+    if len(files) > 1 or (files and args.suite is not None):
+        raise TrainConfigError("give --suite, --layout or --map, only one of them")
+    if files and files[0][0] == "--map" and files[0][1].suffix != ".map":
+        raise TrainConfigError(f"--map {files[0][1]}: not a MovingAI .map file; use --layout")
+    return files
+
+
 def groups_of(args: BenchmarkArgs) -> tuple[str, list[InstanceGroup]]:
     """The suite's name and its groups, or the one group of --layout / --map.
 
     Raises:
         TrainConfigError: conflicting or missing flags, bad counts.
     """
-    if args.episodes is not None and args.episodes < 1:
-        raise TrainConfigError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.seed < 0:
-        raise TrainConfigError(f"--seed must be >= 0 (env reset seeds are), got {args.seed}")
-    if not 0 < args.time_limit <= 1e6:
-        raise TrainConfigError(f"--time-limit must be in (0, 1e6] seconds, got {args.time_limit}")
-    if args.record < 0:
-        raise TrainConfigError(f"--record must be >= 0, got {args.record}")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise TrainConfigError(f"--out {args.out} is a file; give a directory")
-    files = [(flag, path) for flag, path in (("--layout", args.layout), ("--map", args.map))
-             if path is not None]
-    if len(files) > 1 or (files and args.suite is not None):
-        raise TrainConfigError("give --suite, --layout or --map, only one of them")
+    check_flags(args)
+    files = instance_files(args)
     if not files:
         if (args.vehicles, args.cargo, args.max_steps) != (None, None, None):
             raise TrainConfigError("--vehicles, --cargo and --max-steps go with --layout or "
                                    "--map; a suite fixes its own")
         suite = args.suite or "procedural-32"
+        assert suite not in LIFELONG_SUITES  # refused by check_flags
         return suite, suite_groups(suite, args.episodes, args.seed, args.data)
     flag, path = files[0]
-    if flag == "--map" and path.suffix != ".map":
-        raise TrainConfigError(f"--map {path}: not a MovingAI .map file; use --layout")
     for name, value in (("--vehicles", args.vehicles), ("--cargo", args.cargo),
                         ("--max-steps", args.max_steps)):
         if value is not None and value < 1:
@@ -194,11 +284,98 @@ def groups_of(args: BenchmarkArgs) -> tuple[str, list[InstanceGroup]]:
     return path.stem, [group]
 
 
+def lifelong_method_of(args: BenchmarkArgs) -> LifelongMethod:
+    """The method of --task lifelong: a lifelong planner with its options, or a policy.
+
+    Raises:
+        TrainConfigError: none or several methods, options of another method.
+        CheckpointError: the checkpoint is missing or unreadable.
+    """
+    planner_only = [flag for flag, value in (("--window", args.window),
+                                             ("--period", args.period),
+                                             ("--time-limit", args.time_limit))
+                    if value is not None]
+    if args.planner is None or args.checkpoint is not None or args.policy is not None:
+        if planner_only:
+            raise TrainConfigError(f"{' and '.join(planner_only)} go with --planner "
+                                   f"{'|'.join(LIFELONG_PLANNERS)}")
+        policy = method_of(args)
+        return LifelongMethod(policy.name, policy=policy)
+    if args.name is not None and not _NAME.match(args.name):
+        raise TrainConfigError(f"--name {args.name!r}: use letters, digits and _ . + - only")
+    if args.shield != "none":
+        raise TrainConfigError(f"--shield {args.shield} shields a policy (--checkpoint or "
+                               "--policy random), not a planner's plan")
+    return planner_method(args.planner, {"window": args.window, "period": args.period,
+                                         "time_limit": args.time_limit}, args.name)
+
+
+def lifelong_groups_of(args: BenchmarkArgs) -> tuple[str, list[LifelongGroup]]:
+    """The lifelong suite's name and groups, or ``lifelong-<stem>`` and the one group of
+    --layout / --map.
+
+    Raises:
+        TrainConfigError: conflicting or missing flags, bad counts.
+    """
+    check_flags(args)
+    horizon = LIFELONG_HORIZON if args.horizon is None else args.horizon
+    if horizon < 1:
+        raise TrainConfigError(f"--horizon must be >= 1 step, got {horizon}")
+    files = instance_files(args)
+    if not files:
+        if (args.vehicles, args.tasks) != (None, None):
+            raise TrainConfigError("--vehicles and --tasks go with --layout or --map; a suite "
+                                   "fixes its own")
+        suite = args.suite or "lifelong"
+        if suite not in LIFELONG_SUITES:
+            raise TrainConfigError(f"--suite {suite} is a collect suite; --task lifelong runs "
+                                   f"{'|'.join(LIFELONG_SUITES)} or a --layout / --map")
+        return suite, lifelong_groups(suite, args.episodes, args.seed, args.data, horizon)
+    flag, path = files[0]
+    if args.vehicles is None:
+        raise TrainConfigError(f"--task lifelong on {flag} {path} needs --vehicles K (and "
+                               "--tasks C, default K)")
+    for name, value in (("--vehicles", args.vehicles), ("--tasks", args.tasks)):
+        if value is not None and value < 1:
+            raise TrainConfigError(f"{name} must be >= 1, got {value}")
+    group = lifelong_file_group(path, flag == "--map", args.vehicles, args.tasks, horizon,
+                                args.episodes or LIFELONG_EPISODES, args.seed)
+    return f"lifelong-{path.stem}", [group]
+
+
+def run_lifelong(args: BenchmarkArgs) -> int:
+    """--task lifelong: benchmark, then print the JSON or the table, and write ``--out``."""
+    method = lifelong_method_of(args)
+    suite, groups = lifelong_groups_of(args)
+    policy = method.policy.policy if method.policy is not None else None
+    if policy is not None:
+        options = observation_options(policy.env)
+        options.pop("assignment", None)  # the world assigns lifelong tasks
+        groups = [with_lifelong_options(g, options) for g in groups]
+    record = args.record if args.out is not None else 0
+    result, traces = benchmark_lifelong(method, groups, suite=suite, record=record,
+                                        show_progress=not args.json)
+    results = [result]
+    if args.out is not None:
+        results = write_lifelong_out(args.out, result)
+        write_lifelong_recordings(args.out, method.name, traces)
+    if args.json:
+        print(json.dumps(result))
+    else:
+        print(format_lifelong_tables(results))
+        if args.out is not None:
+            print(f"\nwrote {', '.join(lifelong_files(args.out, method.name, bool(traces)))}")
+    return 0
+
+
 def run(args: BenchmarkArgs) -> int:
     """The command: benchmark, then print the JSON or the table, and write ``--out``."""
     torch.set_num_threads(args.torch_threads)
+    if args.task == "lifelong":
+        return run_lifelong(args)
     method = method_of(args)
     suite, groups = groups_of(args)
+    time_limit = args.time_limit if args.time_limit is not None else TOUR_TIME_LIMIT
     options = observation_options(method.policy.env) if method.policy is not None else {}
     if args.assignment is not None:
         options["assignment"] = args.assignment
@@ -206,14 +383,13 @@ def run(args: BenchmarkArgs) -> int:
     reference = args.reference_planner if args.reference else None
     record = args.record if args.out is not None else 0
     result, actions = benchmark(method, groups, suite=suite, reference=reference,
-                                time_limit=args.time_limit, record=record,
+                                time_limit=time_limit, record=record,
                                 show_progress=not args.json)
     results = [result]
     if args.out is not None:
         results = write_out(args.out, result)
         if record:
-            write_recordings(args.out, method, groups, actions, reference, args.time_limit,
-                             record)
+            write_recordings(args.out, method, groups, actions, reference, time_limit, record)
     if args.json:
         print(json.dumps(result))
     else:

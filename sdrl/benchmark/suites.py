@@ -24,6 +24,8 @@ scale-64       held-out racks 64 x 64: K 32, 64, 128 with C = K         3     51
 scale-128      held-out racks 128 x 128: K 64, 128, 256 with C = K      3     1024
 scale-movingai the MovingAI map: K 128, 256, 512 with C = K             3     896
 paper          ``dynamic``, ``simple-fixed``, ``complex-fixed``         10    own
+lifelong       the MovingAI map and held-out racks 64 x 64: K 32, 64,   5     500    (task
+               128, 256 with C = K open tasks                                        lifelong)
 ============== ======================================================= ===== ====== ========
 
 A racks layout's start zone holds 2 x side vehicles, which caps the scale suites' generated
@@ -31,25 +33,65 @@ fleets (128 on 64 x 64, 256 on 128 x 128); the MovingAI map draws from all its f
 Step limits are ``4 * (rows + cols)`` (the procedural default) except the paper scenarios'
 own (200, 100, 200). The MovingAI folder is ``--data``, else ``$MAPF_BENCHMARK_DIR``, else
 ``shared/data/mapf-benchmark`` beside the repository (as ``perf/planners_bench.py``).
+
+**Lifelong groups** (``--task lifelong``, :class:`LifelongGroup`) are episodes of a fixed
+horizon ``T`` (the limit is the ``lifelong`` suite's "limit") with ``C`` tasks open at every
+step (:mod:`warehouse.lifelong`); they are scored by throughput, not success. Their
+layouts:
+
+* a MovingAI map (:func:`map_layout`, the convention of RHCR's warehouse, Li et al. 2021,
+  whose task endpoints stand beside the shelves and whose workstations line the two
+  sides): vehicles start on any free cell; pickups are the free cells beside a rack (an
+  obstacle component that does not touch the map's edge); drops are the free cells of the
+  two leftmost and the two rightmost free columns;
+* a layout file: its own zones (``start_zone``, ``cargo_zone`` for pickups, ``drop_zone``,
+  default the start zone);
+* generated racks (:func:`generated_layout`): the layout of episode seed ``s`` is the
+  ``racks`` generator's, with the procedural world's parameters, at held-out layout seed
+  ``2**31 + s``; pickups are its cargo zone, drops its loading area (its start zone);
+  vehicles start in the loading area when the fleet fits there, else on any free cell.
 """
 
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass, fields, is_dataclass, replace
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields, is_dataclass, replace
 from pathlib import Path
 from typing import Any, Literal, get_args
 
+import numpy as np
+
 from sdrl.errors import CheckpointError, TrainConfigError
 from warehouse.config import EnvConfig
+from warehouse.distances import reachable_from
+from warehouse.generate import generate_world
+from warehouse.geometry import FREE, occupancy_grid
+from warehouse.layout import Layout
 from warehouse.loaders import load_layout
+from warehouse.sources import SPLIT_SEEDS, WorldParams
 from warehouse.spec import EnvSpec
+from warehouse.textgrid import zone_cells
+from warehouse.vector import WarehouseVectorEnv
 from warehouse.worlds import world, worlds
 
 SuiteName = Literal["small", "procedural-32", "procedural-64", "movingai", "fleet", "scale-64",
                     "scale-128", "scale-movingai", "paper"]
 """The built-in suites (see the module doc)."""
 SUITES: tuple[SuiteName, ...] = get_args(SuiteName)
+LifelongSuiteName = Literal["lifelong"]
+"""The built-in suites of ``--task lifelong``."""
+LIFELONG_SUITES: tuple[LifelongSuiteName, ...] = get_args(LifelongSuiteName)
+LIFELONG_FLEETS = (32, 64, 128, 256)
+"""Fleet sizes of the ``lifelong`` suite."""
+LIFELONG_HORIZON = 500
+"""Default steps of a lifelong episode (the horizon T)."""
+LIFELONG_EPISODES = 5
+"""Default episodes per group of the ``lifelong`` suite."""
+LIFELONG_SIZE = 64
+"""Side of the ``lifelong`` suite's generated racks layouts."""
+SIDE_COLUMNS = 2
+"""Free columns on each side of a MovingAI map that hold its drops (the workstations)."""
 MOVINGAI_MAP = "warehouse-10-20-10-2-1.map"
 """The MovingAI map of the ``movingai`` suite."""
 STEPS_PER_CELL = 4
@@ -59,11 +101,11 @@ GENERATED = "procedural"
 DEFAULT_SEED = 100_000
 """First env seed of every group (``sdrl.evaluate``'s, so ``paper`` scores its instances)."""
 INSTANCE_OPTIONS = frozenset({"randomize", "reset_on_collision", "max_steps", "rewards",
-                              "n_vehicles", "n_cargo", "motion", "linear_step",
+                              "n_vehicles", "n_cargo", "task", "motion", "linear_step",
                               "angular_step_deg", "pick_radius"}).union(
                                   *(w.source_options for w in worlds()))
-"""Env options that make the instance (world, fleet, cargo, episode rules, and every world
-source's own options): the suite's.
+"""Env options that make the instance (world, fleet, cargo, the task, episode rules, and
+every world source's own options): the suite's.
 Every other :class:`~warehouse.scenarios.EnvConfig` field shapes what a vehicle observes
 (``obs_radius``, ``nearest_cargo``, and any observation option added later) and is taken
 from the checkpoint's env."""
@@ -219,3 +261,144 @@ def with_options(group: InstanceGroup, options: dict[str, Any]) -> InstanceGroup
         return group
     env = replace(group.env, options={**group.env.options, **options})
     return replace(group, env=env)
+
+
+# ---------------------------------------------------------------------- lifelong groups
+@dataclass(frozen=True)
+class LifelongGroup:
+    """One world and fleet of ``--task lifelong``, and the seeds of its episodes.
+
+    Attributes:
+        name: the group's label in tables (e.g. ``warehouse-10-20-10-2-1-k32-c32``).
+        world: the world's label, shared by the groups of every fleet size on it (a plot
+            panel each).
+        vehicles: the fleet size K.
+        tasks: open tasks C at every step.
+        horizon: steps per episode T.
+        episodes: episodes, on env seeds ``seed .. seed + episodes - 1``.
+        seed: the first env seed.
+        layout: the layout of every episode; None: generated per episode (``size``).
+        size: side of the generated racks layouts (with ``layout`` None).
+        options: further env options (a checkpoint's observation options).
+    """
+
+    name: str
+    world: str
+    vehicles: int
+    tasks: int
+    horizon: int
+    episodes: int
+    seed: int = DEFAULT_SEED
+    layout: Layout | None = None
+    size: int | None = None
+    options: Mapping[str, Any] = field(default_factory=dict)
+
+    @property
+    def seeds(self) -> range:
+        """The env reset seed of each episode."""
+        return range(self.seed, self.seed + self.episodes)
+
+    def layout_for(self, seed: int) -> Layout:
+        """The layout of the episode of env seed ``seed``."""
+        if self.layout is not None:
+            return self.layout
+        assert self.size is not None  # a generated group has a size
+        return generated_layout(self.size, self.vehicles, seed)
+
+    def make(self, layout: Layout) -> WarehouseVectorEnv:
+        """The single lifelong env (a vector env of one) on ``layout``.
+
+        Raises:
+            WarehouseError: the counts do not fit the layout's zones, or a bad layout.
+        """
+        return WarehouseVectorEnv(
+            num_envs=1, scenario="lifelong", layout=layout,
+            **{"randomize": True, "reset_on_collision": False, **self.options,
+               "task": "lifelong", "n_vehicles": self.vehicles, "n_cargo": self.tasks,
+               "max_steps": self.horizon})
+
+
+def _beside(mask: np.ndarray) -> np.ndarray:
+    """Cells 4-adjacent to a cell of ``mask``."""
+    near = np.zeros_like(mask)
+    near[1:] |= mask[:-1]
+    near[:-1] |= mask[1:]
+    near[:, 1:] |= mask[:, :-1]
+    near[:, :-1] |= mask[:, 1:]
+    return near
+
+
+def map_layout(path: Path) -> Layout:
+    """A MovingAI map with the lifelong zones of the module doc (RHCR's convention).
+
+    Raises:
+        LayoutError: the file is missing or bad.
+        TrainConfigError: the map has no free cell beside a rack, or fewer than four free
+            columns.
+    """
+    layout = load_layout(path)
+    free = occupancy_grid(layout) == FREE
+    blocked = ~free
+    edge = np.zeros_like(blocked)
+    edge[[0, -1], :] = edge[:, [0, -1]] = True
+    walls = reachable_from(blocked, np.argwhere(blocked & edge)[:, ::-1])
+    pickups = _beside(blocked & ~walls) & free
+    columns = np.flatnonzero(free.any(axis=0))
+    if not pickups.any() or len(columns) < 2 * SIDE_COLUMNS:
+        raise TrainConfigError(f"--map {path}: lifelong tasks need racks (obstacles away from "
+                               "the map's edge) and free columns on both sides; give a layout "
+                               "file with cargo_zone and drop_zone instead (--layout)")
+    sides = np.zeros_like(free)
+    sides[:, np.r_[columns[:SIDE_COLUMNS], columns[-SIDE_COLUMNS:]]] = True
+    return replace(layout, start_zone=None, cargo_zone=zone_cells(pickups),
+                   drop_zone=zone_cells(sides & free))
+
+
+def generated_layout(size: int, vehicles: int, seed: int) -> Layout:
+    """The held-out racks layout of env seed ``seed`` with the lifelong zones of the module
+    doc (for a fleet of ``vehicles``)."""
+    params = WorldParams(min_size=size, max_size=size).params(size, size)
+    generated = generate_world(SPLIT_SEEDS["eval"] + seed, params)
+    layout = generated.layout
+    fits = vehicles <= int(generated.start_mask.sum())
+    return replace(layout, start_zone=layout.start_zone if fits else None,
+                   drop_zone=zone_cells(generated.start_mask))
+
+
+def lifelong_file_group(path: Path, as_map: bool, vehicles: int, tasks: int | None,
+                        horizon: int, episodes: int, seed: int) -> LifelongGroup:
+    """The group of a layout file (its own zones) or, ``as_map``, of a MovingAI map.
+
+    Raises:
+        LayoutError: the file is missing or bad.
+    """
+    layout = map_layout(path) if as_map else load_layout(path)
+    tasks = tasks or vehicles
+    return LifelongGroup(f"{path.stem}-k{vehicles}-c{tasks}", path.stem, vehicles, tasks,
+                         horizon, episodes, seed, layout=layout)
+
+
+def lifelong_groups(name: str, episodes: int | None = None, seed: int = DEFAULT_SEED,
+                    data_dir: Path | None = None, horizon: int = LIFELONG_HORIZON
+                    ) -> list[LifelongGroup]:
+    """The groups of a built-in lifelong suite (module doc).
+
+    Raises:
+        TrainConfigError: an unknown suite, or the MovingAI map is not in the data folder.
+    """
+    if name not in LIFELONG_SUITES:
+        raise TrainConfigError(f"unknown lifelong suite {name!r}; choose one of "
+                               f"{', '.join(LIFELONG_SUITES)}")
+    count = episodes if episodes is not None else LIFELONG_EPISODES
+    path = movingai_map(data_dir)
+    on_map = [lifelong_file_group(path, True, k, k, horizon, count, seed)
+              for k in LIFELONG_FLEETS]
+    world_name = f"racks-{LIFELONG_SIZE}x{LIFELONG_SIZE}"
+    on_racks = [LifelongGroup(f"{world_name}-k{k}-c{k}", world_name, k, k, horizon, count,
+                              seed, size=LIFELONG_SIZE) for k in LIFELONG_FLEETS]
+    return on_map + on_racks
+
+
+def with_lifelong_options(group: LifelongGroup, options: Mapping[str, Any]) -> LifelongGroup:
+    """``group`` with further env options (a checkpoint's observation options)."""
+    return replace(group, options={**group.options, **options}) if options else group

@@ -1,4 +1,8 @@
-"""One expert episode: reset with a seed, plan the cargo tours, replay and verify in the env."""
+"""One expert episode: reset with a seed, plan the cargo tours, replay and verify in the env.
+
+Lifelong envs have no tours to plan: their expert is a lifelong planner playing the episode
+step by step (:mod:`sdrl.experts.lifelong`), and the replay of its recorded actions from
+the same reset seed must reproduce its every observation and reward."""
 
 from __future__ import annotations
 
@@ -14,6 +18,7 @@ from planners.actions import paths_to_actions
 from planners.continuous.fleet import plan_ompl_tours
 from planners.grid.graph import GridMap
 from planners.grid.tours import plan_cargo_tours
+from sdrl.experts.lifelong import Rollout, episode_facts, lifelong_planners, roll_out
 from sdrl.experts.spec import OMPL, ExpertSpec, Planner
 from warehouse.env import WarehouseEnv
 
@@ -23,7 +28,9 @@ class Attempt:
     """A finished attempt: metadata, and the recorded arrays when it was kept.
 
     ``meta`` has ``kept``, ``reason`` (why not kept, else ``"ok"``), ``seed``, ``planner``,
-    ``planning_time_s``, ``steps`` and the :attr:`PlannedEpisode.meta` keys. ``arrays`` has
+    ``planning_time_s``, ``steps`` and the :attr:`PlannedEpisode.meta` keys (lifelong: the
+    :class:`~sdrl.experts.lifelong.Rollout` meta keys, and once replayed the episode's
+    ``deliveries``, ``throughput``, ``service_time`` and ``idle_fraction``). ``arrays`` has
     ``observations (T + 1, n, d)``, ``actions (T, n)``, ``rewards (T,)``,
     ``terminations (T,)``, ``truncations (T,)`` and ``vehicle_rewards (T, n)``.
     """
@@ -67,8 +74,12 @@ def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
     A lattice ``planner`` (:func:`~sdrl.experts.spec.lattice_planners`) plans the lattice
     tours (:func:`planners.grid.tours.plan_cargo_tours`); ``ompl`` plans with the sampling
     planners (``sampler``) for either model. ``cache`` (a per-process dict) keeps the lattice
-    of a layout whose obstacles stay from one episode to the next.
+    of a layout whose obstacles stay from one episode to the next. A lifelong planner
+    (:func:`~sdrl.experts.lifelong.lifelong_planners`) plays the lifelong episode from the
+    env's state (:func:`~sdrl.experts.lifelong.roll_out`), which is then restored.
     """
+    if planner in lifelong_planners():
+        return _play_lifelong(env, planner, time_limit)
     layout = env.current_layout()
     if planner == OMPL:
         # Seeded by the instance, not the reset seed: one instance, one expert (a fixed
@@ -97,6 +108,26 @@ def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
     return PlannedEpisode(paths_to_actions(result.paths), meta, paths)
 
 
+def _play_lifelong(env: WarehouseEnv, planner: Planner, time_limit: float) -> PlannedEpisode:
+    """The lifelong planner's episode from the env's state, the env put back afterwards."""
+    snapshot = env.core.snapshot()
+    rollout = roll_out(env, planner, time_limit)
+    env.core.restore(snapshot)
+    meta = {**_no_bounds(), **rollout.meta}
+    if not rollout.solved:
+        return PlannedEpisode(None, meta)
+    cell_size = env.layout.cell_size
+    paths = tuple((rollout.positions[:, i].astype(np.float64) + 0.5) * cell_size
+                  for i in range(rollout.positions.shape[1]))
+    return PlannedEpisode(rollout.actions, meta, paths)
+
+
+def _no_bounds() -> dict[str, Any]:
+    """The tour planners' cost and bound keys, which a lifelong episode has none of."""
+    return dict.fromkeys(("cost", "sum_of_costs", "makespan", "lower_bound",
+                          "makespan_lower_bound"))
+
+
 def _grid(env: WarehouseEnv, cache: dict[str, Any] | None) -> GridMap:
     """The lattice of the env's layout, rebuilt only when the layout object changes (every
     episode of a procedural env, never for a fixed layout)."""
@@ -115,6 +146,12 @@ def plan_and_replay(
 ) -> Attempt:
     """Plan the episode reset with ``seed`` and keep it if its replay is a clean success.
 
+    A collect episode is kept if its replay collects all cargo with zero collisions. A
+    lifelong episode (``spec.lifelong``) is played by the lifelong planner first; it is kept
+    if the planner kept to its time, the replay from a fresh reset with ``seed`` reproduces
+    the played episode exactly (every observation and reward), it has zero collisions over
+    the whole horizon and at least one task was delivered.
+
     Args:
         spec: the generation settings (scenario/layout, planner, time limit).
         index: the attempt's index, stored with it.
@@ -127,46 +164,94 @@ def plan_and_replay(
     env = _env(spec, state)
     obs, _ = env.reset(seed=seed)
     meta: dict[str, Any] = {"kept": False, "seed": seed, "planner": spec.planner, "steps": 0}
+    rollout: Rollout | None = None
     began = time.perf_counter()
-    planned = plan_episode(env, spec.planner, spec.time_limit, spec.sampler, state)
-    meta.update(planned.meta, planning_time_s=time.perf_counter() - began)
+    if spec.lifelong:
+        rollout = roll_out(env, spec.planner, spec.time_limit)
+        planned = PlannedEpisode(rollout.actions if rollout.solved else None,
+                                 {**_no_bounds(), **rollout.meta})
+        meta.update(planned.meta)  # its planning time: the planner's own seconds
+    else:
+        planned = plan_episode(env, spec.planner, spec.time_limit, spec.sampler, state)
+        meta.update(planned.meta, planning_time_s=time.perf_counter() - began)
     if planned.actions is None:
         return Attempt(index, {**meta, "reason": f"planner {meta['status']}"})
-    actions = planned.actions
-    observations, rewards, vehicle_rewards, terminations, truncations = [obs], [], [], [], []
-    info: dict[str, Any] = {}
-    truncated = False
-    for joint in actions:
-        obs, reward, terminated, truncated, info = env.step(joint)
-        if observe is not None:
-            observe(info)
-        if record:
-            observations.append(obs)
-            rewards.append(reward)
-            vehicle_rewards.append(info["vehicle_rewards"])
-            terminations.append(terminated)
-            truncations.append(truncated)
-        if terminated or truncated:
-            break
-    episode = info.get("metrics")
+    if rollout is not None:
+        obs, _ = env.reset(seed=seed)  # the replay starts from the seed alone
+    replay = _replay(env, obs, planned.actions, record, observe, rollout)
+    episode = replay.metrics
+    if replay.differs is not None:
+        return Attempt(index, {**meta, "reason": f"replay: differs from the played episode at "
+                                                 f"step {replay.differs}"})
     if episode is None:
         return Attempt(index, {**meta, "reason": "replay: plan ended before the episode"})
     meta["steps"] = int(episode["steps"])
+    if rollout is not None:
+        meta.update(episode_facts(episode))
     if episode["collisions"] > 0:
         return Attempt(index, {**meta, "reason": "replay: collision"})
-    if episode["completion_rate"] < 1.0:
-        why = f"step limit {meta['steps']} reached" if truncated else "cargo left"
+    if rollout is not None and episode["deliveries"] < 1:
+        return Attempt(index, {**meta, "reason": "replay: no delivery"})
+    if rollout is None and episode["completion_rate"] < 1.0:
+        why = f"step limit {meta['steps']} reached" if replay.truncated else "cargo left"
         return Attempt(index, {**meta, "reason": f"replay: {why}"})
     meta.update(kept=True, reason="ok", episode_return=float(episode["return"]))
     if not record:
         return Attempt(index, meta)
-    n = env.n_vehicles
-    arrays: dict[str, np.ndarray] = {
-        "observations": np.asarray(observations, dtype=np.float32),
-        "actions": np.asarray(actions[: len(rewards)], dtype=np.int64).reshape(-1, n),
-        "rewards": np.asarray(rewards, dtype=np.float64),
-        "vehicle_rewards": np.asarray(vehicle_rewards, dtype=np.float64).reshape(-1, n),
-        "terminations": np.asarray(terminations, dtype=bool),
-        "truncations": np.asarray(truncations, dtype=bool),
-    }
-    return Attempt(index, meta, arrays)
+    return Attempt(index, meta, replay.arrays(planned.actions, env.n_vehicles))
+
+
+@dataclass
+class _Replay:
+    """What a replay recorded: the arrays of :class:`Attempt`, the last step's metrics and
+    truncation, and the first step (if any) at which it left the played episode."""
+
+    observations: list[np.ndarray]
+    rewards: list[float] = field(default_factory=list)
+    vehicle_rewards: list[np.ndarray] = field(default_factory=list)
+    terminations: list[bool] = field(default_factory=list)
+    truncations: list[bool] = field(default_factory=list)
+    metrics: dict[str, Any] | None = None
+    truncated: bool = False
+    differs: int | None = None
+
+    def arrays(self, actions: np.ndarray, n: int) -> dict[str, np.ndarray]:
+        return {
+            "observations": np.asarray(self.observations, dtype=np.float32),
+            "actions": np.asarray(actions[: len(self.rewards)], dtype=np.int64).reshape(-1, n),
+            "rewards": np.asarray(self.rewards, dtype=np.float64),
+            "vehicle_rewards": np.asarray(self.vehicle_rewards, dtype=np.float64).reshape(-1, n),
+            "terminations": np.asarray(self.terminations, dtype=bool),
+            "truncations": np.asarray(self.truncations, dtype=bool),
+        }
+
+
+def _replay(env: WarehouseEnv, obs: np.ndarray, actions: np.ndarray, record: bool,
+            observe: Callable[[dict[str, Any]], None] | None,
+            played: Rollout | None) -> _Replay:
+    """Step ``actions`` from ``obs`` until the episode ends, comparing each step with the
+    ``played`` episode (lifelong) and stopping at the first step that differs."""
+    replay = _Replay([obs])
+    if played is not None and not np.array_equal(obs, played.observations[0]):
+        replay.differs = 0
+        return replay
+    info: dict[str, Any] = {}
+    for t, joint in enumerate(actions):
+        obs, reward, terminated, truncated, info = env.step(joint)
+        replay.truncated = truncated
+        if observe is not None:
+            observe(info)
+        if played is not None and (reward != played.rewards[t]
+                                   or not np.array_equal(obs, played.observations[t + 1])):
+            replay.differs = t + 1
+            return replay
+        if record:
+            replay.observations.append(obs)
+            replay.rewards.append(reward)
+            replay.vehicle_rewards.append(info["vehicle_rewards"])
+            replay.terminations.append(terminated)
+            replay.truncations.append(truncated)
+        if terminated or truncated:
+            break
+    replay.metrics = info.get("metrics")
+    return replay

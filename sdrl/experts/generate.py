@@ -7,6 +7,14 @@ actions, rewards, terminations and truncations are recorded. An attempt is kept 
 completes all cargo with zero collisions; planner failures and failed replays are counted,
 never written. The first ``episodes`` kept attempts, in attempt order, form the dataset.
 
+Lifelong worlds (``task="lifelong"``): the lifelong planner (``rhcr`` by default) plays each
+episode step by step to its step limit (:mod:`sdrl.experts.lifelong`); an attempt is kept
+only if the planner kept to its time, the replay of its actions from the same reset seed
+reproduces every observation and reward, it has zero collisions over the whole horizon and
+at least one task was delivered. Such a dataset's metadata has ``task: "lifelong"``, the
+planner's settings and its episodes' deliveries and throughput, and its summary the mean
+deliveries and throughput (:class:`LifelongSummary`).
+
 Safe writes: every finished attempt is written atomically (temp file + rename) under
 ``DATA_DIR/.partial/``; a rerun of the same command skips them, so an interrupted run
 resumes and ends with the same dataset as an uninterrupted one; a damaged attempt file is
@@ -33,6 +41,7 @@ from sdrl.common.progress import bar_disabled
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.experts.episode import Attempt, plan_and_replay
+from sdrl.experts.lifelong import planner_config
 from sdrl.experts.minari_io import ENV_SPEC_KEY, check_dataset_id, write_dataset
 from sdrl.experts.partial import PartialRun, check_writable
 from sdrl.experts.spec import GENERATOR_VERSION, OMPL, ExpertSpec
@@ -55,6 +64,15 @@ class GenerationSummary:
     planning_time_per_episode_s: float
     wall_time_s: float
     episodes_per_s: float
+
+
+@dataclass(frozen=True)
+class LifelongSummary(GenerationSummary):
+    """A lifelong dataset's summary: also its episodes' mean deliveries and throughput
+    (deliveries per step)."""
+
+    mean_deliveries: float = 0.0
+    mean_throughput: float = 0.0
 
 
 _WORKER_STATE: dict[str, Any] = {}
@@ -192,7 +210,7 @@ def _write(spec: ExpertSpec, partial: PartialRun, metas: dict[int, dict[str, Any
     ratios = _ratios(episodes, "cost", "lower_bound")
     makespans = _ratios(episodes, "makespan", "makespan_lower_bound")
     elapsed = time.perf_counter() - began
-    summary = GenerationSummary(
+    summary: GenerationSummary = GenerationSummary(
         dataset_id=spec.dataset_id,
         dataset_path=str(target),
         episodes_kept=len(episodes),
@@ -219,5 +237,28 @@ def _write(spec: ExpertSpec, partial: PartialRun, metas: dict[int, dict[str, Any
         "seed": spec.seed,
         "generator_version": GENERATOR_VERSION,
     }
+    if spec.lifelong:
+        summary, extra = _lifelong_facts(spec, episodes, summary)
+        metadata.update(extra)
     write_dataset(spec, episodes, target, metadata=metadata, summary=asdict(summary))
     return summary
+
+
+def _lifelong_facts(spec: ExpertSpec, episodes: list[Attempt],
+                    summary: GenerationSummary) -> tuple[LifelongSummary, dict[str, Any]]:
+    """A lifelong dataset's summary and the metadata it adds (see the module doc)."""
+    deliveries = [int(e.meta["deliveries"]) for e in episodes]
+    throughput = [float(e.meta["throughput"]) for e in episodes]
+    config = planner_config(spec.planner)
+    extra = {
+        "task": "lifelong",
+        "planner_config": json.dumps(config, sort_keys=True),
+        "episode_deliveries": deliveries,
+        "episode_throughput": throughput,
+        # Minari's own field names the algorithm; the writer's default names tour planning
+        "algorithm_name": f"planners.lifelong {spec.planner} ({json.dumps(config)}), "
+                          "played step by step",
+    }
+    lifelong = LifelongSummary(**asdict(summary), mean_deliveries=float(np.mean(deliveries)),
+                               mean_throughput=float(np.mean(throughput)))
+    return lifelong, extra

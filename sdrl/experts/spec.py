@@ -13,6 +13,8 @@ from typing import Any
 from planners.registry import saved_name, tour_planners
 from planners.sampling import SAMPLING_PLANNERS
 from sdrl.errors import GenerationError
+from sdrl.experts.lifelong import DEFAULT_LIFELONG_PLANNER, lifelong_planners, planner_config
+from warehouse.config import Task
 from warehouse.scenarios import EnvConfig, Motion, scenario_options
 from warehouse.sources import GeneratedWorlds
 from warehouse.spec import EnvSpec
@@ -20,7 +22,8 @@ from warehouse.spec import EnvSpec
 GENERATOR_VERSION = "3"
 """Bumped whenever the planning or recording of an episode changes (invalidates caches)."""
 Planner = str
-"""An expert planner: a lattice tour planner of :func:`expert_planners`, or :data:`OMPL`."""
+"""An expert planner: a lattice tour planner of :func:`expert_planners`, :data:`OMPL`, or a
+lifelong planner (:func:`~sdrl.experts.lifelong.lifelong_planners`)."""
 OMPL = "ompl"
 """The continuous planner (either motion): sampling planners per leg, tracked into actions,
 prioritized in space-time."""
@@ -35,8 +38,15 @@ def lattice_planners() -> tuple[str, ...]:
 
 
 def expert_planners() -> tuple[str, ...]:
-    """Every expert planner: the lattice ones and :data:`OMPL`."""
-    return (*lattice_planners(), OMPL)
+    """Every expert planner: the lattice tour planners, :data:`OMPL`, and the lifelong
+    planners (``rhcr``, ``pibt``) of lifelong worlds."""
+    return (*lattice_planners(), OMPL, *lifelong_planners())
+
+
+def task_of(env: EnvSpec) -> Task:
+    """What the env's episodes ask: ``collect`` or ``lifelong`` (``EnvConfig.task``)."""
+    return env.world.config({"motion": env.motion, **env.options}).task
+
 
 def safe_name(name: str) -> str:
     """``name`` as Minari accepts it in a dataset id: accents dropped, every run of characters
@@ -54,8 +64,10 @@ def world_label(env: EnvSpec) -> str:
     """The scenario or layout name (:func:`safe_name`), with the counts and world sizes that
     differ from its defaults: ``k<vehicles>``, ``c<cargo>``, ``s<size>`` (or
     ``s<min>-<max>``), a procedural world's non-default family and split, and ``guided`` /
-    ``unguided`` where the observation's guidance differs from the world's default, and the
-    assignment where it is not ``nearest``, e.g. ``procedural-k64-c128-s64``."""
+    ``unguided`` where the observation's guidance differs from the world's default, the
+    assignment where it is not ``nearest``, and ``lifelong`` for lifelong tasks under a name
+    that does not say so (a layout file, or a cargo world given ``task="lifelong"``), e.g.
+    ``procedural-k64-c128-s64``."""
     options = env.options
     # a layout file's own counts are its vehicles and cargo; a scenario's are its options
     base = scenario_options(env.scenario) if env.layout is None and env.scenario else None
@@ -79,6 +91,9 @@ def world_label(env: EnvSpec) -> str:
     assignment = options.get("assignment", "nearest")
     if assignment != "nearest":
         parts.append(assignment)
+    if task_of(env) == "lifelong" and (env.layout is not None
+                                       or env.world.defaults.task != "lifelong"):
+        parts.append("lifelong")  # a layout file's name does not say it
     return "-".join(parts)
 
 
@@ -88,9 +103,17 @@ def guided(env: EnvSpec) -> bool:
     return bool(env.options.get("guidance", usual))
 
 
-def default_planner(motion: Motion) -> Planner:
-    """The expert planner of a motion model: ``auto`` (lattice) or ``ompl`` (continuous)."""
-    return OMPL if motion == "continuous" else "auto"
+AUTO = "auto"
+"""The default lattice planner; for a lifelong env :class:`ExpertSpec` reads it as
+:data:`~sdrl.experts.lifelong.DEFAULT_LIFELONG_PLANNER`."""
+
+
+def default_planner(motion: Motion, task: Task = "collect") -> Planner:
+    """The expert planner of a motion model and task: ``auto`` (lattice), ``ompl``
+    (continuous), ``rhcr`` (lifelong tasks)."""
+    if task == "lifelong":
+        return DEFAULT_LIFELONG_PLANNER
+    return OMPL if motion == "continuous" else AUTO
 
 
 @dataclass(frozen=True)
@@ -99,8 +122,9 @@ class ExpertSpec:
 
     env: EnvSpec = field(default_factory=EnvSpec)
     """The env the experts are planned and replayed in."""
-    planner: Planner = "auto"
-    """Tour planner: one of :func:`expert_planners` (``ompl`` for continuous motion)."""
+    planner: Planner = AUTO
+    """Planner: one of :func:`expert_planners` (``ompl`` for continuous motion; a lifelong
+    planner for lifelong tasks, where ``auto`` means ``rhcr``)."""
     sampler: str = "bitstar"
     """The OMPL planner of ``ompl``'s legs (``planners.sampling.SAMPLING_PLANNERS``)."""
     episodes: int = 200
@@ -108,9 +132,15 @@ class ExpertSpec:
     seed: int = 0
     """Base seed; attempt ``i`` resets the env with ``seed * 1_000_000 + i``."""
     time_limit: float = 10.0
-    """Planning time limit per episode, seconds."""
+    """Planning time limit per episode, seconds (lifelong: the planner's seconds over the
+    whole episode)."""
 
     def __post_init__(self) -> None:
+        if self.lifelong:
+            self._check_lifelong()
+        elif self.planner in lifelong_planners():
+            raise GenerationError(f"planner {self.planner!r} drives lifelong tasks; this env "
+                                  "collects cargo: choose a tour planner, e.g. --planner auto")
         if self.planner not in expert_planners():
             raise GenerationError(f"unknown planner {self.planner!r}; choose one of "
                                   f"{', '.join(expert_planners())}")
@@ -131,11 +161,26 @@ class ExpertSpec:
         if self.seed < 0:
             raise GenerationError(f"--seed must be >= 0 (env reset seeds are), got {self.seed}")
 
+    def _check_lifelong(self) -> None:
+        """A lifelong env's planner: ``auto`` becomes the default lifelong planner."""
+        if self.planner == AUTO:
+            object.__setattr__(self, "planner", default_planner(self.env.motion, "lifelong"))
+        if self.planner not in lifelong_planners():
+            raise GenerationError(
+                f"planner {self.planner!r} plans finite cargo tours; lifelong experts need "
+                f"--planner {' or '.join(lifelong_planners())}")
+
+    @property
+    def lifelong(self) -> bool:
+        """Whether the env runs lifelong tasks (experts played by a lifelong planner)."""
+        return task_of(self.env) == "lifelong"
+
     @property
     def dataset_id(self) -> str:
         """The Minari id, ``warehouse/<world>-<planner>[-continuous]-v0``; ``<world>`` is the
         scenario or layout name, then the settings that differ from its defaults (see
-        :func:`world_label`), e.g. ``warehouse/procedural-k64-c128-s64-cbs-v0``. The planner
+        :func:`world_label`), e.g. ``warehouse/procedural-k64-c128-s64-cbs-v0`` or
+        ``warehouse/lifelong-rhcr-v0``. The planner
         is named as datasets named it before the planner registry
         (:func:`planners.registry.saved_name`: ``auto`` is ``cbs``, ``pp`` is
         ``prioritized``), so existing datasets and documented ids keep their names."""
@@ -152,9 +197,13 @@ class ExpertSpec:
         return self.seed * SEED_STRIDE + index
 
     def to_dict(self) -> dict[str, Any]:
-        """A JSON-able dict of the settings."""
-        return {"env": self.env.to_dict(), "planner": self.planner, "sampler": self.sampler,
+        """A JSON-able dict of the settings (lifelong: with the planner's own settings,
+        :func:`~sdrl.experts.lifelong.planner_config`)."""
+        data = {"env": self.env.to_dict(), "planner": self.planner, "sampler": self.sampler,
                 "episodes": self.episodes, "seed": self.seed, "time_limit": self.time_limit}
+        if self.lifelong:  # collect specs keep the keys (and cache keys) they always had
+            data["planner_config"] = planner_config(self.planner)
+        return data
 
     def cache_key(self) -> str:
         """Hash of everything that changes the dataset (not the worker count); the planner

@@ -18,8 +18,8 @@ from warehouse.errors import LayoutError
 from warehouse.lifelong import LifelongCore, ProceduralLifelongCore
 from warehouse.loaders import load_layout
 from warehouse.mapf import MapfCore
-from warehouse.textgrid import load_movingai_map
 from warehouse.observe import observation_size
+from warehouse.textgrid import load_movingai_map
 from warehouse.writers import save_layout
 
 DEPOT = textwrap.dedent("""\
@@ -239,12 +239,12 @@ def test_a_cbs_plan_replays_as_a_successful_mapf_episode_at_its_own_cost():
     plan = solve(problem.grid, problem.starts, problem.goals, solver="cbs", time_limit=30)
     env.reset(seed=0)
     actions = paths_to_actions(plan.paths)
-    for t, joint in enumerate(actions):
+    for joint in actions:
         _, _, terminated, truncated, info = env.step(joint)
         if terminated:
             break
-    assert terminated and not truncated and t == len(actions) - 1
     metrics = info["metrics"]
+    assert terminated and not truncated and metrics["steps"] == len(actions)
     assert metrics["csr"] == 1.0 and metrics["isr"] == 1.0 and metrics["collisions"] == 0
     assert metrics["sum_of_costs"] == plan.sum_of_costs
     assert metrics["makespan"] == plan.makespan
