@@ -22,6 +22,13 @@ Task = Literal["collect", "lifelong", "mapf"]
 deliver a never-ending stream of pickup-and-drop tasks (:mod:`warehouse.lifelong`), or bring
 each vehicle to its own goal (one-shot MAPF, :mod:`warehouse.mapf`)."""
 TASKS: tuple[Task, ...] = get_args(Task)
+TASK_METRICS: dict[str, tuple[str, ...]] = {
+    "collect": (),
+    "lifelong": ("deliveries", "throughput", "throughput_per_vehicle", "service_time",
+                 "collisions_per_vehicle", "idle_fraction"),
+    "mapf": ("csr", "isr", "makespan", "sum_of_costs"),
+}
+"""The episode metrics each task adds to the paper's (``info["metrics"]``)."""
 Assignment = Literal["nearest", "greedy", "tours"]
 """Which cargo each vehicle aims at (:mod:`warehouse.assignment`)."""
 ASSIGNMENTS: tuple[Assignment, ...] = get_args(Assignment)

@@ -95,6 +95,11 @@ class EnvSpec:
         return Path(self.layout).stem if self.layout is not None else str(self.scenario)
 
     @property
+    def task(self) -> str:
+        """The env's ``EnvConfig.task`` (its world's default unless the options set one)."""
+        return self.world.config({"motion": self.motion, **self.options}).task
+
+    @property
     def env_id(self) -> str:
         """The registered gymnasium id this env is made from."""
         return self.world.env_id if self.layout is None else CUSTOM_ENV_ID

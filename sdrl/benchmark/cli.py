@@ -8,7 +8,7 @@ import re
 import sys
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, cast
 
 import torch
 import tyro
@@ -48,9 +48,12 @@ from sdrl.deploy.policy import Policy
 from sdrl.errors import TrainConfigError
 from sdrl.experts.spec import lattice_planners
 from sdrl.training.checkpoint import load_checkpoint
-from warehouse.config import Assignment, Task
+from warehouse.config import Assignment
 
 PROG = "python -m sdrl.benchmark"
+BenchmarkTask = Literal["collect", "lifelong"]
+"""What the benchmark scores: the cargo tasks (its suites and tour planners) or lifelong
+tasks (:mod:`sdrl.benchmark.lifelong`)."""
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
 
 
@@ -76,7 +79,7 @@ class BenchmarkArgs:
     scored by throughput (docs/lifelong.md).
     """
 
-    task: Task = "collect"
+    task: BenchmarkTask = "collect"
     """collect (collect the cargo on the floor, scored by success and cost) or lifelong
     (a never-ending stream of pickup-and-drop tasks for --horizon steps, scored by
     throughput; default suite lifelong; docs/lifelong.md)."""
@@ -271,8 +274,7 @@ def groups_of(args: BenchmarkArgs) -> tuple[str, list[InstanceGroup]]:
         if (args.vehicles, args.cargo, args.max_steps) != (None, None, None):
             raise TrainConfigError("--vehicles, --cargo and --max-steps go with --layout or "
                                    "--map; a suite fixes its own")
-        suite = args.suite or "procedural-32"
-        assert suite not in LIFELONG_SUITES  # refused by check_flags
+        suite = cast(SuiteName, args.suite or "procedural-32")  # check_flags refused lifelong
         return suite, suite_groups(suite, args.episodes, args.seed, args.data)
     flag, path = files[0]
     for name, value in (("--vehicles", args.vehicles), ("--cargo", args.cargo),

@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from sdrl.errors import CheckpointError
+from warehouse.config import TASK_METRICS
 from warehouse.vector import WarehouseVectorEnv
 
 EPISODE_KEYS = (
@@ -24,6 +25,14 @@ EPISODE_KEYS = (
     "collisions_agent",
 )
 """The metrics the vector env reports in ``info["metrics"]`` (the paper's four, and more)."""
+
+
+def episode_keys(task: str) -> tuple[str, ...]:
+    """The logged metrics of an env of ``task``: :data:`EPISODE_KEYS` and the task's own."""
+    return (*EPISODE_KEYS, *TASK_METRICS[task])
+
+
+_LOGGED = frozenset(EPISODE_KEYS).union(*TASK_METRICS.values())
 
 
 def obs_dim_of(envs: WarehouseVectorEnv) -> int:
@@ -41,10 +50,8 @@ def finished_episodes(info: dict[str, Any]) -> list[dict[str, float]]:
     if "_metrics" not in info:
         return []
     episode = info["metrics"]
-    return [
-        {key: float(episode[key][i]) for key in EPISODE_KEYS}
-        for i in np.flatnonzero(info["_metrics"])
-    ]
+    keys = [key for key in episode if key in _LOGGED]
+    return [{key: float(episode[key][i]) for key in keys} for i in np.flatnonzero(info["_metrics"])]
 
 
 def check_obs_dim(envs: WarehouseVectorEnv, expected: int, source: str) -> None:

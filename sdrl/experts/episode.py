@@ -19,7 +19,7 @@ from planners.continuous.fleet import plan_ompl_tours
 from planners.grid.graph import GridMap
 from planners.grid.tours import plan_cargo_tours
 from sdrl.experts.lifelong import Rollout, episode_facts, lifelong_planners, roll_out
-from sdrl.experts.spec import OMPL, ExpertSpec, Planner
+from sdrl.experts.spec import OMPL, ExpertSpec, Planner, planner_for_task
 from warehouse.env import WarehouseEnv
 
 
@@ -74,10 +74,14 @@ def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
     A lattice ``planner`` (:func:`~sdrl.experts.spec.lattice_planners`) plans the lattice
     tours (:func:`planners.grid.tours.plan_cargo_tours`); ``ompl`` plans with the sampling
     planners (``sampler``) for either model. ``cache`` (a per-process dict) keeps the lattice
-    of a layout whose obstacles stay from one episode to the next. A lifelong planner
-    (:func:`~sdrl.experts.lifelong.lifelong_planners`) plays the lifelong episode from the
-    env's state (:func:`~sdrl.experts.lifelong.roll_out`), which is then restored.
+    of a layout whose obstacles stay from one episode to the next. On a lifelong env
+    (where ``auto`` means ``rhcr``) the lifelong planner plays the episode from the env's
+    state (:func:`~sdrl.experts.lifelong.roll_out`), which is then restored.
+
+    Raises:
+        GenerationError: a planner of the other task (:func:`~sdrl.experts.spec.planner_for_task`).
     """
+    planner = planner_for_task(planner, env.config.task)
     if planner in lifelong_planners():
         return _play_lifelong(env, planner, time_limit)
     layout = env.current_layout()

@@ -104,8 +104,8 @@ def guided(env: EnvSpec) -> bool:
 
 
 AUTO = "auto"
-"""The default lattice planner; for a lifelong env :class:`ExpertSpec` reads it as
-:data:`~sdrl.experts.lifelong.DEFAULT_LIFELONG_PLANNER`."""
+"""The default lattice planner; on a lifelong env it means
+:data:`~sdrl.experts.lifelong.DEFAULT_LIFELONG_PLANNER` (:func:`planner_for_task`)."""
 
 
 def default_planner(motion: Motion, task: Task = "collect") -> Planner:
@@ -114,6 +114,27 @@ def default_planner(motion: Motion, task: Task = "collect") -> Planner:
     if task == "lifelong":
         return DEFAULT_LIFELONG_PLANNER
     return OMPL if motion == "continuous" else AUTO
+
+
+def planner_for_task(planner: Planner, task: Task) -> Planner:
+    """``planner`` as it runs on a world of ``task``: on lifelong worlds :data:`AUTO` is
+    :data:`~sdrl.experts.lifelong.DEFAULT_LIFELONG_PLANNER`.
+
+    Raises:
+        GenerationError: a tour planner on a lifelong world, or a lifelong planner on
+            another.
+    """
+    if task != "lifelong":
+        if planner in lifelong_planners():
+            raise GenerationError(f"planner {planner!r} drives lifelong tasks; this env's "
+                                  f"task is {task}: choose a tour planner, e.g. --planner auto")
+        return planner
+    if planner == AUTO:
+        return DEFAULT_LIFELONG_PLANNER
+    if planner not in lifelong_planners():
+        raise GenerationError(f"planner {planner!r} plans finite cargo tours; lifelong experts "
+                              f"need --planner {' or '.join(lifelong_planners())}")
+    return planner
 
 
 @dataclass(frozen=True)
@@ -136,11 +157,7 @@ class ExpertSpec:
     whole episode)."""
 
     def __post_init__(self) -> None:
-        if self.lifelong:
-            self._check_lifelong()
-        elif self.planner in lifelong_planners():
-            raise GenerationError(f"planner {self.planner!r} drives lifelong tasks; this env "
-                                  "collects cargo: choose a tour planner, e.g. --planner auto")
+        object.__setattr__(self, "planner", planner_for_task(self.planner, task_of(self.env)))
         if self.planner not in expert_planners():
             raise GenerationError(f"unknown planner {self.planner!r}; choose one of "
                                   f"{', '.join(expert_planners())}")
@@ -160,15 +177,6 @@ class ExpertSpec:
             raise GenerationError(f"--time-limit must be a number >= 0, got {self.time_limit}")
         if self.seed < 0:
             raise GenerationError(f"--seed must be >= 0 (env reset seeds are), got {self.seed}")
-
-    def _check_lifelong(self) -> None:
-        """A lifelong env's planner: ``auto`` becomes the default lifelong planner."""
-        if self.planner == AUTO:
-            object.__setattr__(self, "planner", default_planner(self.env.motion, "lifelong"))
-        if self.planner not in lifelong_planners():
-            raise GenerationError(
-                f"planner {self.planner!r} plans finite cargo tours; lifelong experts need "
-                f"--planner {' or '.join(lifelong_planners())}")
 
     @property
     def lifelong(self) -> bool:

@@ -27,7 +27,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from sdrl.common.envs import EPISODE_KEYS, check_obs_dim
+from sdrl.common.envs import check_obs_dim, episode_keys
 from sdrl.common.progress import bar_disabled
 from sdrl.common.shielding import Shielder
 from sdrl.experts.cache import PlannerSteps
@@ -46,6 +46,7 @@ def run_episodes(
     obs, _ = envs.reset(seed=config.seed)
     shielder = Shielder(envs.core, config.shield) if config.shield != "none" else None
     results: list[dict[str, float] | None] = [None] * num_envs
+    keys = episode_keys(envs.core.config.task)
     actor.eval()
     while any(r is None for r in results):
         with torch.no_grad():
@@ -59,7 +60,7 @@ def run_episodes(
         if "_metrics" in info:
             for i in np.flatnonzero(info["_metrics"]):
                 if results[i] is None:
-                    results[i] = {key: float(info["metrics"][key][i]) for key in EPISODE_KEYS}
+                    results[i] = {key: float(info["metrics"][key][i]) for key in keys}
     return [r for r in results if r is not None]
 
 

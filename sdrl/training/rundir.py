@@ -3,7 +3,7 @@
 Layout of ``--out DIR``::
 
     config.json          the TrainConfig (round-trips through sdrl.training.config.from_dict)
-    metrics.csv          one row per finished training episode (METRIC_COLUMNS)
+    metrics.csv          one row per finished training episode (metric_columns)
     losses.csv           one row per update: global_step, wall_time and the algorithm's keys
     checkpoints/latest.pt everything a resume needs (networks, optimisers, generators, env)
     checkpoints/best.pt   the policy with the best recent completion (for evaluation)
@@ -38,7 +38,7 @@ from typing import Any
 
 from tqdm import tqdm
 
-from sdrl.common.envs import EPISODE_KEYS
+from sdrl.common.envs import EPISODE_KEYS, episode_keys
 from sdrl.common.progress import bar_disabled
 from sdrl.errors import CheckpointError
 from sdrl.training.checkpoint import Checkpoint, RunProgress, load_checkpoint, save_checkpoint
@@ -46,6 +46,12 @@ from sdrl.training.config import TrainConfig, from_dict, to_dict
 from sdrl.training.tensorboard import TensorBoardLog
 
 METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
+"""The columns of a collect-task run's metrics.csv (:func:`metric_columns`)."""
+
+
+def metric_columns(config: TrainConfig) -> tuple[str, ...]:
+    """The columns of a run's metrics.csv: :data:`METRIC_COLUMNS` and its task's metrics."""
+    return ("global_step", "wall_time", *episode_keys(config.env.task))
 
 
 def default_out(config: TrainConfig) -> Path:
@@ -136,6 +142,7 @@ class Run:
         check: Callable[[Checkpoint], None] | None = None,
     ):
         self.directory, self.config, self.loss_keys = directory, config, tuple(loss_keys)
+        self.columns = metric_columns(config)
         self.checkpoint_dir = directory / "checkpoints"
         self.metrics_path, self.losses_path = directory / "metrics.csv", directory / "losses.csv"
         self.resumed: Checkpoint | None = None
@@ -174,7 +181,7 @@ class Run:
         self.checkpoint_dir.mkdir(parents=True, exist_ok=True)
         (self.directory / "config.json").write_text(json.dumps(to_dict(self.config), indent=2))
         with self.metrics_path.open("w", newline="") as handle:
-            csv.writer(handle).writerow(METRIC_COLUMNS)
+            csv.writer(handle).writerow(self.columns)
         with self.losses_path.open("w", newline="") as handle:
             csv.writer(handle).writerow(["global_step", "wall_time", *self.loss_keys])
 
@@ -213,7 +220,7 @@ class Run:
         wall = self.wall_time
         for ep in episodes:
             self.metrics_writer.writerow(
-                [global_step, f"{wall:.3f}", *(_fmt(ep[k]) for k in METRIC_COLUMNS[2:])]
+                [global_step, f"{wall:.3f}", *(_fmt(ep[k]) for k in self.columns[2:])]
             )
             self.recent.append((ep["completion_rate"], ep["return"]))
         self.metrics_rows += len(episodes)
