@@ -10,9 +10,13 @@ module                  job
                         options
 :mod:`.metrics`         per-instance metrics from the env's step infos, means with 95%
                         bootstrap intervals, the cost ratio
-:mod:`.run`             a policy batched in the vector env, a planner replayed in the env,
+:mod:`.methods`         a policy batched in the vector env, a planner replayed in the env,
                         the result object (``--json``)
 :mod:`.report`          tables, CSV, the fleet-size plots, Rerun recordings (``--out``)
+:mod:`.lifelong`        ``--task lifelong``: episodes played one at a time by a lifelong
+                        planner or a policy (shielded or not), the throughput metrics,
+                        the recorded traces
+:mod:`.lifelong_report` the lifelong tables, fleet-size plots and recordings
 :mod:`.cli`             the command line
 ======================= ===========================================================
 """

@@ -16,16 +16,14 @@ import tyro
 from planners.lifelong import LIFELONG_PLANNERS
 from planners.shield import ShieldName
 from sdrl.benchmark.lifelong import LifelongMethod, benchmark_lifelong, planner_method
-from sdrl.benchmark.methods import Method, PlannerName, benchmark
-from sdrl.benchmark.report import (
+from sdrl.benchmark.lifelong_report import (
     format_lifelong_tables,
-    format_tables,
     lifelong_files,
     write_lifelong_out,
     write_lifelong_recordings,
-    write_out,
-    write_recordings,
 )
+from sdrl.benchmark.methods import Method, PlannerName, benchmark
+from sdrl.benchmark.report import format_tables, write_out, write_recordings
 from sdrl.benchmark.suites import (
     DEFAULT_SEED,
     LIFELONG_EPISODES,

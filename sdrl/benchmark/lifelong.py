@@ -37,21 +37,20 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 import numpy as np
-import torch
 from tqdm import tqdm
 
 from planners.errors import PlannerError
 from planners.lifelong import LIFELONG_PLANNERS, LifelongPlanner, make_lifelong_planner
 from planners.shield.frame import Frame, GoalDistances
-from sdrl.benchmark.methods import Method, shortest_moves
+from sdrl.benchmark.methods import Method
 from sdrl.benchmark.metrics import mean_ci
 from sdrl.benchmark.suites import LifelongGroup
 from sdrl.common.envs import check_obs_dim
 from sdrl.common.progress import bar_disabled
 from sdrl.common.shielding import Shielder
-from sdrl.deploy.controller import Controller, ControllerConfig
+from sdrl.deploy.controller import Controller
 from sdrl.errors import SdrlError, TrainConfigError
-from warehouse.actions import NUM_ACTIONS
+from sdrl.reporting.viz import LifelongTrace
 from warehouse.geometry import FREE
 from warehouse.layout import Layout
 from warehouse.lifelong import LifelongTasks
@@ -172,59 +171,7 @@ class PlannerDriver:
         return {f"planner_{k}": float(v) for k, v in self.planner.stats.items()}
 
 
-def policy_decider(method: Method, envs: WarehouseVectorEnv, seed: int
-                   ) -> tuple[Decide, Controller | Shielder | None]:
-    """A policy method's decision on a one-env ``envs`` (samples seeded by ``seed``), and
-    what runs its shield (None without one)."""
-    policy = method.policy
-    if policy is None:
-        rng = np.random.default_rng(seed)
-        shielder = Shielder(envs.core, method.shield)
-
-        def propose(obs: np.ndarray) -> np.ndarray:
-            if method.baseline == "shortest":
-                return shortest_moves(shielder)
-            return rng.integers(0, NUM_ACTIONS, obs.shape[:2])
-
-        if method.shield == "none":
-            return propose, None
-        return lambda obs: shielder(propose(obs)), shielder
-    generator = torch.Generator().manual_seed(seed)
-    if method.shield == "none":
-        return lambda obs: policy.act(obs, method.greedy, generator=generator), None
-    controller = Controller(policy, envs, method.shield,
-                            ControllerConfig(greedy=method.greedy), generator)
-    return controller.joint, controller
-
-
 # ---------------------------------------------------------------------- traces
-@dataclass(frozen=True)
-class LifelongTrace:
-    """One recorded episode.
-
-    Attributes:
-        group: the group's name.
-        seed: the env seed.
-        layout: the layout.
-        cells: ``(T + 1, K, 2)`` ``(col, row)`` of every vehicle at every step.
-        carrying: ``(T + 1, K)`` whether each vehicle carries an item.
-        items: ``T + 1`` arrays ``(m, 2)``: the cells of the waiting items.
-        deliveries: ``(T + 1,)`` deliveries so far.
-        visits: ``(rows, cols)`` vehicle-steps spent on each cell after a step.
-        waits: ``(rows, cols)`` steps in which a vehicle with a task stayed on the cell.
-    """
-
-    group: str
-    seed: int
-    layout: Layout
-    cells: np.ndarray
-    carrying: np.ndarray
-    items: list[np.ndarray]
-    deliveries: np.ndarray
-    visits: np.ndarray
-    waits: np.ndarray
-
-
 class TraceRecorder:
     """Builds a :class:`LifelongTrace` from env 0 of a lifelong engine, a step at a time:
     :meth:`before` reads the state a step starts from, :meth:`after` the step's info."""
@@ -291,7 +238,7 @@ def run_episode(method: LifelongMethod, group: LifelongGroup, envs: WarehouseVec
         decide: Decide = driver
     else:
         assert method.policy is not None
-        decide, shielded = policy_decider(method.policy, envs, seed)
+        decide, shielded = method.policy.decide(seed, envs)
     recorder = TraceRecorder(core, layout, info["positions"][0]) if record else None
     seconds, played = 0.0, 0
     while True:

@@ -81,13 +81,13 @@ class Method:
     def kind(self) -> str:
         return "planner" if self.planner else "policy"
 
-    def decide(self, group: InstanceGroup, envs: Any
-               ) -> tuple[Decide, Controller | Shielder | None]:
-        """The joint decision of a group's batch ``envs`` (samples seeded by the group's
-        seed), and what runs the shield, where one does (its ``handovers`` are counted)."""
+    def decide(self, seed: int, envs: Any) -> tuple[Decide, Controller | Shielder | None]:
+        """The joint decision on the batch ``envs`` (samples seeded by ``seed``: a group's
+        seed, or a lifelong episode's), and what runs the shield, where one does (its
+        ``handovers`` are counted)."""
         policy = self.policy
         if policy is None:
-            rng = np.random.default_rng(group.seed)
+            rng = np.random.default_rng(seed)
             shielder = Shielder(envs.core, self.shield)
 
             def propose(obs: np.ndarray) -> np.ndarray:
@@ -98,7 +98,7 @@ class Method:
             if self.shield == "none":
                 return propose, None
             return lambda obs: shielder(propose(obs)), shielder
-        generator = torch.Generator().manual_seed(group.seed)
+        generator = torch.Generator().manual_seed(seed)
         if self.shield == "none":
             return lambda obs: policy.act(obs, self.greedy, generator=generator), None
         controller = Controller(policy, envs, self.shield,
@@ -144,7 +144,7 @@ def run_policy(
     assigner = TourAssigner(core) if core.config.assignment == "tours" else None
     infos = [instance_info(core, i, group, s) for i, s in enumerate(group.seeds)]
     tally = EpisodeTally(envs.num_envs, envs.n_vehicles, step_limits(core))
-    decide, controller = method.decide(group, envs)
+    decide, controller = method.decide(group.seed, envs)
     handovers = np.zeros(envs.num_envs, dtype=np.int64)
     planner_share = np.zeros(envs.num_envs)
     actions_of: list[list[np.ndarray]] = [[] for _ in range(min(record, envs.num_envs))]

@@ -5,6 +5,9 @@ This is the only module that imports rerun. Entity paths:
 * ``world/map/...``: the layout, logged once as static (walls, obstacles, blocked cells).
 * ``world/<tree>/episode<k>/{vehicles,trails,cargo,events}``: an episode on the ``step``
   timeline, with ``<tree>`` ``expert`` (the planner) or ``policy`` (the learned policy).
+* lifelong episodes (``--task lifelong`` of the benchmark, :func:`log_lifelong_episode`):
+  ``world/vehicles``, ``world/items``, ``world/congestion``, ``stats/{deliveries,throughput}``
+  and ``congestion/{waits,visits}``.
 * ``curves/<scenario>/<algo>/seed<k>/<key>``: scalars on the ``global_step`` timeline, the
   four episode metrics of ``metrics.csv`` and the ``losses.csv`` columns (``losses/...``,
   ``charts/...``) beside them.
@@ -23,6 +26,7 @@ import re
 import subprocess
 import sys
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -273,3 +277,96 @@ def rrd_contents(path: str | Path) -> dict[str, dict[str, int]]:
         for archetype in {column.split(":")[0] for column in columns}:
             archetypes[archetype] = archetypes.get(archetype, 0) + rows
     return contents
+
+
+# ---------------------------------------------------------------------- lifelong episodes
+VEHICLE_STATE_COLOURS = np.array([(40, 170, 80), (235, 120, 20)], dtype=np.uint8)
+"""A lifelong recording's vehicles: free, carrying."""
+
+
+@dataclass(frozen=True)
+class LifelongTrace:
+    """One recorded episode.
+
+    Attributes:
+        group: the group's name.
+        seed: the env seed.
+        layout: the layout.
+        cells: ``(T + 1, K, 2)`` ``(col, row)`` of every vehicle at every step.
+        carrying: ``(T + 1, K)`` whether each vehicle carries an item.
+        items: ``T + 1`` arrays ``(m, 2)``: the cells of the waiting items.
+        deliveries: ``(T + 1,)`` deliveries so far.
+        visits: ``(rows, cols)`` vehicle-steps spent on each cell after a step.
+        waits: ``(rows, cols)`` steps in which a vehicle with a task stayed on the cell.
+    """
+
+    group: str
+    seed: int
+    layout: Layout
+    cells: np.ndarray
+    carrying: np.ndarray
+    items: list[np.ndarray]
+    deliveries: np.ndarray
+    visits: np.ndarray
+    waits: np.ndarray
+
+
+def lifelong_blueprint() -> rrb.Blueprint:
+    """The map with the vehicles and items beside the throughput curves and the two
+    congestion heat maps, on the ``step`` timeline."""
+    side = rrb.Vertical(
+        rrb.TimeSeriesView(name="deliveries and throughput", origin="stats"),
+        rrb.Tabs(rrb.TensorView(name="waits per cell", origin="congestion/waits"),
+                 rrb.TensorView(name="visits per cell", origin="congestion/visits")),
+    )
+    root = rrb.Horizontal(rrb.Spatial2DView(name="warehouse", origin="world"), side,
+                          column_shares=[3, 2])
+    return rrb.Blueprint(root, rrb.TimePanel(timeline=EPISODE_TIMELINE),
+                         collapse_panels=True)
+
+
+def log_lifelong_episode(recording: rr.RecordingStream, trace: LifelongTrace) -> None:
+    """One lifelong episode: ``world/vehicles`` (green free, orange carrying) and
+    ``world/items`` (waiting items) per step, ``stats/deliveries`` (cumulative) and
+    ``stats/throughput`` (deliveries so far per step) as time series, and the congestion
+    heat maps ``congestion/waits`` and ``congestion/visits`` (tensors, rows x cols; the waits
+    also drawn over the map as ``world/congestion``)."""
+    layout = trace.layout
+    log_layout(recording, layout)
+    size = layout.cell_size
+    centres = (trace.cells + 0.5) * size
+    for t in range(len(centres)):
+        recording.set_time(EPISODE_TIMELINE, sequence=t)
+        recording.log("world/vehicles", rr.Points2D(
+            centres[t], radii=layout.vehicle_radius,
+            colors=VEHICLE_STATE_COLOURS[trace.carrying[t].astype(np.int64)], draw_order=5.0))
+        recording.log("world/items", rr.Points2D(
+            (trace.items[t] + 0.5) * size, radii=0.2 * size, colors=CARGO_COLOUR,
+            draw_order=4.5))
+    steps = np.arange(len(trace.deliveries))
+    running = trace.deliveries / np.maximum(steps, 1)
+    for name, values in (("deliveries", trace.deliveries), ("throughput", running)):
+        recording.log(f"stats/{name}", rr.SeriesLines(names=name, widths=2.0), static=True)
+        recording.send_columns(
+            f"stats/{name}", indexes=[rr.TimeColumn(EPISODE_TIMELINE, sequence=steps)],
+            columns=rr.Scalars.columns(scalars=values.astype(np.float64)))
+    for name in ("waits", "visits"):
+        recording.log(f"congestion/{name}", rr.Tensor(getattr(trace, name).astype(np.float32),
+                                                      dim_names=("row", "col")), static=True)
+    peak = max(int(trace.waits.max()), 1)
+    heat = np.zeros((*trace.waits.shape, 4), dtype=np.uint8)
+    heat[..., 0] = 255
+    heat[..., 3] = np.round(200 * trace.waits / peak).astype(np.uint8)
+    recording.log("world/congestion", rr.Transform3D(scale=size), static=True)
+    recording.log("world/congestion", rr.Image(heat, color_model="RGBA", draw_order=3.0),
+                  static=True)
+
+
+def open_lifelong_recording(path: str | Path) -> rr.RecordingStream:
+    """A recording to the ``.rrd`` at ``path`` (parents created) with the lifelong
+    blueprint."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    recording = rr.RecordingStream("sdrl-warehouse")
+    recording.save(path, default_blueprint=lifelong_blueprint())
+    return recording

@@ -20,8 +20,8 @@ from sdrl.benchmark.lifelong import (
     check_shielded,
     tasks_digest,
 )
+from sdrl.benchmark.lifelong_report import file_stem, plot_lifelong, several_fleets
 from sdrl.benchmark.methods import Method
-from sdrl.benchmark.report import file_stem, plot_lifelong, several_fleets
 from sdrl.benchmark.suites import (
     LIFELONG_FLEETS,
     LIFELONG_HORIZON,
