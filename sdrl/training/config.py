@@ -217,8 +217,25 @@ class TrainConfig:
                 f"--stop-at-completion must be in (0, 1], got {self.stop_at_completion}"
             )
         options.check_run(self)
+        self._check_task()
         if self.shield == "pibt" and self.eval.shield == "none":
             object.__setattr__(self, "eval", replace(self.eval, shield="pibt"))
+
+    def _check_task(self) -> None:
+        """Refuse what only the collect task has: the cargo trace of ``--rrd`` and the
+        planner oracle's cargo-tour labels."""
+        oracle = "oracle" in self.options.additions()
+        if self.rrd is None and not oracle:
+            return
+        task = self.env.task
+        if task == "collect":
+            return
+        if self.rrd is not None:
+            raise TrainConfigError(
+                f"--rrd records cargo-collection episodes; record {task} episodes with "
+                f"python -m sdrl.benchmark --task {task} --out DIR --record N")
+        raise TrainConfigError(f"the planner oracle labels cargo-collection states (cargo "
+                               f"tours); it has no labels for the {task} task")
 
     @property
     def options(self) -> LearnerConfig:

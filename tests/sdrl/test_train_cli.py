@@ -166,6 +166,9 @@ def test_killed_run_resumes_to_the_same_metrics(tmp_path):
         (["--out", "/no/such/run", "--resume"], "not a run directory"),
         (["--min-size", "20"], "need --scenario procedural"),
         (["--scenario", "procedural", "--n-vehicles", "0"], "--n-vehicles must be >= 1"),
+        (["--scenario", "lifelong", "--rrd", "x.rrd"], "--task lifelong --out DIR --record N"),
+        (["--scenario", "lifelong", "--algo", "ppo", "--oracle", "planner"],
+         "no labels for the lifelong task"),
     ],
 )
 def test_bad_inputs_get_a_clear_error(args, message, capsys):
