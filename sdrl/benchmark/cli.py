@@ -14,6 +14,7 @@ import torch
 import tyro
 
 from planners.lifelong import LIFELONG_PLANNERS
+from planners.registry import planner_names
 from planners.shield import ShieldName
 from sdrl.benchmark.lifelong import LifelongMethod, benchmark_lifelong, planner_method
 from sdrl.benchmark.lifelong_report import (
@@ -22,6 +23,7 @@ from sdrl.benchmark.lifelong_report import (
     write_lifelong_out,
     write_lifelong_recordings,
 )
+from sdrl.benchmark.mapf import MapfInstance, benchmark_mapf, format_mapf_table, write_mapf_out
 from sdrl.benchmark.methods import Method, PlannerName, benchmark
 from sdrl.benchmark.report import format_tables, write_out, write_recordings
 from sdrl.benchmark.suites import (
@@ -49,9 +51,9 @@ from sdrl.training.checkpoint import load_checkpoint
 from warehouse.config import Assignment
 
 PROG = "python -m sdrl.benchmark"
-BenchmarkTask = Literal["collect", "lifelong"]
-"""What the benchmark scores: the cargo tasks (its suites and tour planners) or lifelong
-tasks (:mod:`sdrl.benchmark.lifelong`)."""
+BenchmarkTask = Literal["collect", "lifelong", "mapf"]
+"""What the benchmark scores: the cargo tasks (its suites and tour planners), lifelong
+tasks (:mod:`sdrl.benchmark.lifelong`) or one-shot MAPF instances (:mod:`.mapf`)."""
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.+-]*$")
 
 
@@ -59,7 +61,8 @@ def planner_choices() -> Any:
     """``--planner``'s choices: the lattice tour planners registered when flags are parsed,
     and the lifelong planners (``--task lifelong``)."""
     tours = lattice_planners()
-    return Literal[(*tours, *(n for n in LIFELONG_PLANNERS if n not in tours))] | None
+    others = [n for n in (*LIFELONG_PLANNERS, *planner_names("fleet")) if n not in tours]
+    return Literal[(*tours, *dict.fromkeys(others))] | None
 
 
 def reference_choices() -> Any:
@@ -78,9 +81,11 @@ class BenchmarkArgs:
     """
 
     task: BenchmarkTask = "collect"
-    """collect (collect the cargo on the floor, scored by success and cost) or lifelong
+    """collect (collect the cargo on the floor, scored by success and cost), lifelong
     (a never-ending stream of pickup-and-drop tasks for --horizon steps, scored by
-    throughput; default suite lifelong; docs/lifelong.md)."""
+    throughput; default suite lifelong; docs/lifelong.md) or mapf (the first --vehicles
+    agents of a MovingAI --scen on its --map, one goal each, scored by CSR, ISR and sum of
+    costs; any fleet planner of planners.registry, e.g. cbs or lacam)."""
 
     checkpoint: Path | None = None
     """A checkpoint of ``python -m sdrl.train`` (RUN/checkpoints/best.pt); it runs with its
@@ -101,6 +106,8 @@ class BenchmarkArgs:
     scale-64, scale-128, scale-movingai, paper; lifelong (--task lifelong only)."""
     layout: Path | None = None
     """A layout file (YAML/JSON) instead of a suite."""
+    scen: Path | None = None
+    """--task mapf: the MovingAI .scen file of the instance (with --map and --vehicles)."""
     map: Path | None = None
     """A MovingAI .map file instead of a suite (needs --vehicles and --cargo; with --task
     lifelong, --vehicles, and pickups beside the racks, drops in the side columns)."""
@@ -114,7 +121,8 @@ class BenchmarkArgs:
     max_steps: int | None = None
     """With --layout / --map: the step limit (default 4 x (rows + cols))."""
     horizon: int | None = None
-    """--task lifelong: steps per episode (default 500)."""
+    """--task lifelong: steps per episode (default 500); --task mapf: the step limit
+    (default 4 x (rows + cols))."""
     episodes: int | None = None
     """Instances per group (default: the suite's; 10 for --layout / --map, 5 for --task
     lifelong)."""
@@ -227,6 +235,11 @@ def check_flags(args: BenchmarkArgs) -> None:
         raise TrainConfigError(f"--record must be >= 0, got {args.record}")
     if args.out is not None and args.out.exists() and not args.out.is_dir():
         raise TrainConfigError(f"--out {args.out} is a file; give a directory")
+    if args.task == "mapf":
+        check_mapf_flags(args)
+        return
+    if args.scen is not None:
+        raise TrainConfigError("--scen goes with --task mapf")
     if args.task == "lifelong":
         other = [flag for flag, key in COLLECT_FLAGS if getattr(args, key) is not None]
         if other:
@@ -243,6 +256,50 @@ def check_flags(args: BenchmarkArgs) -> None:
     if args.suite in LIFELONG_SUITES:
         raise TrainConfigError(f"--suite {args.suite} is a suite of --task lifelong; add "
                                "--task lifelong")
+
+
+MAPF_REFUSED = (("--suite", "suite"), ("--layout", "layout"), ("--cargo", "cargo"),
+                ("--tasks", "tasks"), ("--max-steps", "max_steps"), ("--window", "window"),
+                ("--period", "period"), ("--assignment", "assignment"))
+"""Flags --task mapf does not take (its instance is --map, --scen and --vehicles)."""
+
+
+def check_mapf_flags(args: BenchmarkArgs) -> None:
+    """Refuse what --task mapf does not take, and ask for its instance.
+
+    Raises:
+        TrainConfigError: naming the flag.
+    """
+    other = [flag for flag, key in MAPF_REFUSED if getattr(args, key) is not None]
+    if other:
+        raise TrainConfigError(f"{' and '.join(other)} do not go with --task mapf (its "
+                               "instance is --map M.map --scen S.scen --vehicles K)")
+    if args.map is None or args.scen is None or args.vehicles is None:
+        raise TrainConfigError("--task mapf needs --map M.map --scen S.scen --vehicles K")
+    if args.vehicles < 1:
+        raise TrainConfigError(f"--vehicles must be >= 1, got {args.vehicles}")
+    if args.horizon is not None and args.horizon < 1:
+        raise TrainConfigError(f"--horizon must be >= 1 step, got {args.horizon}")
+    if args.planner is not None and args.planner not in planner_names("fleet"):
+        raise TrainConfigError(f"--planner {args.planner} does not solve MAPF instances; "
+                               f"choose one of {'|'.join(planner_names('fleet'))}")
+
+
+def run_mapf(args: BenchmarkArgs) -> int:
+    """--task mapf: score the method on the instance, print the table or the JSON, and save
+    ``--out DIR/results/<method>-<instance>.json`` beside ``DIR/mapf-<instance>.md``."""
+    check_flags(args)
+    assert args.map is not None and args.scen is not None and args.vehicles is not None
+    method = method_of(args)
+    instance = MapfInstance(args.map, args.scen, args.vehicles)
+    time_limit = args.time_limit if args.time_limit is not None else TOUR_TIME_LIMIT
+    result = benchmark_mapf(method, instance, episodes=args.episodes or 1, seed=args.seed,
+                            time_limit=time_limit, horizon=args.horizon)
+    table = format_mapf_table(result)
+    if args.out is not None:
+        write_mapf_out(args.out, result)
+    print(json.dumps(result) if args.json else table)
+    return 0
 
 
 def instance_files(args: BenchmarkArgs) -> list[tuple[str, Path]]:
@@ -373,6 +430,8 @@ def run(args: BenchmarkArgs) -> int:
     torch.set_num_threads(args.torch_threads)
     if args.task == "lifelong":
         return run_lifelong(args)
+    if args.task == "mapf":
+        return run_mapf(args)
     method = method_of(args)
     suite, groups = groups_of(args)
     time_limit = args.time_limit if args.time_limit is not None else TOUR_TIME_LIMIT
