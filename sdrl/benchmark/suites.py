@@ -26,6 +26,8 @@ scale-movingai the MovingAI map: K 128, 256, 512 with C = K             3     89
 paper          ``dynamic``, ``simple-fixed``, ``complex-fixed``         10    own
 lifelong       the MovingAI map and held-out racks 64 x 64: K 32, 64,   5     500    (task
                128, 256 with C = K open tasks                                        lifelong)
+lifelong-large held-out racks 128 x 128: K 512, 1000 with C = K         2     500    (task
+                                                                                     lifelong)
 ============== ======================================================= ===== ====== ========
 
 A racks layout's start zone holds 2 x side vehicles, which caps the scale suites' generated
@@ -79,7 +81,7 @@ SuiteName = Literal["small", "procedural-32", "procedural-64", "movingai", "flee
                     "scale-128", "scale-movingai", "paper"]
 """The built-in suites (see the module doc)."""
 SUITES: tuple[SuiteName, ...] = get_args(SuiteName)
-LifelongSuiteName = Literal["lifelong"]
+LifelongSuiteName = Literal["lifelong", "lifelong-large"]
 """The built-in suites of ``--task lifelong``."""
 LIFELONG_SUITES: tuple[LifelongSuiteName, ...] = get_args(LifelongSuiteName)
 LIFELONG_FLEETS = (32, 64, 128, 256)
@@ -90,6 +92,11 @@ LIFELONG_EPISODES = 5
 """Default episodes per group of the ``lifelong`` suite."""
 LIFELONG_SIZE = 64
 """Side of the ``lifelong`` suite's generated racks layouts."""
+LARGE_FLEETS = (512, 1000)
+"""Fleet sizes of the ``lifelong-large`` suite (held-out racks ``LARGE_SIZE`` wide)."""
+LARGE_SIZE = 128
+LARGE_EPISODES = 2
+"""Default episodes per group of the ``lifelong-large`` suite."""
 SIDE_COLUMNS = 2
 """Free columns on each side of a MovingAI map that hold its drops (the workstations)."""
 MOVINGAI_MAP = "warehouse-10-20-10-2-1.map"
@@ -389,6 +396,11 @@ def lifelong_groups(name: str, episodes: int | None = None, seed: int = DEFAULT_
     if name not in LIFELONG_SUITES:
         raise TrainConfigError(f"unknown lifelong suite {name!r}; choose one of "
                                f"{', '.join(LIFELONG_SUITES)}")
+    if name == "lifelong-large":
+        count = episodes if episodes is not None else LARGE_EPISODES
+        world_name = f"racks-{LARGE_SIZE}x{LARGE_SIZE}"
+        return [LifelongGroup(f"{world_name}-k{k}-c{k}", world_name, k, k, horizon, count,
+                              seed, size=LARGE_SIZE) for k in LARGE_FLEETS]
     count = episodes if episodes is not None else LIFELONG_EPISODES
     path = movingai_map(data_dir)
     on_map = [lifelong_file_group(path, True, k, k, horizon, count, seed)
