@@ -30,7 +30,7 @@ in ``STATE_FIELDS`` and those generators are the episodes' whole state, which
 from __future__ import annotations
 
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from gymnasium.utils import seeding
@@ -306,15 +306,9 @@ class WarehouseCore:
             ``(vehicle_rewards (B, n), terminated (B,), truncated (B,), terms)`` where
             ``terms`` maps each reward term to its ``(B, n)`` values.
         """
-        if self.needs_reset.any():
-            env = int(np.flatnonzero(self.needs_reset)[0])
-            raise ResetNeededError(
-                f"env {env} must be reset before stepping (not started, or its episode ended)"
-            )
-        actions = self.check_actions(actions)
+        actions, current, target, hits = self._advance(actions)
+        hit_obstacle, hit_wall, hit_agent = hits
         rewards_cfg = self.config.rewards
-        current = self.cell
-        target, hit_obstacle, hit_wall, hit_agent = self._move(actions)
         picked, env_idx, taken = self._arrivals(target)
         if env_idx.size:
             where = self.cargo_cell[env_idx, taken]
@@ -322,10 +316,6 @@ class WarehouseCore:
             np.subtract.at(self.left, env_idx, 1)
             self.cargo_grid[env_idx, where] = -1
             self.layer[env_idx, where] &= ~CARGO_BIT
-        rows = np.arange(self.num_envs)[:, None]
-        self.layer[rows, current] &= ~VEHICLE_BIT
-        self.layer[rows, target] |= VEHICLE_BIT
-        self.cell = target
 
         d_after_all = self.distances(slice(None))
         before = self.near_dist[:, :, 0]
@@ -344,22 +334,66 @@ class WarehouseCore:
         self.near_idx, self.near_dist = self._aim(slice(None), d_after_all)
 
         all_done = self.left == 0
+        hits = (hit_obstacle, hit_wall, hit_agent)
+        return self._settle(closer, picked, (picked > 0) & all_done[:, None], hits, all_done)
+
+    def _advance(self, actions: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """The motion of every task's step: ``(actions, cells before, cells after, (obstacle,
+        wall, agent) hits)``, the vehicles moved in the layer.
+
+        Raises:
+            ResetNeededError: an env not started or ended.
+            ActionError: actions of the wrong shape or range.
+        """
+        if self.needs_reset.any():
+            env = int(np.flatnonzero(self.needs_reset)[0])
+            raise ResetNeededError(
+                f"env {env} must be reset before stepping (not started, or its episode ended)"
+            )
+        actions = self.check_actions(actions)
+        current = self.cell
+        target, hit_obstacle, hit_wall, hit_agent = self._move(actions)
+        rows = np.arange(self.num_envs)[:, None]
+        self.layer[rows, current] &= ~VEHICLE_BIT
+        self.layer[rows, target] |= VEHICLE_BIT
+        self.cell = target
+        return actions, current, target, (hit_obstacle, hit_wall, hit_agent)
+
+    def _target_shaping(self, before: np.ndarray, same: np.ndarray) -> np.ndarray:
+        """The ``closer`` term towards a target held through the step: distance ``before``
+        and ``same`` after (``paper``: ``closer`` when it shrank; ``potential``: ``closer *
+        (d - gamma * d')``; 0 where the target is out of reach)."""
+        rewards_cfg = self.config.rewards
+        if self.paper_shaping:
+            return np.where((same < before) & (before < FAR), rewards_cfg.closer, 0.0)
+        reach = (before < FAR) & (same < FAR)
+        return np.where(reach, rewards_cfg.closer * (before - rewards_cfg.gamma * same), 0.0)
+
+    def _settle(self, closer: np.ndarray, picks: np.ndarray, completes: np.ndarray,
+                hits: tuple[np.ndarray, ...], done: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray, dict]:
+        """The end of every task's step: the reward terms of ``(B, n)`` ``closer`` values,
+        pick and complete counts and obstacle, wall and agent hits; the step and episode
+        counters; and the ends (``done``: the task's own termination)."""
+        rewards_cfg = self.config.rewards
+        hit_obstacle, hit_wall, hit_agent = hits
         terms = {
-            "step": np.full(actions.shape, rewards_cfg.step),
+            "step": np.full(closer.shape, rewards_cfg.step),
             "closer": closer,
-            "pick": picked * rewards_cfg.pick,
-            "complete": ((picked > 0) & all_done[:, None]) * rewards_cfg.complete,
+            "pick": picks * rewards_cfg.pick,
+            "complete": completes * rewards_cfg.complete,
             "obstacle": hit_obstacle * rewards_cfg.obstacle,
             "wall": hit_wall * rewards_cfg.wall,
             "agent": hit_agent * rewards_cfg.agent,
         }
-        vehicle_rewards = sum(terms[t] for t in REWARD_TERMS)
+        vehicle_rewards = cast(np.ndarray, sum(terms[t] for t in REWARD_TERMS))
         self.steps += 1
         self.ep_return += vehicle_rewards
         self.ep_collisions += np.stack(
             [hit_obstacle.sum(1), hit_wall.sum(1), hit_agent.sum(1)], axis=1
         )
-        terminated: np.ndarray = all_done
+        terminated: np.ndarray = done
         if self.config.reset_on_collision:
             terminated = terminated | (hit_obstacle | hit_wall | hit_agent).any(axis=1)
         truncated = (self.steps >= self.max_steps) & ~terminated

@@ -58,11 +58,10 @@ import numpy as np
 from warehouse.assignment import greedy_matching
 from warehouse.core import WarehouseCore
 from warehouse.distances import FAR
-from warehouse.errors import ConfigError, LayoutError, ResetNeededError
+from warehouse.errors import ConfigError, LayoutError
 from warehouse.geometry import FREE, OBSTACLE
 from warehouse.observe import CARGO_BIT, VEHICLE_BIT, ObsArrays, nearest_cargo
 from warehouse.procedural import ProceduralCore, SourcedLayout
-from warehouse.rewards import REWARD_TERMS
 from warehouse.zones import drawing_component, zone_mask
 
 TASK_CHUNK = 256
@@ -102,7 +101,6 @@ class LifelongTasks:
     ep_return: np.ndarray
     ep_collisions: np.ndarray
     needs_reset: np.ndarray
-    paper_shaping: bool
     STATE_FIELDS: tuple[str, ...]
 
     def _lifelong_arrays(self) -> None:
@@ -274,19 +272,9 @@ class LifelongTasks:
         Returns:
             ``(vehicle_rewards (B, n), terminated (B,), truncated (B,), terms)``.
         """
-        if self.needs_reset.any():
-            env = int(np.flatnonzero(self.needs_reset)[0])
-            raise ResetNeededError(
-                f"env {env} must be reset before stepping (not started, or its episode ended)")
-        actions = self.check_actions(actions)  # type: ignore[attr-defined]
-        rewards_cfg = self.config.rewards
+        actions, current, target, hits = self._advance(actions)  # type: ignore[attr-defined]
         b = self.num_envs
         rows = np.arange(b)[:, None]
-        current = self.cell
-        target, hit_obstacle, hit_wall, hit_agent = self._move(actions)  # type: ignore[attr-defined]
-        self.layer[rows, current] &= ~VEHICLE_BIT
-        self.layer[rows, target] |= VEHICLE_BIT
-        self.cell = target
 
         # the closer shaping: distance now to the point targeted before the step
         before = self.near_dist[:, :, 0]
@@ -301,35 +289,12 @@ class LifelongTasks:
         self._pick(picking)
         self._deliver(delivering)
 
-        if self.paper_shaping:
-            closer = np.where((same < before) & (before < FAR), rewards_cfg.closer, 0.0)
-        else:
-            reach = (before < FAR) & (same < FAR)
-            closer = np.where(reach, rewards_cfg.closer * (before - rewards_cfg.gamma * same),
-                              0.0)
+        closer = self._target_shaping(before, same)  # type: ignore[attr-defined]
         self._aim_tasks(slice(None))
         idle = (self.carry < 0) & (self.claim < 0)
         self.idle_steps += idle.sum(axis=1)
-        terms = {
-            "step": np.full(actions.shape, rewards_cfg.step),
-            "closer": closer,
-            "pick": picking * rewards_cfg.pick,
-            "complete": delivering * rewards_cfg.complete,
-            "obstacle": hit_obstacle * rewards_cfg.obstacle,
-            "wall": hit_wall * rewards_cfg.wall,
-            "agent": hit_agent * rewards_cfg.agent,
-        }
-        vehicle_rewards = sum(terms[t] for t in REWARD_TERMS)
-        self.steps += 1
-        self.ep_return += vehicle_rewards
-        self.ep_collisions += np.stack(
-            [hit_obstacle.sum(1), hit_wall.sum(1), hit_agent.sum(1)], axis=1)
-        terminated = np.zeros(b, dtype=bool)
-        if self.config.reset_on_collision:
-            terminated = (hit_obstacle | hit_wall | hit_agent).any(axis=1)
-        truncated = (self.steps >= self.max_steps) & ~terminated  # type: ignore[attr-defined]
-        self.needs_reset |= terminated | truncated
-        return vehicle_rewards, terminated, truncated, terms
+        return self._settle(closer, picking, delivering, hits,  # type: ignore[attr-defined]
+                            np.zeros(b, dtype=bool))
 
     def _pick(self, picking: np.ndarray) -> None:
         """Free vehicles on cells with waiting items take one each (the lowest slot)."""

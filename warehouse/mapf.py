@@ -27,10 +27,7 @@ import numpy as np
 
 from warehouse.assignment import target_first
 from warehouse.core import WarehouseCore
-from warehouse.distances import FAR
-from warehouse.errors import ConfigError, ResetNeededError
-from warehouse.observe import VEHICLE_BIT
-from warehouse.rewards import REWARD_TERMS
+from warehouse.errors import ConfigError
 
 MAPF_FIELDS: tuple[str, ...] = ("reached", "arrived_at")
 """The per-env arrays one-shot tasks add to an engine's state."""
@@ -80,27 +77,11 @@ class MapfCore(WarehouseCore):
         Returns:
             ``(vehicle_rewards (B, n), terminated (B,), truncated (B,), terms)``.
         """
-        if self.needs_reset.any():
-            env = int(np.flatnonzero(self.needs_reset)[0])
-            raise ResetNeededError(
-                f"env {env} must be reset before stepping (not started, or its episode ended)")
-        actions = self.check_actions(actions)
-        rewards_cfg = self.config.rewards
-        rows = np.arange(self.num_envs)[:, None]
-        current = self.cell
-        target, hit_obstacle, hit_wall, hit_agent = self._move(actions)
-        self.layer[rows, current] &= ~VEHICLE_BIT
-        self.layer[rows, target] |= VEHICLE_BIT
-        self.cell = target
+        actions, current, target, hits = self._advance(actions)
         dist = self.distances(slice(None))
         before = self.near_dist[:, :, 0]
         same = np.take_along_axis(dist, self.near_idx[:, :, :1], axis=2)[:, :, 0]
-        if self.paper_shaping:
-            closer = np.where((same < before) & (before < FAR), rewards_cfg.closer, 0.0)
-        else:
-            reach = (before < FAR) & (same < FAR)
-            closer = np.where(reach, rewards_cfg.closer * (before - rewards_cfg.gamma * same),
-                              0.0)
+        closer = self._target_shaping(before, same)
         self.near_idx, self.near_dist = self._aim(slice(None), dist)
         on = target == self.cargo_cell
         arrived = on & (current != target)
@@ -108,27 +89,9 @@ class MapfCore(WarehouseCore):
         self.reached |= on
         self.arrived_at = np.where(arrived, self.steps[:, None] + 1, self.arrived_at)
         all_on = on.all(axis=1)
-        terms = {
-            "step": np.full(actions.shape, rewards_cfg.step),
-            "closer": closer,
-            "pick": first * rewards_cfg.pick,
-            "complete": np.broadcast_to(all_on[:, None], on.shape) * rewards_cfg.complete,
-            "obstacle": hit_obstacle * rewards_cfg.obstacle,
-            "wall": hit_wall * rewards_cfg.wall,
-            "agent": hit_agent * rewards_cfg.agent,
-        }
-        vehicle_rewards = sum(terms[t] for t in REWARD_TERMS)
-        self.steps += 1
-        self.ep_return += vehicle_rewards
-        self.ep_collisions += np.stack(
-            [hit_obstacle.sum(1), hit_wall.sum(1), hit_agent.sum(1)], axis=1)
         self.left = self.n_vehicles - on.sum(axis=1)
-        terminated = all_on
-        if self.config.reset_on_collision:
-            terminated = terminated | (hit_obstacle | hit_wall | hit_agent).any(axis=1)
-        truncated = (self.steps >= self.max_steps) & ~terminated
-        self.needs_reset |= terminated | truncated
-        return vehicle_rewards, terminated, truncated, terms
+        return self._settle(closer, first, np.broadcast_to(all_on[:, None], on.shape), hits,
+                            all_on)
 
     def episode_metrics(self) -> dict[str, np.ndarray]:
         """The paper's metrics with ``csr``, ``isr``, ``makespan`` and ``sum_of_costs``."""
