@@ -41,8 +41,9 @@ from tqdm import tqdm
 
 from planners.errors import PlannerError
 from planners.lifelong import LIFELONG_PLANNERS, LifelongPlanner, make_lifelong_planner
+from planners.shield import ShieldName
 from planners.shield.frame import Frame, GoalDistances
-from sdrl.benchmark.methods import Method
+from sdrl.benchmark.methods import Method, check_shielded
 from sdrl.benchmark.metrics import mean_ci
 from sdrl.benchmark.suites import LifelongGroup
 from sdrl.common.envs import check_obs_dim
@@ -94,7 +95,7 @@ class LifelongMethod:
         return "planner" if self.planner is not None else "policy"
 
     @property
-    def shield(self) -> str:
+    def shield(self) -> ShieldName:
         return self.policy.shield if self.policy is not None else "none"
 
     @property
@@ -277,23 +278,6 @@ def _finite(value: float) -> float | None:
     return None if math.isnan(value) else value
 
 
-def check_shielded(method: LifelongMethod, group: LifelongGroup,
-                   rows: list[dict[str, Any]]) -> None:
-    """A shielded policy's env recorded no collision, or this is a bug and says so.
-
-    Raises:
-        SdrlError: naming the shield, the group and the episode seed.
-    """
-    if method.shield == "none":
-        return
-    for row in rows:
-        if row["collisions_per_vehicle"] > 0:
-            raise SdrlError(
-                f"bug: the {method.shield} shield let a collision through in lifelong group "
-                f"{group.name}, episode seed {row['seed']} "
-                f"({row['collisions_per_vehicle']:.3f} per vehicle)")
-
-
 def open_env(method: LifelongMethod, group: LifelongGroup, layout: Layout
              ) -> WarehouseVectorEnv:
     """The group's env on ``layout``, checked against a policy's observation size.
@@ -329,7 +313,7 @@ def run_group(method: LifelongMethod, group: LifelongGroup, bar: tqdm, record: i
         bar.update(1)
     if envs is not None:
         envs.close()
-    check_shielded(method, group, rows)
+    check_shielded(method.shield, f"lifelong group {group.name}", rows)
     return rows, traces
 
 

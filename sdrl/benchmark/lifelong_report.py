@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import re
 import sys
 from collections.abc import Mapping, Sequence
@@ -34,7 +33,7 @@ from sdrl.benchmark.report import (
 )
 from sdrl.common.runfiles import write_atomic
 from sdrl.reporting import viz
-from sdrl.reporting.figures import plt
+from sdrl.reporting.figures import plt, save_figure
 from sdrl.reporting.viz import LifelongTrace
 
 LIFELONG_LABELS = {"throughput": "throughput", "throughput_per_vehicle": "throughput / vehicle",
@@ -153,13 +152,7 @@ def plot_lifelong(results: Sequence[Mapping[str, Any]], key: str, path: Path) ->
     fig.suptitle(f"{LIFELONG_LABELS[key]} ({suite}; bars: seeds' range, or one seed's 95% "
                  "interval over episodes)", fontsize="medium")
     fig.tight_layout()
-    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(temp, bbox_inches="tight")
-        os.replace(temp, path)
-    finally:
-        plt.close(fig)
-        temp.unlink(missing_ok=True)
+    save_figure(fig, path)
 
 
 def saved_lifelong_results(out_dir: Path, suite: str) -> list[dict[str, Any]]:

@@ -27,13 +27,13 @@ from planners.actions import paths_to_actions
 from planners.errors import PlannerError
 from planners.scen import MapfProblem, load_problem
 from planners.solvers import solve
-from sdrl.benchmark.methods import Method
+from sdrl.benchmark.methods import Method, check_shielded
 from sdrl.benchmark.metrics import mean_ci
 from sdrl.benchmark.report import markdown_table
 from sdrl.benchmark.suites import observation_options
 from sdrl.common.envs import check_obs_dim
 from sdrl.common.runfiles import write_atomic
-from sdrl.errors import SdrlError, TrainConfigError
+from sdrl.errors import TrainConfigError
 from warehouse.textgrid import load_movingai_map
 from warehouse.vector import WarehouseVectorEnv
 
@@ -147,11 +147,11 @@ def benchmark_mapf(method: Method, instance: MapfInstance, *, episodes: int, see
     else:
         for i in range(episodes):
             decide, _ = method.decide(seed + i, envs)
-            row = {"seed": seed + i, **play(envs, decide, seed + i)}
-            if method.shield != "none" and row["collisions"] > 0:
-                raise SdrlError(f"bug: {method.name} collided {row['collisions']:.0f} times "
-                                f"under the {method.shield} shield on {instance.name}")
-            rows.append(row)
+            rows.append({"seed": seed + i, **play(envs, decide, seed + i)})
+    for row in rows:
+        if row.get("collisions") is not None:
+            row["collisions_per_vehicle"] = row["collisions"] / instance.vehicles
+    check_shielded(method.shield, f"MAPF instance {instance.name}", rows)
     for row in rows:
         soc = row.get("sum_of_costs")
         row["soc_ratio"] = (soc / bound if soc is not None and not np.isnan(soc) and bound

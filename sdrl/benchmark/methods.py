@@ -171,24 +171,28 @@ def run_policy(
              "handovers": int(handovers[i]) if shielded else None,
              "planner_share": float(planner_share[i]) if shielded else None}
             for i in range(envs.num_envs)]
-    check_shielded(method, group, rows)
+    check_shielded(method.shield, f"group {group.name}", rows)
     return rows, [np.stack(a) for a in actions_of]
 
 
-def check_shielded(method: Method, group: InstanceGroup, rows: list[dict[str, Any]]) -> None:
+def check_shielded(shield: ShieldName, where: str, rows: list[dict[str, Any]]) -> None:
     """A shielded run's env recorded no collision, or this is a bug and says so.
 
+    Args:
+        shield: the run's shield (none: collisions are the policy's own).
+        where: the group or instance, for the message (``group racks-32x32-k8-c24``).
+        rows: the episodes, each with its ``seed`` and ``collisions_per_vehicle``.
+
     Raises:
-        SdrlError: naming the shield, the group and the instance seed.
+        SdrlError: naming the shield, where and the episode seed.
     """
-    if method.shield == "none":
+    if shield == "none":
         return
     for row in rows:
         if row["collisions_per_vehicle"] > 0:
             raise SdrlError(
-                f"bug: the {method.shield} shield let a collision through in group "
-                f"{group.name}, instance seed {row['seed']} "
-                f"({row['collisions_per_vehicle']:.3f} per vehicle)")
+                f"bug: the {shield} shield let a collision through in {where}, episode seed "
+                f"{row['seed']} ({row['collisions_per_vehicle']:.3f} per vehicle)")
 
 
 def run_planner(

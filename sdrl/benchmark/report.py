@@ -26,7 +26,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 import re
 import sys
 from collections.abc import Mapping, Sequence
@@ -41,7 +40,7 @@ from sdrl.benchmark.metrics import AGGREGATES
 from sdrl.benchmark.suites import InstanceGroup
 from sdrl.common.runfiles import write_atomic
 from sdrl.reporting import viz
-from sdrl.reporting.figures import plt
+from sdrl.reporting.figures import plt, save_figure
 from sdrl.reporting.recording import EpisodeTrace, TraceRecorder, log_pairs, play_expert
 
 LABELS = {"success_rate": "success", "completion_rate": "completion",
@@ -251,13 +250,7 @@ def plot_against_fleet(results: Sequence[Mapping[str, Any]], key: str, path: Pat
     if ax.lines:
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize="small")
     fig.tight_layout()
-    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
-    try:
-        fig.savefig(temp, bbox_inches="tight")
-        os.replace(temp, path)
-    finally:
-        plt.close(fig)
-        temp.unlink(missing_ok=True)
+    save_figure(fig, path)
 
 
 def saved_results(out_dir: Path, suite: str) -> list[dict[str, Any]]:

@@ -9,8 +9,10 @@ Agg backend: no display is needed.
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -29,6 +31,17 @@ TITLES = {
 }
 """Figure titles, in the paper's words."""
 Rows = Sequence[Mapping[str, float]]
+
+
+def save_figure(fig: Any, path: Path) -> None:
+    """Write ``fig`` to ``path`` (PNG) through a temporary file and a rename, then close it."""
+    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+    try:
+        fig.savefig(temp, bbox_inches="tight")
+        os.replace(temp, path)
+    finally:
+        plt.close(fig)
+        temp.unlink(missing_ok=True)
 
 
 def bin_curve(rows: Rows, metric: str, edges: np.ndarray) -> np.ndarray:

@@ -17,11 +17,10 @@ from sdrl.benchmark.cli import main as benchmark_main
 from sdrl.benchmark.lifelong import (
     LIFELONG_AGGREGATES,
     LifelongMethod,
-    check_shielded,
     tasks_digest,
 )
 from sdrl.benchmark.lifelong_report import file_stem, plot_lifelong, several_fleets
-from sdrl.benchmark.methods import Method
+from sdrl.benchmark.methods import Method, check_shielded
 from sdrl.benchmark.suites import (
     LIFELONG_FLEETS,
     LIFELONG_HORIZON,
@@ -150,9 +149,9 @@ def test_a_collision_in_a_shielded_run_is_reported_as_a_bug(depot):
     group = lifelong_file_group(depot, False, 3, 4, HORIZON, 1, 7)
     rows = [{"seed": 7, "collisions_per_vehicle": 0.5}]
     method = LifelongMethod("x+pibt", policy=Method("x+pibt", shield="pibt"))
-    with pytest.raises(SdrlError, match="bug: the pibt shield .* seed 7"):
-        check_shielded(method, group, rows)
-    check_shielded(LifelongMethod("y", policy=Method("y")), group, rows)  # the policy's own
+    with pytest.raises(SdrlError, match=f"bug: the pibt shield .*{group.name}.* seed 7"):
+        check_shielded(method.shield, f"lifelong group {group.name}", rows)
+    check_shielded("none", group.name, rows)  # the policy's own
 
 
 def test_the_suite_lists_its_fleets_on_the_map_and_generated_racks(mapf_data):

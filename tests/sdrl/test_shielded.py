@@ -152,7 +152,6 @@ def test_the_random_policy_under_the_shield_is_the_fallbacks_own_baseline(capsys
 def test_a_collision_in_a_shielded_run_is_reported_as_a_bug() -> None:
     method = Method("x", shield="pibt")
     rows = [{"seed": 7, "collisions_per_vehicle": 0.25}]
-    group = type("G", (), {"name": "g"})()
-    with pytest.raises(SdrlError, match="bug: the pibt shield .* seed 7"):
-        check_shielded(method, group, rows)
-    check_shielded(Method("y"), group, rows)  # unshielded collisions are the policy's
+    with pytest.raises(SdrlError, match="bug: the pibt shield .*group g.* seed 7"):
+        check_shielded(method.shield, "group g", rows)
+    check_shielded(Method("y").shield, "group g", rows)  # unshielded: the policy's own
