@@ -13,7 +13,8 @@ The **optimality gap** is the mean, over the episodes the policy completed, of t
 steps divided by the steps the planners' expert takes on the same instance (1.0 is planner
 quality; instances the planner fails on are left out). ``summary.json`` holds
 ``completion_rate``, ``return``, ``steps`` and ``collisions_per_episode`` (means over the
-episodes), ``optimality_gap`` and the counts behind it.
+episodes), ``optimality_gap`` and the counts behind it, and the means of the task's own
+metrics (``warehouse.config.TASK_METRICS``: a lifelong run's ``throughput`` ...).
 
 ``python -m sdrl.evaluate CHECKPOINT`` (:mod:`sdrl.evaluate`) runs the same evaluation on a
 saved checkpoint.
@@ -33,9 +34,12 @@ from sdrl.common.shielding import Shielder
 from sdrl.experts.cache import PlannerSteps
 from sdrl.nn.networks import Actor, sample_actions
 from sdrl.training.config import EvalConfig
+from warehouse.config import TASK_METRICS
 from warehouse.spec import EnvSpec
 from warehouse.vector import WarehouseVectorEnv
 
+TASK_SUMMARY = ("throughput", "service_time", "csr", "isr")
+"""The task metrics :func:`format_summary` prints when a summary has them."""
 
 def run_episodes(
     actor: Actor, envs: WarehouseVectorEnv, config: EvalConfig, device: torch.device
@@ -133,6 +137,8 @@ def evaluate_policy(
         "fully_completed": float(np.mean([ep["completion_rate"] >= 1.0 for ep in episodes])),
         "optimality_gap": gap,
         "optimality_gap_instances": gap_count,
+        **{key: float(np.nanmean([ep[key] for ep in episodes]))
+           for key in TASK_METRICS[envs.core.config.task]},
     }
 
 
@@ -144,6 +150,8 @@ def format_summary(summary: dict[str, Any]) -> str:
         ("return", f"{summary['return']:.1f}"),
         ("steps", f"{summary['steps']:.1f}"),
         ("collisions / episode", f"{summary['collisions_per_episode']:.2f}"),
+        *((key.replace("_", " "), f"{summary[key]:.4g}") for key in TASK_SUMMARY
+          if key in summary),
         ("optimality gap", "n/a" if gap is None else
          f"{gap:.3f} (over {summary['optimality_gap_instances']} instances)"),
     ]
