@@ -137,9 +137,15 @@ def evaluate_policy(
         "fully_completed": float(np.mean([ep["completion_rate"] >= 1.0 for ep in episodes])),
         "optimality_gap": gap,
         "optimality_gap_instances": gap_count,
-        **{key: float(np.nanmean([ep[key] for ep in episodes]))
+        **{key: finite_mean([ep[key] for ep in episodes])
            for key in TASK_METRICS[envs.core.config.task]},
     }
+
+
+def finite_mean(values: list[float]) -> float:
+    """The mean of the finite values (NaN where there are none: no episode delivered)."""
+    finite = [v for v in values if np.isfinite(v)]
+    return float(np.mean(finite)) if finite else float("nan")
 
 
 def format_summary(summary: dict[str, Any]) -> str:
