@@ -2,7 +2,8 @@
 
 The tags are CleanRL's, against ``global_step``: each finished episode adds
 ``charts/episodic_return``, ``charts/episodic_length`` and ``charts/completion_rate`` at the
-step it ended, and each losses.csv row adds its other columns under their own names
+step it ended (and its task's own metrics, ``charts/throughput`` ...), and each losses.csv
+row adds its other columns under their own names
 (``charts/SPS``, ``losses/...``, ``gail/...``, ``eval/...``). The row's
 ``charts/episodic_return`` and ``charts/completion_rate`` are means of the same episodes, so
 they are not written a second time under those tags.
@@ -21,12 +22,17 @@ from pathlib import Path
 
 from torch.utils.tensorboard import SummaryWriter
 
+from warehouse.config import TASK_METRICS
+
 EPISODE_TAGS = {
     "charts/episodic_return": "return",
     "charts/episodic_length": "steps",
     "charts/completion_rate": "completion_rate",
 }
 """Tag of each per-episode scalar and the metrics.csv column it comes from."""
+TASK_TAGS = frozenset().union(*TASK_METRICS.values())
+"""A task's own episode metrics, each logged as ``charts/<name>`` where episodes have it (a
+lifelong run's ``charts/throughput``; NaN values, e.g. no delivery, have no point)."""
 
 
 class TensorBoardLog:
@@ -47,6 +53,9 @@ class TensorBoardLog:
         for episode in episodes:
             for tag, key in EPISODE_TAGS.items():
                 self.writer.add_scalar(tag, episode[key], global_step)
+            for key in TASK_TAGS.intersection(episode):
+                if not math.isnan(episode[key]):
+                    self.writer.add_scalar(f"charts/{key}", episode[key], global_step)
 
     def log_row(self, global_step: int, values: Mapping[str, float]) -> None:
         """One losses.csv row (NaN values, e.g. no episode ended, have no point)."""

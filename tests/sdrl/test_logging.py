@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -122,3 +123,19 @@ def test_a_resumed_run_appends_to_its_tensorboard_directory(tmp_path: Path) -> N
     assert points["losses/x"] == expected
     assert points["charts/episodic_return"] == expected
     assert "charts/SPS" not in points  # NaN has no point
+
+
+def test_a_lifelong_run_logs_its_throughput_everywhere(tmp_path: Path) -> None:
+    run, board = tmp_path / "run", tmp_path / "tb"
+    flags = [*FLAGS, "--scenario", "lifelong", "--min-size", "12", "--max-size", "12",
+             "--n-vehicles", "3", "--n-cargo", "3", "--total-steps", "400"]
+    result = subprocess.run([sys.executable, "-m", "sdrl.train", *flags, "--out", str(run),
+                             "--tensorboard", str(board)],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-2000:]
+    with (run / "metrics.csv").open() as handle:
+        rows = list(csv.DictReader(handle))
+    assert rows and all(float(row["throughput"]) >= 0 for row in rows)
+    assert len(scalars(board)["charts/throughput"]) == len(rows)
+    summary = json.loads((run / "summary.json").read_text())
+    assert "throughput" in summary and "throughput" in result.stdout
