@@ -10,7 +10,7 @@ replan), ``pibt`` (guided PIBT), and each seed's final policy of every learner t
 ``python -m sdrl.train --scenario lifelong`` (``RUNS/<algo>-seedK/checkpoints/latest.pt``,
 sampled actions) under the PIBT shield (``<algo>+pibt-seedK``), SDRL also without it, and,
 where ``--collect-runs`` holds them, the cargo-collection SDRL policies under the shield
-(``sdrl(collect)+pibt``: the same network trained on the other task). On ``lifelong-large``
+(``sdrl-collect+pibt``: the same network trained on the other task). On ``lifelong-large``
 (1,000 vehicles on held-out 128 x 128 racks) it scores the planners and seed 1's shielded
 SDRL policy. Every result is kept in ``OUT/<suite>``, so an interrupted run resumes where it
 stopped; the document is written from those files.
@@ -26,7 +26,9 @@ from typing import Any
 import numpy as np
 
 from sdrl.benchmark.cli import main as benchmark_main
-from sdrl.common.runfiles import write_atomic
+from sdrl.common.runfiles import read_metrics, write_atomic
+from sdrl.reporting.claims import TIE, standing
+from sdrl.reporting.figures import steps_to_completion
 
 ALGOS = ("sdrl", "ppo", "gail", "bc")
 COLUMNS = (("throughput", "throughput", 3), ("throughput_per_vehicle", "per vehicle", 4),
@@ -35,6 +37,9 @@ COLUMNS = (("throughput", "throughput", 3), ("throughput_per_vehicle", "per vehi
            ("idle_fraction", "idle", 3), ("time_per_step_ms", "ms / step", 2),
            ("planner_share", "planner-driven share", 3))
 MAP_GROUP = "warehouse-10-20-10-2-1-k{k}-c{k}"
+CONVERGED = 0.7
+"""Rolling training completion (delivered / issued tasks, last 20 episodes) a run must reach
+to count as converged: fixed before the runs were read, below every learner's plateau."""
 
 
 def run(out: Path, suite: str, name: str, *flags: str) -> None:
@@ -72,7 +77,7 @@ def measure(runs: Path, collect_runs: Path | None, out: Path, seeds: list[int]) 
         if collect_runs is not None:
             collect = finished(collect_runs / f"sdrl-seed{seed}")
             if collect is not None:
-                run(out, "lifelong", f"sdrl(collect)+pibt-seed{seed}", "--checkpoint",
+                run(out, "lifelong", f"sdrl-collect+pibt-seed{seed}", "--checkpoint",
                     str(collect), "--shield", "pibt")
     checkpoint = finished(runs / "sdrl-seed1")
     if checkpoint is not None:
@@ -117,11 +122,12 @@ def fmt(value: float | None, digits: int) -> str:
 
 def table(by_label: dict[str, list[dict[str, Any]]], group: str | None) -> list[str]:
     """Markdown rows: one per label, means over its seeds."""
-    head = "| method | seeds | " + " | ".join(title for _, title, _ in COLUMNS) + " |"
+    head = "| method | policy seeds | " + " | ".join(t for _, t, _ in COLUMNS) + " |"
     rows = [head, "| --- " * (len(COLUMNS) + 2) + "|"]
     for label, parts in by_label.items():
         cells = [fmt(group_mean(parts, key, group), digits) for key, _, digits in COLUMNS]
-        rows.append(f"| {label} | {len(parts)} | " + " | ".join(cells) + " |")
+        seeds = "-" if parts[0]["kind"] == "planner" else str(len(parts))
+        rows.append(f"| {label} | {seeds} | " + " | ".join(cells) + " |")
     return rows
 
 
@@ -168,7 +174,69 @@ def targets(out: Path) -> list[str]:
     return lines
 
 
-def document(out: Path) -> str:
+def learning(runs: Path, seeds: list[int]) -> dict[str, dict[str, float | None]]:
+    """Per learner, means over its finished seeds: env steps to ``CONVERGED`` (a seed that
+    never reaches it counted with its whole budget; None when none does), the final rolling
+    completion (last 20 training episodes), and the final evaluation's completion and
+    collisions per episode (``summary.json``, 20 held-out episodes, no shield)."""
+    table: dict[str, dict[str, float | None]] = {}
+    for algo in ALGOS:
+        reach, final, evaluated, collisions, done, reached = [], [], [], [], 0, False
+        for seed in seeds:
+            run_dir = runs / f"{algo}-seed{seed}"
+            if finished(run_dir) is None:
+                continue
+            done += 1
+            rows = read_metrics(run_dir)
+            summary = json.loads((run_dir / "summary.json").read_text())
+            steps = steps_to_completion(rows, CONVERGED)
+            reach.append(steps if steps is not None else summary["global_step"])
+            final.append(float(np.mean([r["completion_rate"] for r in rows[-20:]])))
+            evaluated.append(summary["completion_rate"])
+            collisions.append(summary["collisions_per_episode"])
+            reached = reached or steps is not None
+        if done:
+            table[algo] = {"seeds": done, "steps": float(np.mean(reach)) if reached else None,
+                           "final": float(np.mean(final)), "eval": float(np.mean(evaluated)),
+                           "collisions": float(np.mean(collisions))}
+    return table
+
+
+def learning_lines(runs: Path, out: Path, seeds: list[int]) -> list[str]:
+    """The training table and the two claims (fastest to converge, most deliveries)."""
+    table = learning(runs, seeds)
+    if not table:
+        return []
+    suite = results(out, "lifelong")
+    lines = ["| learner | seeds | env steps to completion 0.7 | final training completion | "
+             "evaluation completion | evaluation collisions / episode | shielded throughput "
+             "(lifelong suite) |", "| --- " * 7 + "|"]
+    delivered = {algo: group_mean(suite.get(f"{algo}+pibt", []), "throughput", None)
+                 for algo in table}
+    for algo, row in table.items():
+        lines.append(f"| {algo} | {row['seeds']:.0f} | {fmt(row['steps'], 0)} | "
+                     f"{fmt(row['final'], 3)} | {fmt(row['eval'], 3)} | "
+                     f"{fmt(row['collisions'], 2)} | {fmt(delivered[algo], 3)} |")
+    if "sdrl" in table:
+        lines += ["", f"Claims (a tie is within {TIE:.0%} of the larger figure, whichever "
+                  "side leads; BC is left out of the speed claim, its env steps being a "
+                  "monitoring schedule):", ""]
+        for name, lower, scores, skip in (
+                ("SDRL converges fastest (env steps to 0.7)", True,
+                 {a: r["steps"] for a, r in table.items()}, ("bc",)),
+                ("SDRL delivers most under the shield (lifelong suite throughput)", False,
+                 delivered, ())):
+            verdicts = {other: standing(scores["sdrl"], scores[other], lower)
+                        for other in scores if other not in ("sdrl", *skip)}
+            overall = ("held" if verdicts and all(v == "held" for v in verdicts.values())
+                       else "did not hold" if any(v == "did not hold" for v in verdicts.values())
+                       else "tied")
+            against = ", ".join(f"{v} against {o}" for o, v in verdicts.items())
+            lines.append(f"- {name}: **{overall}** ({against})")
+    return lines
+
+
+def document(out: Path, runs: Path, seeds: list[int]) -> str:
     """The markdown document of every result in ``out``."""
     parts = ["# Lifelong operation: learned fleets against RHCR and PIBT", "",
              "Generated by `python examples/lifelong.py --runs runs/lifelong --out "
@@ -177,7 +245,7 @@ def document(out: Path) -> str:
              "`python -m sdrl.train --scenario lifelong --algo ALGO --seed K` (default budget, "
              "500k env steps on generated 16-32 cell worlds with 8 vehicles), sampled actions; "
              "`+pibt`: under the CS-PIBT shield with the planner fallback; "
-             "`sdrl(collect)`: the cargo-collection policy of `runs/procedural` under the "
+             "`sdrl-collect`: the cargo-collection policy of `runs/procedural` under the "
              "shield. Numbers are means over a label's episodes (5 per group, the same env "
              "seeds and so the same task streams for every method), then over its seeds. "
              "Decision times were measured on 2 shared cores.", ""]
@@ -192,6 +260,11 @@ def document(out: Path) -> str:
                                                                    .split("-")[0])))
         for group in groups:
             parts += [f"### {group}", "", *table(by_label, group), ""]
+    parts += ["## Learning on lifelong tasks", "",
+              "Every learner trained with `python -m sdrl.train --scenario lifelong --algo "
+              "ALGO --seed K` on its defaults (the same budget, worlds and expert data); "
+              "training completion is the share of issued tasks delivered.", "",
+              *learning_lines(runs, out, seeds), ""]
     parts += ["## Targets", "", *targets(out), ""]
     return "\n".join(parts)
 
@@ -210,7 +283,7 @@ def main(argv: list[str] | None = None) -> int:
     if not args.document_only:
         collect = args.collect_runs if args.collect_runs.is_dir() else None
         measure(args.runs, collect, args.out, args.seeds)
-    write_atomic(args.doc, document(args.out))
+    write_atomic(args.doc, document(args.out, args.runs, args.seeds))
     print(f"wrote {args.doc}")
     return 0
 

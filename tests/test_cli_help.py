@@ -23,7 +23,8 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train", "ablation", "shield")
+BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train", "ablation", "shield",
+              "lifelong")
 
 COMMANDS = [
     (["-m", "warehouse"], "python -m warehouse"),

@@ -1,7 +1,7 @@
 """One expert episode: reset with a seed, plan the cargo tours, replay and verify in the env.
 
 Lifelong envs have no tours to plan: their expert is a lifelong planner playing the episode
-step by step (:mod:`sdrl.experts.lifelong`), and the replay of its recorded actions from
+step by step (:mod:`sdrl.experts.lifelong_play`), and the replay of its recorded actions from
 the same reset seed must reproduce its every observation and reward."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from planners.actions import paths_to_actions
 from planners.continuous.fleet import plan_ompl_tours
 from planners.grid.graph import GridMap
 from planners.grid.tours import plan_cargo_tours
-from sdrl.experts.lifelong import Rollout, episode_facts, lifelong_planners, roll_out
+from sdrl.experts.lifelong_play import Rollout, episode_facts, lifelong_planners, roll_out
 from sdrl.experts.spec import OMPL, ExpertSpec, Planner, planner_for_task
 from warehouse.env import WarehouseEnv
 
@@ -29,7 +29,7 @@ class Attempt:
 
     ``meta`` has ``kept``, ``reason`` (why not kept, else ``"ok"``), ``seed``, ``planner``,
     ``planning_time_s``, ``steps`` and the :attr:`PlannedEpisode.meta` keys (lifelong: the
-    :class:`~sdrl.experts.lifelong.Rollout` meta keys, and once replayed the episode's
+    :class:`~sdrl.experts.lifelong_play.Rollout` meta keys, and once replayed the episode's
     ``deliveries``, ``throughput``, ``service_time`` and ``idle_fraction``). ``arrays`` has
     ``observations (T + 1, n, d)``, ``actions (T, n)``, ``rewards (T,)``,
     ``terminations (T,)``, ``truncations (T,)`` and ``vehicle_rewards (T, n)``.
@@ -76,7 +76,7 @@ def plan_episode(env: WarehouseEnv, planner: Planner, time_limit: float,
     planners (``sampler``) for either model. ``cache`` (a per-process dict) keeps the lattice
     of a layout whose obstacles stay from one episode to the next. On a lifelong env
     (where ``auto`` means ``rhcr``) the lifelong planner plays the episode from the env's
-    state (:func:`~sdrl.experts.lifelong.roll_out`), which is then restored.
+    state (:func:`~sdrl.experts.lifelong_play.roll_out`), which is then restored.
 
     Raises:
         GenerationError: a planner of the other task (:func:`~sdrl.experts.spec.planner_for_task`).

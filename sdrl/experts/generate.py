@@ -8,7 +8,7 @@ completes all cargo with zero collisions; planner failures and failed replays ar
 never written. The first ``episodes`` kept attempts, in attempt order, form the dataset.
 
 Lifelong worlds (``task="lifelong"``): the lifelong planner (``rhcr`` by default) plays each
-episode step by step to its step limit (:mod:`sdrl.experts.lifelong`); an attempt is kept
+episode step by step to its step limit (:mod:`sdrl.experts.lifelong_play`); an attempt is kept
 only if the planner kept to its time, the replay of its actions from the same reset seed
 reproduces every observation and reward, it has zero collisions over the whole horizon and
 at least one task was delivered. Such a dataset's metadata has ``task: "lifelong"``, the
@@ -41,7 +41,7 @@ from sdrl.common.progress import bar_disabled
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.experts.episode import Attempt, plan_and_replay
-from sdrl.experts.lifelong import planner_config
+from sdrl.experts.lifelong_play import planner_config
 from sdrl.experts.minari_io import ENV_SPEC_KEY, check_dataset_id, write_dataset
 from sdrl.experts.partial import PartialRun, check_writable
 from sdrl.experts.spec import GENERATOR_VERSION, OMPL, ExpertSpec

@@ -13,7 +13,7 @@ from typing import Any
 from planners.registry import saved_name, tour_planners
 from planners.sampling import SAMPLING_PLANNERS
 from sdrl.errors import GenerationError
-from sdrl.experts.lifelong import DEFAULT_LIFELONG_PLANNER, lifelong_planners, planner_config
+from sdrl.experts.lifelong_play import DEFAULT_LIFELONG_PLANNER, lifelong_planners, planner_config
 from warehouse.config import Task
 from warehouse.scenarios import EnvConfig, Motion, scenario_options
 from warehouse.sources import GeneratedWorlds
@@ -23,7 +23,7 @@ GENERATOR_VERSION = "3"
 """Bumped whenever the planning or recording of an episode changes (invalidates caches)."""
 Planner = str
 """An expert planner: a lattice tour planner of :func:`expert_planners`, :data:`OMPL`, or a
-lifelong planner (:func:`~sdrl.experts.lifelong.lifelong_planners`)."""
+lifelong planner (:func:`~sdrl.experts.lifelong_play.lifelong_planners`)."""
 OMPL = "ompl"
 """The continuous planner (either motion): sampling planners per leg, tracked into actions,
 prioritized in space-time."""
@@ -105,7 +105,7 @@ def guided(env: EnvSpec) -> bool:
 
 AUTO = "auto"
 """The default lattice planner; on a lifelong env it means
-:data:`~sdrl.experts.lifelong.DEFAULT_LIFELONG_PLANNER` (:func:`planner_for_task`)."""
+:data:`~sdrl.experts.lifelong_play.DEFAULT_LIFELONG_PLANNER` (:func:`planner_for_task`)."""
 
 
 def default_planner(motion: Motion, task: Task = "collect") -> Planner:
@@ -118,7 +118,7 @@ def default_planner(motion: Motion, task: Task = "collect") -> Planner:
 
 def planner_for_task(planner: Planner, task: Task) -> Planner:
     """``planner`` as it runs on a world of ``task``: on lifelong worlds :data:`AUTO` is
-    :data:`~sdrl.experts.lifelong.DEFAULT_LIFELONG_PLANNER`.
+    :data:`~sdrl.experts.lifelong_play.DEFAULT_LIFELONG_PLANNER`.
 
     Raises:
         GenerationError: a tour planner on a lifelong world, or a lifelong planner on
@@ -206,7 +206,7 @@ class ExpertSpec:
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able dict of the settings (lifelong: with the planner's own settings,
-        :func:`~sdrl.experts.lifelong.planner_config`)."""
+        :func:`~sdrl.experts.lifelong_play.planner_config`)."""
         data = {"env": self.env.to_dict(), "planner": self.planner, "sampler": self.sampler,
                 "episodes": self.episodes, "seed": self.seed, "time_limit": self.time_limit}
         if self.lifelong:  # collect specs keep the keys (and cache keys) they always had

@@ -244,7 +244,8 @@ def _cli(*args: str) -> subprocess.CompletedProcess:
 
 
 def test_cli_scenario_json():
-    out = _cli("--scenario", "complex-fixed", "--planner", "rrtstar", "--time-limit", "0.2",
+    # a time limit a loaded machine still plans in (0.2 s found nothing under 3 busy jobs)
+    out = _cli("--scenario", "complex-fixed", "--planner", "rrtstar", "--time-limit", "1.0",
                "--seed", "1", "--json")
     assert out.returncode == 0, out.stderr
     assert out.stderr == ""
@@ -261,7 +262,7 @@ def test_cli_layout_file_and_exit_codes(tmp_path):
     layout.write_text("size: [6, 4]\nvehicles: [[1, 2]]\ncargo: [[5, 2]]\n"
                       "obstacles:\n  - {center: [3, 1], size: [1, 2]}\n")
     ok = _cli("--layout", str(layout), "--start", "1,2", "--goal", "5,2", "--json",
-              "--time-limit", "0.1", "--planner", "bitstar", "--motion", "reeds_shepp")
+              "--time-limit", "1.0", "--planner", "bitstar", "--motion", "reeds_shepp")
     assert ok.returncode == 0, ok.stderr
     assert len(json.loads(ok.stdout)["path"][0]) == 3
     blocked = _cli("--layout", str(layout), "--start", "1,2", "--goal", "3,1", "--json")
