@@ -248,7 +248,9 @@ def document(out: Path, runs: Path, seeds: list[int]) -> str:
              "`sdrl-collect`: the cargo-collection policy of `runs/procedural` under the "
              "shield. Numbers are means over a label's episodes (5 per group, the same env "
              "seeds and so the same task streams for every method), then over its seeds. "
-             "Decision times were measured on 2 shared cores.", ""]
+             "Decision times (ms per executed step: a planner's replans included, a policy's "
+             "forward pass and shield) are from 2 cores: `rhcr`, `pibt` and `sdrl+pibt` ran "
+             "alone on the machine, the other rows while training jobs shared it.", ""]
     for suite in ("lifelong", "lifelong-large"):
         by_label = results(out, suite)
         if not by_label:

@@ -81,6 +81,10 @@ class EnvConfig:
     at every step, each a pickup and a delivery; episodes truncate at ``max_steps``; see
     :mod:`warehouse.lifelong`) or ``mapf`` (cargo ``i`` is vehicle ``i``'s goal; success when
     all stand on their goals; :mod:`warehouse.mapf`)."""
+    task_rate: float | None = None
+    """``task="lifelong"``: new tasks arrive at this mean rate (tasks per step, a Poisson
+    stream) and wait for a free slot of the ``n_cargo``; None: each delivered task is
+    replaced at once."""
     motion: Motion = "lattice"
     """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
     linear_step: float = 0.5
@@ -105,6 +109,12 @@ class EnvConfig:
             raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
         if self.task not in TASKS:
             raise ConfigError(f"task must be one of {', '.join(TASKS)}, got {self.task!r}")
+        if self.task_rate is not None:
+            check_option("task_rate", self.task_rate, 0.0, 1e6, above=True,
+                         note=" tasks per step (or None)")
+            if self.task != "lifelong":
+                raise ConfigError(f"task_rate sets lifelong task arrivals; this env has "
+                                  f"task={self.task!r}")
         if self.assignment not in ASSIGNMENTS:
             raise ConfigError(f"assignment must be one of {', '.join(ASSIGNMENTS)}, got "
                               f"{self.assignment!r}")

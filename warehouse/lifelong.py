@@ -5,7 +5,9 @@ n_cargo`` tasks at every step; a task is a pickup cell (drawn from the cargo zon
 cell (from the layout's ``drop_zone``, or its start zone without one). Task slot ``j`` goes
 round a cycle: *waiting* (its item lies at its pickup cell: ``alive[j]``), *carried* (a
 vehicle picked it: ``carry[v] == j``), *delivered* (the carrier reached its drop cell), and
-then holds the next task of the env's stream at once. A vehicle carries at most one item:
+then holds the next task of the env's stream at once (with ``task_rate``, tasks instead
+arrive as a Poisson stream of that many per step and wait, oldest first, for a vacant
+slot; a task's service time counts from its arrival). A vehicle carries at most one item:
 a free vehicle that ends a step on a cell with waiting items picks one (the lowest slot
 there); a carrier that ends a step on its drop cell delivers. Episodes never terminate
 (unless ``reset_on_collision``); they truncate at ``max_steps`` (the horizon ``T``).
@@ -125,7 +127,10 @@ class LifelongTasks:
         self.issued = np.zeros(b, dtype=np.int64)
         self.service_sum = np.zeros(b, dtype=np.int64)
         self.idle_steps = np.zeros(b, dtype=np.int64)
-        self.STATE_FIELDS = (*self.STATE_FIELDS, *LIFELONG_FIELDS)
+        self.rate = self.config.task_rate
+        self.queue_time = np.zeros((b, self.queue_size), dtype=np.float64)
+        self.STATE_FIELDS = (*self.STATE_FIELDS, *LIFELONG_FIELDS,
+                             *(("queue_time",) if self.rate is not None else ()))
 
     # ------------------------------------------------------------------ task cells
     def _task_cells(self, env: int) -> tuple[np.ndarray, np.ndarray]:
@@ -148,10 +153,14 @@ class LifelongTasks:
         for env in envs:
             start = int(self.queue_next[env])
             kept = q - start
-            for queue in (self.queue_pick, self.queue_drop):
+            latest = self.queue_time[env, -1]  # the last arrival drawn so far (0 at reset)
+            for queue in (self.queue_pick, self.queue_drop, self.queue_time):
                 queue[env, :kept] = queue[env, start:].copy()
             self.queue_pick[env, kept:], self.queue_drop[env, kept:] = self._draw_tasks(
                 int(env), q - kept)
+            if self.rate is not None:
+                gaps = self.rngs[env].exponential(1.0 / self.rate, q - kept)
+                self.queue_time[env, kept:] = latest + np.cumsum(gaps)
             self.queue_next[env] = 0
 
     # ------------------------------------------------------------------ reset
@@ -168,6 +177,7 @@ class LifelongTasks:
         drops = np.stack([self._draw_tasks(int(e), self.n_cargo)[1] for e in envs])
         self.drop_cell[envs] = drops
         self.queue_next[envs] = self.queue_size
+        self.queue_time[envs] = 0.0
         self._refill_queues(envs)
         self.cargo_row[envs] = self._rows_of(envs[:, None], pickups)
         self.drop_row[envs] = self._rows_of(envs[:, None], drops)
@@ -311,32 +321,57 @@ class LifelongTasks:
         np.subtract.at(self.left, env, 1)
 
     def _deliver(self, delivering: np.ndarray) -> None:
-        """Carriers on their drop cells deliver; each slot takes its env's next task."""
+        """Carriers on their drop cells deliver; each slot takes its env's next task at once,
+        or, with ``task_rate``, stays vacant until a task of the stream has arrived."""
         env, vehicle = np.nonzero(delivering)
-        if env.size == 0:
-            return
-        slot = self.carry[env, vehicle]
-        self.carry[env, vehicle] = -1
-        now = self.steps[env] + 1
-        np.add.at(self.delivered, env, 1)
-        np.add.at(self.service_sum, env, now - self.born[env, slot])
-        # the i-th delivery of an env this step takes the i-th next task of its queue
-        order = np.argsort(env, kind="stable")
-        env, slot, now = env[order], slot[order], now[order]
+        if env.size:
+            slot = self.carry[env, vehicle]
+            self.carry[env, vehicle] = -1
+            now = self.steps[env] + 1
+            np.add.at(self.delivered, env, 1)
+            np.add.at(self.service_sum, env, now - self.born[env, slot])
+            if self.rate is None:
+                order = np.argsort(env, kind="stable")
+                self._issue(env[order], slot[order])
+        if self.rate is not None:
+            self._issue_arrived()
+
+    def _issue_arrived(self) -> None:
+        """Vacant slots take the stream's tasks that have arrived by now, oldest first."""
+        k, now = self.n_cargo, self.steps + 1
+        low = np.flatnonzero(self.queue_next + k > self.queue_size)
+        if low.size:
+            self._refill_queues(low)
+        carried = np.zeros_like(self.alive)
+        env, vehicle = np.nonzero(self.carry >= 0)
+        carried[env, self.carry[env, vehicle]] = True
+        vacant = ~self.alive & ~carried
+        ready = (self.queue_time <= now[:, None]).sum(axis=1) - self.queue_next
+        fill = np.minimum(vacant.sum(axis=1), ready)
+        rank = np.cumsum(vacant, axis=1) - 1
+        env, slot = np.nonzero(vacant & (rank < fill[:, None]))
+        if env.size:
+            self._issue(env, slot)
+
+    def _issue(self, env: np.ndarray, slot: np.ndarray) -> None:
+        """Give slots ``(env, slot)`` (``env`` sorted) their envs' next tasks: the i-th slot of
+        an env this step takes the i-th next task of its queue."""
         first = np.searchsorted(env, env)
-        position = self.queue_next[env] + np.arange(len(env)) - first
         counts = np.bincount(env, minlength=self.num_envs)
         low = np.flatnonzero(self.queue_next + counts > self.queue_size)
         if low.size:
             self._refill_queues(low)
-            position = self.queue_next[env] + np.arange(len(env)) - first
+        position = self.queue_next[env] + np.arange(len(env)) - first
         pickup, drop = self.queue_pick[env, position], self.queue_drop[env, position]
+        # a task is born when it arrives (at once: now; with a rate: its arrival step)
+        born = (self.steps[env] + 1 if self.rate is None
+                else np.floor(self.queue_time[env, position]).astype(np.int64))
         self.queue_next += counts
         self.cargo_cell[env, slot], self.drop_cell[env, slot] = pickup, drop
         self.cargo_row[env, slot] = self._rows_of(env, pickup)
         self.drop_row[env, slot] = self._rows_of(env, drop)
         self.alive[env, slot] = True
-        self.born[env, slot] = now
+        self.born[env, slot] = born
         np.add.at(self.task_count, (env, pickup), 1)
         self.layer[env, pickup] |= CARGO_BIT
         np.add.at(self.left, env, 1)

@@ -118,6 +118,10 @@ class BenchmarkArgs:
     tasks: int | None = None
     """--task lifelong with --layout / --map: tasks open at every step (default
     --vehicles)."""
+    task_rate: float | None = None
+    """--task lifelong: new tasks arrive at this mean rate (tasks per step, Poisson) and
+    wait for a free slot of the --tasks (default: each delivery is replaced at once); the
+    suite is named SUITE-rateR."""
     max_steps: int | None = None
     """With --layout / --map: the step limit (default 4 x (rows + cols))."""
     horizon: int | None = None
@@ -210,7 +214,7 @@ def method_of(args: BenchmarkArgs) -> Method:
 
 
 LIFELONG_FLAGS = (("--horizon", "horizon"), ("--tasks", "tasks"), ("--window", "window"),
-                  ("--period", "period"))
+                  ("--period", "period"), ("--task-rate", "task_rate"))
 """Flags of --task lifelong only."""
 COLLECT_FLAGS = (("--cargo", "cargo"), ("--max-steps", "max_steps"),
                  ("--assignment", "assignment"))
@@ -260,7 +264,8 @@ def check_flags(args: BenchmarkArgs) -> None:
 
 MAPF_REFUSED = (("--suite", "suite"), ("--layout", "layout"), ("--cargo", "cargo"),
                 ("--tasks", "tasks"), ("--max-steps", "max_steps"), ("--window", "window"),
-                ("--period", "period"), ("--assignment", "assignment"))
+                ("--period", "period"), ("--assignment", "assignment"),
+                ("--task-rate", "task_rate"))
 """Flags --task mapf does not take (its instance is --map, --scen and --vehicles)."""
 
 
@@ -404,6 +409,12 @@ def run_lifelong(args: BenchmarkArgs) -> int:
     """--task lifelong: benchmark, then print the JSON or the table, and write ``--out``."""
     method = lifelong_method_of(args)
     suite, groups = lifelong_groups_of(args)
+    if args.task_rate is not None:
+        if not 0 < args.task_rate <= 1e6:
+            raise TrainConfigError(f"--task-rate must be in (0, 1e6] tasks per step, got "
+                                   f"{args.task_rate}")
+        suite = f"{suite}-rate{args.task_rate:g}"
+        groups = [with_lifelong_options(g, {"task_rate": args.task_rate}) for g in groups]
     policy = method.policy.policy if method.policy is not None else None
     if policy is not None:
         options = observation_options(policy.env)

@@ -239,3 +239,12 @@ def test_bad_flags_are_one_line_errors(depot, capsys):
                                                "3", "--cargo", "3")
     assert "n_cargo = 80" in refused(capsys, "--task", "lifelong", "--planner", "pibt",
                                      "--layout", str(depot), "--vehicles", "40")  # C = K
+
+
+def test_a_task_rate_names_its_suite_and_reaches_the_env(depot, capsys):
+    result = bench(capsys, "--planner", "pibt", *on_depot(depot), "--task-rate", "0.05")
+    unlimited = bench(capsys, "--planner", "pibt", *on_depot(depot))
+    assert result["suite"].endswith("-rate0.05") and not unlimited["suite"].endswith("0.05")
+    # 4 open tasks and about 2 arrivals in 40 steps bound what the fleet can deliver
+    assert result["throughput"]["mean"] < unlimited["throughput"]["mean"]
+    assert "--task-rate" in refused(capsys, "--planner", "pp", "--task-rate", "0.5")

@@ -269,3 +269,31 @@ def test_mapf_refuses_goal_counts_other_than_the_fleet(tmp_path):
                  n_vehicles=3, n_cargo=2)
     with pytest.raises(ConfigError, match="generated worlds have none"):
         gym.make("warehouse/Procedural-v0", task="mapf", n_vehicles=2, n_cargo=2)
+
+
+def test_tasks_arriving_at_a_rate_wait_for_a_free_slot(tmp_path):
+    path = depot(tmp_path)
+    env = lifelong_env(path, task_rate=0.02, max_steps=300)
+    core = env.core
+    env.reset(seed=2)
+    vacant_seen = False
+    for _ in range(299):
+        env.step(guided(core)[0])
+        carried = (core.carry[0] >= 0).sum()
+        held = core.alive[0].sum() + carried
+        assert held <= 3 and core.left[0] == core.alive[0].sum()
+        vacant_seen |= held < 3
+        arrived = int((core.queue_time[0] <= core.steps[0]).sum())
+        assert core.issued[0] - 3 <= arrived  # only tasks that have arrived are issued
+    assert vacant_seen  # 0.02 tasks per step cannot keep three slots full
+    snapshot = core.snapshot()
+    assert "queue_time" in snapshot["arrays"]
+    _, _, _, truncated, info = env.step(guided(core)[0])
+    assert truncated and info["metrics"]["deliveries"] >= 1
+    busy = lifelong_env(path, task_rate=1e3)
+    busy.reset(seed=2)
+    for _ in range(60):  # a stream faster than the fleet keeps every slot full
+        busy.step(guided(busy.core)[0])
+        assert busy.core.alive[0].sum() + (busy.core.carry[0] >= 0).sum() == 3
+    with pytest.raises(ConfigError, match="task_rate sets lifelong task arrivals"):
+        gym.make("warehouse/Custom-v0", layout=str(path), task_rate=0.5)
