@@ -150,3 +150,58 @@ def check_tours(envs: object, owner: object, rank: object, num_envs: int, n_vehi
                               f"{array.min()}..{array.max()}")
         out.append(array.astype(np.int64))
     return out[0], out[1], out[2]
+
+
+def min_cost_matching(cost: np.ndarray) -> np.ndarray:
+    """The matching of least total cost of every row of ``cost`` to a distinct column
+    (every column when there are fewer columns than rows).
+
+    The Hungarian method with potentials (shortest augmenting paths, ``O(r^2 c)`` for ``r``
+    rows and ``c >= r`` columns), each augmenting search one vector operation per column it
+    fixes; a wide problem is solved transposed.
+
+    Args:
+        cost: ``(r, c)`` finite costs.
+
+    Returns:
+        ``(r,)`` int64 matched column of each row, -1 for the rows left unmatched.
+    """
+    cost = np.asarray(cost, dtype=np.float64)
+    rows, cols = cost.shape
+    if rows > cols:
+        by_column = min_cost_matching(cost.T)
+        match = np.full(rows, -1, dtype=np.int64)
+        matched = by_column >= 0
+        match[by_column[matched]] = np.flatnonzero(matched)
+        return match
+    u, v = np.zeros(rows + 1), np.zeros(cols + 1)
+    owner = np.zeros(cols + 1, dtype=np.int64)  # owner[j]: the row (1-based) holding column j
+    way = np.zeros(cols + 1, dtype=np.int64)
+    for row in range(1, rows + 1):
+        owner[0], column = row, 0
+        slack = np.full(cols + 1, np.inf)
+        used = np.zeros(cols + 1, dtype=bool)
+        while True:
+            used[column] = True
+            here = owner[column]
+            reduced = cost[here - 1] - u[here] - v[1:]
+            better = ~used[1:] & (reduced < slack[1:])
+            slack[1:][better] = reduced[better]
+            way[1:][better] = column
+            open_slack = np.where(used[1:], np.inf, slack[1:])
+            nearest = int(np.argmin(open_slack)) + 1
+            delta = open_slack[nearest - 1]
+            u[owner[used]] += delta
+            v[used] -= delta
+            slack[~used] -= delta
+            column = nearest
+            if owner[column] == 0:
+                break
+        while column:
+            previous = way[column]
+            owner[column] = owner[previous]
+            column = previous
+    match = np.full(rows, -1, dtype=np.int64)
+    held = np.flatnonzero(owner[1:]) + 1
+    match[owner[held] - 1] = held - 1
+    return match

@@ -22,6 +22,9 @@ Task = Literal["collect", "lifelong", "mapf"]
 deliver a never-ending stream of pickup-and-drop tasks (:mod:`warehouse.lifelong`), or bring
 each vehicle to its own goal (one-shot MAPF, :mod:`warehouse.mapf`)."""
 TASKS: tuple[Task, ...] = get_args(Task)
+TaskAssignment = Literal["greedy", "optimal"]
+"""How lifelong tasks are matched to the free vehicles without one (:mod:`warehouse.lifelong`)."""
+TASK_ASSIGNMENTS: tuple[TaskAssignment, ...] = get_args(TaskAssignment)
 TASK_METRICS: dict[str, tuple[str, ...]] = {
     "collect": (),
     "lifelong": ("deliveries", "throughput", "throughput_per_vehicle", "service_time",
@@ -85,6 +88,9 @@ class EnvConfig:
     """``task="lifelong"``: new tasks arrive at this mean rate (tasks per step, a Poisson
     stream) and wait for a free slot of the ``n_cargo``; None: each delivered task is
     replaced at once."""
+    task_assignment: TaskAssignment = "greedy"
+    """``task="lifelong"``: match free vehicles to waiting tasks greedily, closest pair first,
+    or ``optimal`` (least total distance, a Hungarian matching per env)."""
     motion: Motion = "lattice"
     """``lattice`` (wait or move one cell N/E/S/W) or ``continuous`` (unicycle poses)."""
     linear_step: float = 0.5
@@ -109,6 +115,9 @@ class EnvConfig:
             raise ConfigError(f"motion must be one of {', '.join(MOTIONS)}, got {self.motion!r}")
         if self.task not in TASKS:
             raise ConfigError(f"task must be one of {', '.join(TASKS)}, got {self.task!r}")
+        if self.task_assignment not in TASK_ASSIGNMENTS:
+            raise ConfigError(f"task_assignment must be one of {', '.join(TASK_ASSIGNMENTS)}, "
+                              f"got {self.task_assignment!r}")
         if self.task_rate is not None:
             check_option("task_rate", self.task_rate, 0.0, 1e6, above=True,
                          note=" tasks per step (or None)")

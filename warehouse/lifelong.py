@@ -22,9 +22,10 @@ vehicle.
 **Assignment is part of the world** and the same for every method: a free vehicle keeps the
 waiting task it claimed until it or another vehicle picks that task; free vehicles without
 a claim are matched to unclaimed waiting tasks greedily, closest pair first by geodesic
-distance (:func:`warehouse.assignment.greedy_matching`); a carrier's target is its drop
-cell. A vehicle left without a task (more free vehicles than waiting tasks) aims at its
-nearest waiting item and counts as idle.
+distance (:func:`warehouse.assignment.greedy_matching`), or with ``task_assignment=
+"optimal"`` by the matching of least total distance (:func:`optimal_claims`); a carrier's
+target is its drop cell. A vehicle left without a task (more free vehicles than waiting
+tasks) aims at its nearest waiting item and counts as idle.
 
 **Observation** (the layout of :mod:`warehouse.observe`, so a policy of the cargo worlds
 runs here as it is): the cargo channel shows cells with waiting items; the first described
@@ -57,7 +58,7 @@ from typing import Any
 
 import numpy as np
 
-from warehouse.assignment import greedy_matching
+from warehouse.assignment import greedy_matching, min_cost_matching
 from warehouse.core import WarehouseCore
 from warehouse.distances import FAR
 from warehouse.errors import ConfigError, LayoutError
@@ -240,8 +241,11 @@ class LifelongTasks:
         held[env, claim[env, vehicle]] = True
         seeking = (carry < 0) & (claim < 0)
         if seeking.any():
-            allowed = seeking[:, :, None] & (alive & ~held)[:, None, :]
-            match = greedy_matching(dist, allowed)
+            if self.config.task_assignment == "optimal":
+                match = optimal_claims(dist, seeking, alive & ~held)
+            else:
+                allowed = seeking[:, :, None] & (alive & ~held)[:, None, :]
+                match = greedy_matching(dist, allowed)
             claim = np.where(seeking, match, claim)
         self.claim[rows] = claim
         carrying = carry >= 0
@@ -408,6 +412,22 @@ class LifelongTasks:
             "collisions_per_vehicle": collisions.sum(axis=1) / n,
             "idle_fraction": self.idle_steps / (steps * n),
         }
+
+
+def optimal_claims(dist: np.ndarray, seeking: np.ndarray, open_tasks: np.ndarray) -> np.ndarray:
+    """``(b, n)`` the claims of least total distance of the ``seeking`` vehicles over the
+    ``open_tasks`` of each env (:func:`~warehouse.assignment.min_cost_matching`, a loop over
+    the envs with seekers; -1 where a vehicle gets none or only an unreachable one)."""
+    claim = np.full(seeking.shape, -1, dtype=np.int64)
+    for env in np.flatnonzero(seeking.any(axis=1) & open_tasks.any(axis=1)):
+        vehicles, tasks = np.flatnonzero(seeking[env]), np.flatnonzero(open_tasks[env])
+        cost = dist[env][np.ix_(vehicles, tasks)]
+        match = min_cost_matching(cost)
+        got = match >= 0
+        reach = np.zeros_like(got)
+        reach[got] = cost[np.flatnonzero(got), match[got]] < FAR
+        claim[env, vehicles[reach]] = tasks[match[reach]]
+    return claim
 
 
 def drop_candidates(layout: Any, grid: np.ndarray, starts: np.ndarray) -> np.ndarray:

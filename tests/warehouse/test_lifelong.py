@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import textwrap
 from pathlib import Path
 
@@ -14,6 +15,7 @@ from planners.actions import paths_to_actions
 from planners.scen import load_problem
 from planners.solvers import solve
 from warehouse import ConfigError
+from warehouse.assignment import min_cost_matching
 from warehouse.errors import LayoutError
 from warehouse.lifelong import LifelongCore, ProceduralLifelongCore
 from warehouse.loaders import load_layout
@@ -297,3 +299,35 @@ def test_tasks_arriving_at_a_rate_wait_for_a_free_slot(tmp_path):
         assert busy.core.alive[0].sum() + (busy.core.carry[0] >= 0).sum() == 3
     with pytest.raises(ConfigError, match="task_rate sets lifelong task arrivals"):
         gym.make("warehouse/Custom-v0", layout=str(path), task_rate=0.5)
+
+
+def test_min_cost_matching_is_optimal_against_brute_force():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        rows, cols = (int(x) for x in rng.integers(1, 6, 2))
+        cost = rng.integers(0, 20, (rows, cols)).astype(float)
+        match = min_cost_matching(cost)
+        k = min(rows, cols)
+        assert (match >= 0).sum() == k and len(set(match[match >= 0].tolist())) == k
+        best = min(sum(cost[i, j] for i, j in zip(r, c, strict=True))
+                   for r in itertools.combinations(range(rows), k)
+                   for c in itertools.permutations(range(cols), k))
+        assert sum(cost[i, match[i]] for i in range(rows) if match[i] >= 0) == best
+
+
+def test_optimal_task_assignment_claims_no_more_distance_than_greedy(tmp_path):
+    totals = {}
+    for rule in ("greedy", "optimal"):
+        env = lifelong_env(depot(tmp_path), task_assignment=rule, n_vehicles=4, n_cargo=6)
+        env.reset(seed=9)
+        core = env.core
+        dist = core._pickup_distances(slice(None))[0]
+        claims = core.claim[0]
+        assert (claims >= 0).all() and len(set(claims.tolist())) == 4
+        totals[rule] = int(dist[np.arange(4), claims].sum())
+        for _ in range(40):
+            env.step(guided(core)[0])
+            check_invariants(core)
+    assert totals["optimal"] <= totals["greedy"]
+    with pytest.raises(ConfigError, match="task_assignment must be one of"):
+        lifelong_env(depot(tmp_path), task_assignment="best")
