@@ -45,8 +45,9 @@ LIFELONG_AXES = {"throughput": "throughput (deliveries / step)",
 """Axis titles of the lifelong fleet-size plots."""
 LIFELONG_PLOTS = tuple(LIFELONG_AXES)
 """Lifelong aggregates drawn against fleet size (``KEY_vs_fleet.png``, a panel per world)."""
-LIFELONG_COLOURS = {"rhcr": (0, 110, 220), "pibt": (200, 40, 40)}
-"""Line colours of the lifelong planners (whatever their options)."""
+LIFELONG_COLOURS = {"rhcr": (20, 20, 20), "pibt": (140, 140, 140)}
+"""Line colours of the lifelong planners (whatever their options); a policy's line takes its
+learner's colour (:func:`sdrl.reporting.viz.algo_colour`)."""
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.+-]+")
 
 
@@ -56,12 +57,24 @@ def file_stem(method: str) -> str:
 
 
 def lifelong_colour(method: str) -> np.ndarray:
-    """A lifelong method's line colour: a planner's whatever its options, else
-    :func:`colour`."""
+    """A lifelong method's line colour: a planner's whatever its options, a policy's its
+    learner's (``ppo+pibt`` and ``sdrl-collect+pibt`` as ``ppo`` and ``sdrl``)."""
     base = method_label(method).split("(")[0]
     if base in LIFELONG_COLOURS:
         return np.array(LIFELONG_COLOURS[base]) / 255
-    return colour(method)
+    learner = base.split("+")[0].split("-")[0]
+    found = viz.algo_colour(learner)
+    return np.array(found) / 255 if found != viz.algo_colour("") else colour(method)
+
+
+def lifelong_style(method: str) -> str:
+    """A lifelong line's style: solid for planners and shielded policies, dashed for a
+    policy on its own, dotted for a policy trained on another task (``-collect``)."""
+    label = method_label(method)
+    if "-collect" in label:
+        return ":"
+    planner = label.split("(")[0] in LIFELONG_COLOURS
+    return "-" if planner or "+pibt" in label or "+naive" in label else "--"
 
 
 def significant_cell(value: Mapping[str, Any] | None) -> str:
@@ -137,7 +150,7 @@ def plot_lifelong(results: Sequence[Mapping[str, Any]], key: str, path: Path) ->
             ax.errorbar(np.array(line.sizes, dtype=float), line.mean,
                         yerr=np.abs(np.stack([line.low, line.high]) - line.mean),
                         color=lifelong_colour(line.label), marker="o", capsize=3, linewidth=2,
-                        label=line.name)
+                        linestyle=lifelong_style(line.label), label=line.name)
         sizes = sorted({g["vehicles"] for r in here for g in r["groups"]})
         ax.set_xscale("log", base=2)
         ax.set_xticks(sizes, [str(k) for k in sizes])
