@@ -69,8 +69,9 @@ from warehouse.zones import drawing_component, zone_mask
 
 TASK_CHUNK = 256
 """Tasks drawn into an env's queue at a time (at least ``2 C``)."""
-MAX_TASK_TABLE = 150_000_000
-"""Largest lifelong distance table (entries, int16): sources x padded cells, over all envs."""
+MAX_TASK_TABLE = 256_000_000
+"""Largest lifelong distance table (entries, int16, so 512 MB): sources x padded cells, over
+all envs (B = 256 procedural envs of up to 32 x 32 cells need about 166M)."""
 
 LIFELONG_FIELDS: tuple[str, ...] = (
     "drop_cell", "drop_row", "born", "carry", "claim", "task_count", "queue_pick",
