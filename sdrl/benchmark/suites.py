@@ -108,7 +108,8 @@ GENERATED = "procedural"
 DEFAULT_SEED = 100_000
 """First env seed of every group (``sdrl.evaluate``'s, so ``paper`` scores its instances)."""
 INSTANCE_OPTIONS = frozenset({"randomize", "reset_on_collision", "max_steps", "rewards",
-                              "n_vehicles", "n_cargo", "task", "motion", "linear_step",
+                              "n_vehicles", "n_cargo", "task", "task_rate", "task_assignment",
+                              "motion", "linear_step",
                               "angular_step_deg", "pick_radius"}).union(
                                   *(w.source_options for w in worlds()))
 """Env options that make the instance (world, fleet, cargo, the task, episode rules, and
