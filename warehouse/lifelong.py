@@ -53,7 +53,7 @@ vehicles; it refills a queue (a loop over the envs whose queue ran low) once eve
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -106,6 +106,10 @@ class LifelongTasks:
     ep_collisions: np.ndarray
     needs_reset: np.ndarray
     STATE_FIELDS: tuple[str, ...]
+    # what each lifelong engine provides: the ``(pickups, drops)`` flat cells env ``env``
+    # draws its tasks from, and the table rows of flat ``cells`` (broadcast with ``env``)
+    _task_cells: Callable[[int], tuple[np.ndarray, np.ndarray]]
+    _rows_of: Callable[[np.ndarray, np.ndarray], np.ndarray]
 
     def _lifelong_arrays(self) -> None:
         """The task state (called from the engine's ``_allocate``)."""
@@ -135,14 +139,6 @@ class LifelongTasks:
                              *(("queue_time",) if self.rate is not None else ()))
 
     # ------------------------------------------------------------------ task cells
-    def _task_cells(self, env: int) -> tuple[np.ndarray, np.ndarray]:
-        """``(pickups, drops)`` flat cells env ``env`` draws its tasks from."""
-        raise NotImplementedError
-
-    def _rows_of(self, env: np.ndarray, cells: np.ndarray) -> np.ndarray:
-        """Rows of the distance table of flat ``cells`` (broadcast with ``env``)."""
-        raise NotImplementedError
-
     def _draw_tasks(self, env: int, count: int) -> tuple[np.ndarray, np.ndarray]:
         pickups, drops = self._task_cells(env)
         rng = self.rngs[env]
@@ -502,6 +498,10 @@ class ProceduralLifelongCore(LifelongTasks, ProceduralCore):
 
     def _install(self, env: int, sourced: SourcedLayout) -> None:
         super()._install(env, sourced)
+        self._keep_task_cells(env, sourced)
+
+    def _keep_task_cells(self, env: int, sourced: SourcedLayout) -> None:
+        """Env ``env``'s pickup and drop cells on its layout ``sourced``."""
         drops = drop_candidates(sourced.layout, sourced.grid, sourced.starts)
         self.task_cells[env] = (self.to_flat(sourced.cargo), self.to_flat(drops))
 
@@ -547,9 +547,6 @@ class ProceduralLifelongCore(LifelongTasks, ProceduralCore):
     def _rows_of(self, env: np.ndarray, cells: np.ndarray) -> np.ndarray:
         return self.row_of[env, cells]
 
-    def _cargo_rows(self, envs: np.ndarray, cargo: np.ndarray) -> np.ndarray:
-        return self._rows_of(envs[:, None], cargo)
-
     def restore(self, snapshot: Mapping[str, Any]) -> None:
         """As :meth:`ProceduralCore.restore`, the table first sized as the snapshot's."""
         table = snapshot.get("arrays", {}).get("table") if isinstance(snapshot, Mapping) else None
@@ -561,6 +558,4 @@ class ProceduralLifelongCore(LifelongTasks, ProceduralCore):
         super().restore(snapshot)
         for env, key in enumerate(self.layout_keys):
             if key[0] >= 0:
-                sourced = self.source.build(tuple(int(x) for x in key))
-                drops = drop_candidates(sourced.layout, sourced.grid, sourced.starts)
-                self.task_cells[env] = (self.to_flat(sourced.cargo), self.to_flat(drops))
+                self._keep_task_cells(env, self.source.build(tuple(int(x) for x in key)))
