@@ -12,7 +12,13 @@ ONNX; this package is the only one that imports torch.
 
 from __future__ import annotations
 
+import os
 from typing import Any
+
+# Idle OpenMP threads sleep instead of spinning: a two-thread update then costs no more than
+# one thread when another process holds the second core (spinning made it 5x slower there,
+# measured). Read by libgomp when torch loads, so it is set before any sdrl module imports it.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 __all__ = ["Controller", "ControllerConfig", "Policy", "drive", "load_policy"]
 

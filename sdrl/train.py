@@ -57,8 +57,8 @@ def resume_config(given: TrainConfig) -> TrainConfig:
                 f"{given.out} was started with {flag} {old[key]}, not {value}; drop {flag} to "
                 "resume it, or start a new run with another --out"
             )
-    return replace(saved, device=given.device, torch_threads=given.torch_threads, resume=True,
-                   out=given.out)
+    return replace(saved, device=given.device, torch_threads=given.torch_threads,
+                   update_threads=given.update_threads, resume=True, out=given.out)
 
 
 def load_experts(config: TrainConfig, obs_dim: int) -> tuple[ExpertTransitions | None, str | None]:

@@ -234,6 +234,12 @@ class OnPolicy:
             buffer.dones[t] = step.terminated | step.truncated
             if step.truncated.any() and step.final_obs is not None:
                 buffer.final_obs[t] = step.final_obs
+        with session.updating():
+            return self.learn(session, iteration, eta)
+
+    def learn(self, session: Session, iteration: int, eta: float) -> dict[str, float]:
+        """Steps 2-4 of Algorithm 1 on the rollout in the buffer; the iteration's stats."""
+        cfg, buffer, dagger = self.options.ppo, self.buffer, self.dagger
         last_values = self.ppo.evaluate_rollout(buffer, session.obs)
         stats: dict[str, float] = {}
         labelled = None

@@ -70,7 +70,10 @@ class PPOConfig:
     reward_scale: float = 0.1
     """Multiplier of the external reward w_ex (Table 1's terms reach +60 in one step)."""
     hidden_sizes: tuple[int, ...] = (128, 128)
-    """Hidden layer widths of the actor and of the critic (separate tanh MLPs)."""
+    """Hidden layer widths of the actor and of the critic (tanh MLPs)."""
+    shared_trunk: bool = False
+    """The critic shares the actor's hidden layers and adds a linear value head, instead of
+    being a separate MLP: half the update's work."""
     target_kl: float | None = None
     """Stop an update's epochs early once the approximate KL to the rollout policy exceeds
     this (CleanRL's ``target_kl``); None: always run ``update_epochs``."""
@@ -223,7 +226,8 @@ class PPO:
         self, obs_dim: int, config: PPOConfig, generator: torch.Generator, device: torch.device
     ):
         self.config, self.generator, self.device = config, generator, device
-        self.agent = ActorCritic(obs_dim, config.hidden_sizes, generator).to(device)
+        self.agent = ActorCritic(obs_dim, config.hidden_sizes, generator,
+                                 config.shared_trunk).to(device)
         self.optimizer = torch.optim.Adam(
             self.agent.parameters(), lr=config.learning_rate, eps=1e-5, fused=True
         )

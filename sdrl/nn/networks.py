@@ -109,12 +109,24 @@ class Actor(nn.Module):
 
 
 class ActorCritic(nn.Module):
-    """Separate actor and critic MLPs over the same per-vehicle observation (CleanRL's PPO)."""
+    """The actor and a critic over the same per-vehicle observation.
 
-    def __init__(self, obs_dim: int, hidden_sizes: tuple[int, ...], generator: torch.Generator):
+    Separate MLPs by default (CleanRL's PPO). With ``shared_trunk`` the critic is the actor's
+    hidden layers plus its own linear value head (CleanRL's Atari agent), which halves the
+    update's work; the actor alone is still a plain :class:`Actor`, so its checkpoints and
+    exports are the same either way.
+    """
+
+    def __init__(self, obs_dim: int, hidden_sizes: tuple[int, ...], generator: torch.Generator,
+                 shared_trunk: bool = False):
         super().__init__()
         self.actor = Actor(obs_dim, hidden_sizes, generator)
-        self.critic = mlp(obs_dim, hidden_sizes, 1, generator, out_gain=1.0)
+        self.shared_trunk = shared_trunk
+        if shared_trunk:
+            trunk = list(self.actor.net)[:-1]
+            self.critic = nn.Sequential(*trunk, _linear(hidden_sizes[-1], 1, 1.0, generator))
+        else:
+            self.critic = mlp(obs_dim, hidden_sizes, 1, generator, out_gain=1.0)
 
     def value(self, obs: torch.Tensor) -> torch.Tensor:
         """``(N,)`` state values."""
@@ -124,10 +136,15 @@ class ActorCritic(nn.Module):
         self, obs: torch.Tensor, actions: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Log-probabilities of ``actions``, policy entropies and values, each ``(N,)``."""
-        log_probs = torch.log_softmax(self.actor(obs), dim=-1)
+        if self.shared_trunk:
+            features = self.critic[:-1](obs)
+            logits, values = self.actor.net[-1](features), self.critic[-1](features).squeeze(-1)
+        else:
+            logits, values = self.actor(obs), self.value(obs)
+        log_probs = torch.log_softmax(logits, dim=-1)
         chosen = log_probs.gather(1, actions.long().unsqueeze(1)).squeeze(1)
         entropy = -(log_probs.exp() * log_probs).sum(-1)
-        return chosen, entropy, self.value(obs)
+        return chosen, entropy, values
 
 
 class QNetwork(nn.Module):

@@ -25,7 +25,7 @@ from sdrl.training.config import DEFAULT_ALGO, TrainConfig, to_dict
 from sdrl.training.rundir import read_config_file
 from warehouse.cli import UsageError, parse
 
-RESUME_FREE = {"resume", "out", "device", "torch_threads"}
+RESUME_FREE = {"resume", "out", "device", "torch_threads", "update_threads"}
 """Flags that may differ between a run and its resumption."""
 
 
@@ -89,7 +89,8 @@ def config_of(parsed: TrainConfig) -> TrainConfig:
     if extra:
         raise TrainConfigError(f"--config {path} holds the whole config; drop {flag_of(extra[0])}")
     return replace(loaded, out=given.out or loaded.out, resume=given.resume,
-                   device=given.device, torch_threads=given.torch_threads)
+                   device=given.device, torch_threads=given.torch_threads,
+                   update_threads=given.update_threads)
 
 
 def learner_flags(options: type) -> set[str]:

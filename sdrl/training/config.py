@@ -172,7 +172,12 @@ class TrainConfig:
     (``charts/episodic_return``, ``charts/SPS``, ``losses/...``) against ``global_step``; a
     resumed run appends to it."""
     torch_threads: int = 1
-    """Torch intra-op threads (1 is fastest for these small networks, measured)."""
+    """Torch intra-op threads while the policy acts (1 is fastest for its small batches,
+    measured)."""
+    update_threads: int | None = None
+    """Torch intra-op threads of the on-policy learners' gradient updates, whose large
+    minibatches run 1.6x faster on two threads (default: every core this process may use;
+    ``sdrl.compare`` gives 1 to each of several runs trained at once)."""
     checkpoint_every: int = 20_000
     """Env steps between checkpoints (latest and best); one is always written at the end."""
     log_window: int = 50
@@ -200,6 +205,8 @@ class TrainConfig:
         object.__setattr__(self, "algo", algo)
         object.__setattr__(self, "learner", options)
         check_positive(self, "num_envs", "checkpoint_every", "log_window", "torch_threads")
+        if self.update_threads is not None:
+            check_positive(self, "update_threads")
         check_positive(self, "expert_episodes")
         for name in ("n_vehicles", "n_cargo", "min_size", "max_size", "max_steps"):
             if getattr(self, name) is not None:

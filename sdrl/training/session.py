@@ -8,6 +8,9 @@ episodes' returns and completions for the next loss-log row.
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -129,6 +132,17 @@ class Session:
             self.agents, dtype=bool)
         return Transition(self.obs, info["vehicle_rewards"].reshape(self.agents),
                           per_agent(terminated, n), per_agent(truncated, n), final_obs, ended)
+
+    @contextmanager
+    def updating(self) -> Iterator[None]:
+        """Run a gradient update on ``config.update_threads`` torch threads (default: every
+        core this process may use), then act on ``config.torch_threads`` again."""
+        threads = self.config.update_threads or len(os.sched_getaffinity(0))
+        torch.set_num_threads(threads)
+        try:
+            yield
+        finally:
+            torch.set_num_threads(self.config.torch_threads)
 
     def charts(self) -> dict[str, float]:
         """Steps/s and the mean return and completion of the episodes since the last call."""
