@@ -7,12 +7,15 @@ last ``--window`` finished training episodes first reaches the target (and, on
 ``complex-fixed``, their mean collisions drop below 0.5), plus the final evaluation.
 Finished runs are reused, so an interrupted benchmark resumes.
 
-Throughput runs (``--throughput``): PPO on ``dynamic`` alone on the machine, ours and
-Stable-Baselines3's with the same hyperparameters, network and reward scale (SB3 through a
-thin ``VecEnv`` adapter of the same vector env), timed to the completion target.
+Throughput runs (``--throughput``), alone on the machine, on procedural worlds with 16
+vehicles and 32 cargoes: PPO as shipped, PPO as it was before the speed work (one update
+thread, separate actor and critic: the baseline measured in the same run), SDRL, and
+Stable-Baselines3's PPO with the same hyperparameters, network and reward scale (through a
+thin ``VecEnv`` adapter of the same vector env); agent-steps/s and the time to a completion
+target.
 
     python tools/bench.py train --algos sdrl ppo --scenarios simple-fixed dynamic --seeds 3
-    python tools/bench.py train --throughput --sb3 --algos --scenarios
+    python tools/bench.py train --throughput --sb3 --algos --scenarios --seeds 1
 """
 
 from __future__ import annotations
@@ -48,8 +51,20 @@ TARGETS = {
     "complex-fixed": {"budget": 3_000_000, "completion": 0.9, "collisions": 0.5},
 }
 """Per scenario: env-step budget, completion target and collisions-per-episode cap."""
-THROUGHPUT_TARGET = 10_000
-"""Env steps/s PPO must reach end to end on ``dynamic``."""
+THROUGHPUT_VEHICLES, THROUGHPUT_CARGO = 16, 32
+"""Vehicles and cargoes of the procedural worlds of the throughput runs (issue #23's)."""
+THROUGHPUT_FLAGS = ["--n-vehicles", str(THROUGHPUT_VEHICLES), "--n-cargo", str(THROUGHPUT_CARGO)]
+THROUGHPUT_TARGET = 50_000
+"""Agent-steps/s (env steps x vehicles) PPO must reach end to end on that world."""
+SB3_TARGET = 5.0
+"""Stable-Baselines3's wall clock to the completion target over ours, to reach."""
+THROUGHPUT_ROWS = {
+    "ppo": ("ppo", []),
+    "ppo before": ("ppo", ["--update-threads", "1", "--ppo.no-shared-trunk"]),
+    "sdrl": ("sdrl", []),
+}
+"""Throughput rows: run label and extra flags. ``ppo before`` is the update as it was before
+the speed work (one thread, separate actor and critic): the baseline of the same run."""
 BenchScenario = Literal["simple-fixed", "dynamic", "complex-fixed"]
 
 
@@ -73,9 +88,12 @@ class TrainBenchArgs:
     out: Path = Path("runs/bench")
     """Directory of the runs and of results.json / results.md."""
     throughput: bool = False
-    """Also time PPO alone on the machine (``dynamic``)."""
+    """Also time PPO, PPO as before, SDRL (and with ``--sb3`` SB3's PPO) alone on the
+    machine, on procedural worlds with 16 vehicles and 32 cargoes."""
     throughput_steps: int = 300_000
     """Env steps of each throughput run."""
+    throughput_completion: float = 0.9
+    """Rolling training completion the throughput runs are timed to."""
     throughput_envs: tuple[int, ...] = (10,)
     """Vector-env sizes of the throughput runs."""
     sb3: bool = False
@@ -119,15 +137,17 @@ def last_sps(losses: Path) -> float:
 
 
 def train_run(algo: str, scenario: str, seed: int, steps: int, out: Path,
-              extra: list[str]) -> Path:
+              extra: list[str], update_threads: int | None = 1) -> Path:
     """Run (or reuse) one training run of a run label; its directory. A fresh run's config
-    (``extra`` flags, then the label) is written beside it and trained as it stands."""
+    (``extra`` flags, then the label) is written beside it and trained as it stands; it acts
+    on one torch thread and updates on ``update_threads`` (None: every core)."""
     if (out / "summary.json").exists():
         return out
     cmd = [sys.executable, "-m", "sdrl.train", "--out", str(out), "--resume"]
     if not (out / "checkpoints" / "latest.pt").exists():
+        threads = [] if update_threads is None else ["--update-threads", str(update_threads)]
         config = parse_config(["--scenario", scenario, "--seed", str(seed), "--total-steps",
-                               str(steps), "--torch-threads", "1", *extra], algo)
+                               str(steps), "--torch-threads", "1", *threads, *extra], algo)
         path = out.parent / f"{out.name}.config.json"
         out.parent.mkdir(parents=True, exist_ok=True)
         write_atomic(path, json.dumps(to_dict(replace(config, out=out)), indent=2))
@@ -225,13 +245,22 @@ def report(results: dict[str, Any], args: TrainBenchArgs) -> list[str]:
     return lines + [""] + verdicts
 
 
-def sb3_ppo(seed: int, steps: int, window: int, num_envs: int) -> dict[str, Any]:
-    """SB3 PPO on ``dynamic`` with our hyperparameters; steps and seconds to 0.9."""
+def sb3_ppo(seed: int, steps: int, window: int, num_envs: int,
+            completion: float) -> dict[str, Any]:
+    """SB3 PPO on the throughput world with our hyperparameters and network; its agent-steps/s
+    and the env steps and seconds until its rolling training completion reaches
+    ``completion`` (each env's episode counted once, as in our metrics.csv)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
+
+    from sdrl.learners.ppo import PPOConfig
+    from sdrl.nn.networks import mlp
 
     torch.set_num_threads(1)
+    config = PPOConfig()
+    vehicles = THROUGHPUT_VEHICLES
 
     class Target(BaseCallback):
         def __init__(self):
@@ -241,59 +270,106 @@ def sb3_ppo(seed: int, steps: int, window: int, num_envs: int) -> dict[str, Any]
             self.started = time.perf_counter()
 
         def _on_step(self) -> bool:
-            for info in self.locals["infos"]:
-                if "metrics" in info:
+            for k, info in enumerate(self.locals["infos"]):
+                if "metrics" in info and k % vehicles == 0:
                     self.recent.append(info["metrics"]["completion_rate"])
-            if len(self.recent) == window and np.mean(self.recent) >= 0.9:
-                self.reached = (self.num_timesteps, time.perf_counter() - self.started)
+            if len(self.recent) == window and np.mean(self.recent) >= completion:
+                self.reached = (self.num_timesteps // vehicles,
+                                time.perf_counter() - self.started)
                 return False
             return True
 
-    env = WarehouseSB3VecEnv(WarehouseVectorEnv(num_envs=num_envs, scenario="dynamic"),
-                             reward_scale=0.1)
+    class Trunk(BaseFeaturesExtractor):
+        """Our shared actor-critic trunk, for SB3 to put its two linear heads on."""
+
+        def __init__(self, space: Any):
+            super().__init__(space, config.hidden_sizes[-1])
+            generator = torch.Generator().manual_seed(seed)
+            self.net = mlp(space.shape[0], config.hidden_sizes[:-1], config.hidden_sizes[-1],
+                           generator, out_gain=float(np.sqrt(2.0)))
+            self.net.append(torch.nn.Tanh())
+
+        def forward(self, obs: torch.Tensor) -> torch.Tensor:
+            return self.net(obs)
+
+    network: dict[str, Any] = (
+        {"features_extractor_class": Trunk, "net_arch": {"pi": [], "vf": []}}
+        if config.shared_trunk else
+        {"net_arch": {"pi": list(config.hidden_sizes), "vf": list(config.hidden_sizes)}})
+    env = WarehouseSB3VecEnv(WarehouseVectorEnv(num_envs=num_envs, scenario="procedural",
+                                                n_vehicles=vehicles, n_cargo=THROUGHPUT_CARGO),
+                             reward_scale=config.reward_scale)
     env.seed(seed)
-    model = PPO("MlpPolicy", env, n_steps=128, batch_size=128 * num_envs // 4, n_epochs=4,
-                learning_rate=lambda f: 3e-4 * f, gamma=0.99, gae_lambda=0.95, clip_range=0.2,
-                ent_coef=0.01, vf_coef=0.5, max_grad_norm=0.5, seed=seed, device="cpu",
-                policy_kwargs={"net_arch": {"pi": [128, 128], "vf": [128, 128]},
-                               "activation_fn": torch.nn.Tanh})
+    agents = num_envs * vehicles
+    model = PPO("MlpPolicy", env, n_steps=config.num_steps,
+                batch_size=config.num_steps * agents // config.num_minibatches,
+                n_epochs=config.update_epochs,
+                learning_rate=lambda f: config.learning_rate * f, gamma=config.gamma,
+                gae_lambda=config.gae_lambda, clip_range=config.clip_coef,
+                ent_coef=config.ent_coef, vf_coef=config.vf_coef,
+                max_grad_norm=config.max_grad_norm, seed=seed, device="cpu",
+                policy_kwargs={**network, "activation_fn": torch.nn.Tanh})
     callback = Target()
-    model.learn(total_timesteps=steps, callback=callback)
+    model.learn(total_timesteps=steps * vehicles, callback=callback)
     elapsed = time.perf_counter() - callback.started
     reached = callback.reached or (None, None)
     return {"steps_to_target": reached[0], "seconds_to_target": reached[1],
-            "sps": model.num_timesteps / elapsed}
+            "agent_sps": model.num_timesteps / elapsed}
 
 
 def throughput(args: TrainBenchArgs) -> list[str]:
-    """Solo PPO runs on dynamic: ours and (with ``--sb3``) Stable-Baselines3's."""
-    lines = ["| PPO on dynamic, alone | envs | env steps to 0.9 | seconds to 0.9 | env steps/s |",
-             "| --- | --- | --- | --- | --- |"]
+    """Runs alone on the machine on the throughput world: PPO as shipped, PPO as it was
+    before the speed work (the baseline of this run), SDRL, and (``--sb3``) SB3's PPO."""
+    world = f"--scenario procedural {' '.join(THROUGHPUT_FLAGS)}"
+    lines = [f"Alone on the machine, `{world}`, {args.throughput_steps:,} env steps, seeds "
+             f"{args.seed_list}; C = rolling training completion {args.throughput_completion}.",
+             "",
+             "| learner | envs | agent-steps/s | x before | env steps to C | seconds to C |",
+             "| --- | --- | --- | --- | --- | --- |"]
     verdicts = []
     for num_envs in args.throughput_envs:
-        ours = []
-        for seed in tqdm(args.seed_list, desc=f"throughput: ours, {num_envs} envs", unit="run"):
-            out = train_run("ppo", "dynamic", seed, args.throughput_steps,
-                            args.out / f"solo-ppo-dynamic-e{num_envs}-s{seed}",
-                            ["--eval.no-optimality-gap", "--num-envs", str(num_envs)])
-            step, wall = first_reach(out / "metrics.csv", 0.9, None, args.window)
-            ours.append({"steps_to_target": step, "seconds_to_target": wall,
-                         "sps": last_sps(out / "losses.csv")})
-        rows = [("sdrl.learners.ppo", ours)]
+        rows: dict[str, list[dict[str, Any]]] = {}
+        for name, (algo, extra) in THROUGHPUT_ROWS.items():
+            runs = []
+            for seed in tqdm(args.seed_list, desc=f"throughput: {name}, {num_envs} envs",
+                             unit="run"):
+                out = train_run(algo, "procedural", seed, args.throughput_steps,
+                                args.out / f"solo-{name.replace(' ', '-')}-e{num_envs}-s{seed}",
+                                ["--eval.no-optimality-gap", "--num-envs", str(num_envs),
+                                 *THROUGHPUT_FLAGS, *extra], update_threads=None)
+                step, wall = first_reach(out / "metrics.csv", args.throughput_completion,
+                                         None, args.window)
+                runs.append({"steps_to_target": step, "seconds_to_target": wall,
+                             "agent_sps": last_sps(out / "losses.csv") * THROUGHPUT_VEHICLES})
+            rows[name] = runs
         if args.sb3:
-            sb3 = [sb3_ppo(seed, args.throughput_steps, args.window, num_envs)
-                   for seed in tqdm(args.seed_list, desc=f"throughput: SB3, {num_envs} envs",
-                                    unit="run")]
-            rows.append(("stable-baselines3 PPO", sb3))
-        for name, runs in rows:
-            lines.append(f"| {name} | {num_envs} | "
+            rows["stable-baselines3 ppo"] = [
+                sb3_ppo(seed, args.throughput_steps, args.window, num_envs,
+                        args.throughput_completion)
+                for seed in tqdm(args.seed_list, desc=f"throughput: SB3, {num_envs} envs",
+                                 unit="run")]
+        rate = {name: float(np.mean([r["agent_sps"] for r in runs]))
+                for name, runs in rows.items()}
+        for name, runs in rows.items():
+            lines.append(f"| {name} | {num_envs} | {spread([r['agent_sps'] for r in runs])} | "
+                         f"{rate[name] / rate['ppo before']:.2f} | "
                          f"{spread([r['steps_to_target'] for r in runs])} | "
-                         f"{spread([r['seconds_to_target'] for r in runs])} | "
-                         f"{spread([r['sps'] for r in runs])} |")
-        sps = float(np.mean([r["sps"] for r in ours]))
-        verdict = "met" if sps >= THROUGHPUT_TARGET else "NOT met"
-        verdicts.append(f"throughput >= {THROUGHPUT_TARGET:,} env steps/s at {num_envs} envs: "
-                        f"{verdict} ({sps:,.0f})")
+                         f"{spread([r['seconds_to_target'] for r in runs])} |")
+        verdicts.append(f"ppo >= {THROUGHPUT_TARGET:,} agent-steps/s at {num_envs} envs: "
+                        f"{'met' if rate['ppo'] >= THROUGHPUT_TARGET else 'NOT met'} "
+                        f"({rate['ppo']:,.0f}, {rate['ppo'] / rate['ppo before']:.2f}x before)")
+        verdicts.append(f"sdrl at >= 0.5x ppo's rate: "
+                        f"{'met' if rate['sdrl'] >= 0.5 * rate['ppo'] else 'NOT met'} "
+                        f"({rate['sdrl'] / rate['ppo']:.2f}x)")
+        if args.sb3:
+            theirs = [r["seconds_to_target"] for r in rows["stable-baselines3 ppo"]]
+            ours = [r["seconds_to_target"] for r in rows["ppo"]]
+            if None in theirs or None in ours:
+                verdicts.append("sb3 wall clock to C: not compared (a run did not reach C)")
+            else:
+                ratio = float(np.mean(theirs)) / float(np.mean(ours))
+                verdicts.append(f"sb3's seconds to C over ours >= {SB3_TARGET:g}: "
+                                f"{'met' if ratio >= SB3_TARGET else 'NOT met'} ({ratio:.2f}x)")
     return [*lines, "", *verdicts]
 
 

@@ -138,13 +138,16 @@ def run_config(config: CompareConfig, label: str, seed: int) -> TrainConfig:
     label's learner and additions on top, the scenario, seed and budget of the grid, and
     ``out`` relative to ``OUT`` (every run trains with ``OUT`` as its working directory, so
     its records name ``runs/LABEL-seedk`` wherever it ran). Relative paths among the flags
-    are resolved first."""
+    are resolved first; runs trained side by side update on one thread each unless
+    ``--update-threads`` is among the flags."""
     flags = [*shlex.split(config.train_args), "--scenario", config.scenario, "--seed", str(seed)]
     if config.total_steps is not None:
         flags += ["--total-steps", str(config.total_steps)]
     run = parse_config(flags, label, "--train-args")
     absolute = {name: getattr(run, name).resolve() for name in PATH_FLAGS
                 if getattr(run, name) is not None}
+    if run.update_threads is None and (config.workers > 1 or config.backend == "ray"):
+        absolute["update_threads"] = 1  # runs side by side: one core each
     return replace(run, **absolute, out=config.run_dir(label, seed).relative_to(config.out))
 
 

@@ -91,3 +91,16 @@ def test_steps_to_completion_uses_a_rolling_mean() -> None:
 def test_bad_flags_exit_2(tmp_path: Path) -> None:
     assert main(["--seeds", "0", "--out", str(tmp_path)]) == 2
     assert main(["--algos", "dqn", "--out", str(tmp_path)]) == 2
+
+
+def test_runs_trained_side_by_side_update_on_one_thread_each(tmp_path: Path) -> None:
+    from sdrl.compare import CompareConfig, run_config
+
+    def threads(workers: int, train_args: str = "") -> int | None:
+        config = CompareConfig(scenario="simple-fixed", algos=("ppo",), seeds=1,
+                               workers=workers, train_args=train_args, out=tmp_path)
+        return run_config(config, "ppo", 1).update_threads
+
+    assert threads(1) is None  # alone: every core
+    assert threads(2) == 1
+    assert threads(2, "--update-threads 2") == 2  # the user's choice wins

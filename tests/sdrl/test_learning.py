@@ -64,3 +64,17 @@ def test_sdrl_after_the_warm_start_imitates_the_expert_path(tmp_path, simple_exp
                               show_progress=False)
     assert summary["completion_rate"] > 0.9
     assert summary["steps"] < 40  # the scripted expert takes 29 steps
+
+
+def test_ppo_with_a_shared_trunk_on_two_update_threads_improves_over_the_random_policy(
+        tmp_path):
+    import torch
+
+    ppo = PPOConfig(num_steps=128, hidden_sizes=(64, 64), shared_trunk=True)
+    config = TrainConfig(scenario="simple-fixed", num_envs=8, total_steps=40_960,
+                         checkpoint_every=100_000, out=tmp_path, update_threads=2,
+                         learner=registry.learner("ppo").load_config()(ppo=ppo))
+    actor, _ = fit(config, config.env.make_vec(config.num_envs), None, show_progress=False)
+    assert torch.get_num_threads() == config.torch_threads  # acting threads restored
+    summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=40), show_progress=False)
+    assert summary["completion_rate"] > random_completion() + 0.2

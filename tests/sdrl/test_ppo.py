@@ -108,3 +108,24 @@ def test_explained_variance():
     assert explained_variance(np.zeros(3), target) == pytest.approx(0.0)
     assert explained_variance(target + 1.0, target) == pytest.approx(1.0)
     assert math.isnan(explained_variance(target, np.ones(3)))
+
+
+def test_a_shared_trunk_feeds_the_value_loss_into_the_actor_and_exports_a_plain_actor():
+    from sdrl.nn.networks import Actor, ActorCritic
+
+    obs, actions = torch.randn(32, 12), torch.randint(0, 5, (32,))
+    for shared in (False, True):
+        agent = ActorCritic(12, (16, 16), torch.Generator().manual_seed(0), shared_trunk=shared)
+        logprobs, entropy, values = agent.evaluate(obs, actions)
+        assert torch.allclose(values, agent.value(obs))
+        values.sum().backward()
+        first = agent.actor.net[0].weight.grad
+        assert (first is not None and first.abs().sum() > 0) == shared
+        count = sum(p.numel() for p in agent.parameters())
+        separate = 2 * (12 * 16 + 16 + 16 * 16 + 16) + 16 * 5 + 5 + 16 + 1
+        assert count == (separate - (12 * 16 + 16 + 16 * 16 + 16) if shared else separate)
+        plain = Actor.from_payload(agent.actor.payload())
+        assert torch.equal(plain(obs), agent.actor(obs))
+        assert torch.allclose(logprobs, torch.log_softmax(plain(obs), -1).gather(
+            1, actions[:, None]).squeeze(1))
+        assert entropy.shape == (32,)
