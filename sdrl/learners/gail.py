@@ -142,8 +142,7 @@ def gradient_penalty(
 ) -> torch.Tensor:
     """``E[(||grad_x f(x)|| - 1)^2]`` at random interpolates of expert and policy inputs."""
     alpha = draw_uniform((len(expert), 1), generator, expert.device)
-    mixed = (alpha * expert + (1 - alpha) * policy).requires_grad_(True)
-    (grad,) = torch.autograd.grad(disc(mixed).sum(), mixed, create_graph=True)
+    grad = disc.input_gradient(alpha * expert + (1 - alpha) * policy)
     return ((grad.norm(2, dim=1) - 1.0) ** 2).mean()
 
 
@@ -169,7 +168,8 @@ class GAIL:
         self.config, self.generator, self.device = config, generator, device
         self.disc = Discriminator(obs_dim, config.hidden_sizes, generator, config.state_only)
         self.disc.to(device)
-        self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=config.learning_rate)
+        self.optimizer = torch.optim.Adam(self.disc.parameters(), lr=config.learning_rate,
+                                          fused=True)
         ends = int(experts.dones.sum()) if config.absorbing else 0
         obs = np.concatenate([experts.observations, np.zeros((ends, obs_dim), np.float32)])
         actions = np.concatenate([experts.actions, np.zeros(ends, np.int64)])

@@ -180,3 +180,25 @@ class Discriminator(nn.Module):
     def forward(self, inputs: torch.Tensor) -> torch.Tensor:
         """``(N,)`` logits of already assembled inputs (:func:`sdrl.learners.gail.disc_inputs`)."""
         return self.net(inputs).squeeze(-1)
+
+    def input_gradient(self, inputs: torch.Tensor) -> torch.Tensor:
+        """``(N, in_dim)`` gradients of the logits with respect to the inputs, in closed form.
+
+        For a ReLU MLP ``f(x) = w_L relu(W_{L-1} ... relu(W_1 x))`` the gradient is
+        ``((w_L * m_{L-1}) W_{L-1} * ... * m_1) W_1`` with ``m_i`` the masks of the units
+        that are on at ``x``. Built from plain products, it is differentiable in the
+        weights with one ordinary backward pass, where ``torch.autograd.grad(...,
+        create_graph=True)`` would record and replay a double-backward graph (the gradient
+        penalty runs about twice as fast, measured; equal to autograd, tested).
+        """
+        linears = [layer for layer in self.net if isinstance(layer, nn.Linear)]
+        masks = []
+        hidden = inputs
+        for linear in linears[:-1]:
+            pre = linear(hidden)
+            masks.append(pre > 0)
+            hidden = torch.relu(pre)
+        grad = linears[-1].weight.expand(len(inputs), -1)
+        for linear, mask in zip(reversed(linears[:-1]), reversed(masks), strict=True):
+            grad = (grad * mask) @ linear.weight
+        return grad

@@ -131,3 +131,25 @@ def test_discriminator_warm_up_trains_only_the_first_iteration(dynamic_experts, 
     warm_stats = warm.update(policy_inputs, np.random.default_rng(0))
     assert warm_stats["gail/d_loss"] < cold_stats["gail/d_loss"] - 0.05
     assert warm_stats["gail/d_expert"] > cold_stats["gail/d_expert"]
+
+
+def test_the_closed_form_input_gradient_and_its_penalty_match_double_backprop():
+    from sdrl.nn.networks import Discriminator
+
+    disc = Discriminator(9, (16, 8), torch.Generator().manual_seed(3))
+    inputs = torch.randn(64, disc.in_dim, generator=torch.Generator().manual_seed(4))
+    leaf = inputs.clone().requires_grad_(True)
+    (reference,) = torch.autograd.grad(disc(leaf).sum(), leaf, create_graph=True)
+    closed = disc.input_gradient(inputs)
+    assert torch.allclose(closed, reference, atol=1e-6)
+
+    def weight_grads(grad: torch.Tensor) -> list[torch.Tensor]:
+        penalty = ((grad.norm(2, dim=1) - 1.0) ** 2).mean()
+        return list(torch.autograd.grad(penalty, list(disc.parameters()), allow_unused=True,
+                                        retain_graph=True))
+
+    pairs = zip(weight_grads(closed), weight_grads(reference), disc.parameters(), strict=True)
+    for ours, theirs, weight in pairs:  # None: the biases only switch units on and off
+        ours = torch.zeros_like(weight) if ours is None else ours
+        theirs = torch.zeros_like(weight) if theirs is None else theirs
+        assert torch.allclose(ours, theirs, atol=1e-6)
