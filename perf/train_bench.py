@@ -16,6 +16,7 @@ target.
 
     python tools/bench.py train --algos sdrl ppo --scenarios simple-fixed dynamic --seeds 3
     python tools/bench.py train --throughput --sb3 --algos --scenarios --seeds 1
+    python tools/bench.py train --speed-check --algos --scenarios --jobs 2
 """
 
 from __future__ import annotations
@@ -58,6 +59,8 @@ THROUGHPUT_TARGET = 50_000
 """Agent-steps/s (env steps x vehicles) PPO must reach end to end on that world."""
 SB3_TARGET = 5.0
 """Stable-Baselines3's wall clock to the completion target over ours, to reach."""
+SPEED_CHECK_STEPS = 500_000
+"""The speed check's budget: the trainer's default on procedural worlds."""
 THROUGHPUT_ROWS = {
     "ppo": ("ppo", []),
     "ppo before": ("ppo", ["--update-threads", "1", "--ppo.no-shared-trunk"]),
@@ -94,6 +97,9 @@ class TrainBenchArgs:
     """Env steps of each throughput run."""
     throughput_completion: float = 0.9
     """Rolling training completion the throughput runs are timed to."""
+    speed_check: bool = False
+    """Also train PPO as shipped and as before on the throughput world at the default
+    budget (or ``--total-steps``), ``--seeds`` each, and score each on procedural-32."""
     throughput_envs: tuple[int, ...] = (10,)
     """Vector-env sizes of the throughput runs."""
     sb3: bool = False
@@ -373,6 +379,51 @@ def throughput(args: TrainBenchArgs) -> list[str]:
     return [*lines, "", *verdicts]
 
 
+def speed_check(args: TrainBenchArgs) -> tuple[dict[str, Any], list[str]]:
+    """The throughput rows' learning, compared at the default budget: PPO as shipped against
+    PPO as before on the throughput world, each seed scored at its final ``latest.pt`` on the
+    held-out training split and on the ``procedural-32`` benchmark suite."""
+    results: dict[str, Any] = {}
+    steps = args.total_steps or SPEED_CHECK_STEPS
+    jobs = [(name, "procedural", seed) for name in ("ppo", "ppo before")
+            for seed in args.seed_list]
+
+    def one(name: str, scenario: str, seed: int) -> dict[str, Any]:
+        algo, extra = THROUGHPUT_ROWS[name]
+        out = train_run(algo, scenario, seed, steps,
+                        args.out / f"speed-{name.replace(' ', '-')}-s{seed}",
+                        [*THROUGHPUT_FLAGS, *extra], update_threads=1 if args.jobs > 1 else None)
+        scored = out / "procedural-32"
+        if not (scored / "results" / "ppo.json").exists():
+            subprocess.run([sys.executable, "-m", "sdrl.benchmark", "--suite", "procedural-32",
+                            "--checkpoint", str(out / "checkpoints" / "latest.pt"), "--out",
+                            str(scored), "--record", "0"], check=True, capture_output=True)
+        suite = json.loads((scored / "results" / "ppo.json").read_text())
+        summary = json.loads((out / "summary.json").read_text())
+        return {**final_window(out / "metrics.csv", args.window),
+                "eval_completion": summary["completion_rate"],
+                "eval_collisions": summary["collisions_per_episode"],
+                **{f"p32_{key}": suite[key]["mean"] for key in
+                   ("success_rate", "completion_rate", "collisions_per_vehicle", "steps")}}
+
+    results = run_jobs(jobs, one, args.jobs, "speed check runs")
+    columns = {"train_completion": "training completion", "eval_completion":
+               "held-out completion", "eval_collisions": "held-out collisions / episode",
+               "p32_success_rate": "procedural-32 success", "p32_completion_rate":
+               "procedural-32 completion", "p32_collisions_per_vehicle":
+               "procedural-32 collisions / vehicle", "p32_steps": "procedural-32 steps"}
+    lines = [f"PPO as shipped against PPO as before, `--scenario procedural "
+             f"{' '.join(THROUGHPUT_FLAGS)}`, {steps:,} env steps, latest.pt of seeds "
+             f"{args.seed_list} (mean ± std over seeds):", "",
+             "| learner | " + " | ".join(columns.values()) + " |",
+             "| --- |" + " --- |" * len(columns)]
+    for name in ("ppo", "ppo before"):
+        runs = [results[f"{name}/procedural/{seed}"] for seed in args.seed_list]
+        lines.append(f"| {name} | " + " | ".join(spread([r[key] for r in runs])
+                                                   for key in columns) + " |")
+    return results, lines
+
+
 def main(argv: list[str] | None = None) -> int:
     args = tyro.cli(TrainBenchArgs, args=argv, prog="bench.py train")
     if args.algos:
@@ -388,6 +439,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.algos and args.scenarios:
         results = learning(args)
         lines += report(results, args)
+    if args.speed_check:
+        checked, table = speed_check(args)
+        results.update(checked)
+        lines += ["", *table]
     if args.throughput:
         lines += ["", *throughput(args)]
     return write_results(args.out, results, lines, started)

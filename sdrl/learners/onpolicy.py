@@ -23,6 +23,7 @@ with ``--oracle.bc-coef``, a BC term of the PPO loss in step 4.
 from __future__ import annotations
 
 import math
+import os
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, replace
 from typing import Any, ClassVar
@@ -41,6 +42,11 @@ from sdrl.nn.networks import Actor
 from sdrl.training.config import LearnerConfig, TrainConfig, check_finite, flag_name
 from sdrl.training.session import Session
 from warehouse.vector import WarehouseVectorEnv
+
+PARALLEL_MINIBATCH = 2048
+"""PPO minibatches of at least this many samples update on every core by default: two
+threads run the 5120-sample minibatches of 10 envs x 16 vehicles 1.6x faster, and were
+slower than one on the 320-sample minibatches of the single-vehicle scenarios (measured)."""
 
 
 @dataclass(frozen=True)
@@ -204,6 +210,10 @@ class OnPolicy:
         self.buffer = RolloutBuffer(options.ppo.num_steps, envs.num_envs * envs.n_vehicles,
                                     obs_dim)
         self.num_iterations = math.ceil(config.steps / (options.ppo.num_steps * config.num_envs))
+        minibatch = self.buffer.actions.size // options.ppo.num_minibatches
+        self.update_threads = config.update_threads or (
+            len(os.sched_getaffinity(0)) if minibatch >= PARALLEL_MINIBATCH
+            else config.torch_threads)
 
     @property
     def actor(self) -> Actor:
@@ -234,7 +244,7 @@ class OnPolicy:
             buffer.dones[t] = step.terminated | step.truncated
             if step.truncated.any() and step.final_obs is not None:
                 buffer.final_obs[t] = step.final_obs
-        with session.updating():
+        with session.updating(self.update_threads):
             return self.learn(session, iteration, eta)
 
     def learn(self, session: Session, iteration: int, eta: float) -> dict[str, float]:

@@ -175,9 +175,10 @@ class TrainConfig:
     """Torch intra-op threads while the policy acts (1 is fastest for its small batches,
     measured)."""
     update_threads: int | None = None
-    """Torch intra-op threads of the on-policy learners' gradient updates, whose large
-    minibatches run 1.6x faster on two threads (default: every core this process may use;
-    ``sdrl.compare`` gives 1 to each of several runs trained at once)."""
+    """Torch intra-op threads of the on-policy learners' updates (default: every core this
+    process may use when a PPO minibatch has at least 2048 samples, where two threads run
+    1.6x faster, else ``torch_threads``; ``sdrl.compare`` gives 1 to each of several runs
+    trained at once)."""
     checkpoint_every: int = 20_000
     """Env steps between checkpoints (latest and best); one is always written at the end."""
     log_window: int = 50

@@ -8,7 +8,6 @@ episodes' returns and completions for the next loss-log row.
 from __future__ import annotations
 
 import math
-import os
 from collections.abc import Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -134,10 +133,9 @@ class Session:
                           per_agent(terminated, n), per_agent(truncated, n), final_obs, ended)
 
     @contextmanager
-    def updating(self) -> Iterator[None]:
-        """Run a gradient update on ``config.update_threads`` torch threads (default: every
-        core this process may use), then act on ``config.torch_threads`` again."""
-        threads = self.config.update_threads or len(os.sched_getaffinity(0))
+    def updating(self, threads: int) -> Iterator[None]:
+        """Run a gradient update on ``threads`` torch threads, then act on
+        ``config.torch_threads`` again."""
         torch.set_num_threads(threads)
         try:
             yield

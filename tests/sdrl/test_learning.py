@@ -78,3 +78,21 @@ def test_ppo_with_a_shared_trunk_on_two_update_threads_improves_over_the_random_
     assert torch.get_num_threads() == config.torch_threads  # acting threads restored
     summary = evaluate_policy(actor, SIMPLE, EvalConfig(episodes=40), show_progress=False)
     assert summary["completion_rate"] > random_completion() + 0.2
+
+
+def test_large_minibatches_update_on_every_core_and_small_ones_on_the_acting_threads():
+    import os
+
+    import torch
+
+    from sdrl.learners.onpolicy import OnPolicy
+
+    def threads(num_envs: int, n_vehicles: int, **given) -> int:
+        config = TrainConfig(algo="ppo", scenario="procedural", n_vehicles=n_vehicles,
+                             num_envs=num_envs, **given)
+        envs = config.env.make_vec(num_envs)
+        return OnPolicy(config, envs, None, torch.Generator(), torch.device("cpu")).update_threads
+
+    assert threads(2, 2) == 1  # 128 x 4 / 4 = 128 samples a minibatch
+    assert threads(10, 16) == len(os.sched_getaffinity(0))  # 5120
+    assert threads(10, 16, update_threads=1) == 1
