@@ -148,8 +148,8 @@ _PLANNERS: dict[str, PlannerEntry] = {e.name: e for e in (
                  "LaCAM (Okumura 2023) with PIBT as successor generator",
                  "a plan, or `INFEASIBLE` proved, given time; lower bound reported"),
     PlannerEntry("pibt", _pibt, PIBTConfig, Capabilities(_ALL, "incomplete"),
-                 "PIBT (Okumura et al. 2022) rollout",
-                 "valid plan when it finishes; livelocks in corridors"),
+                 "PIBT (Okumura et al. 2022) rollout with LaCAM3's swap (Okumura 2023)",
+                 "valid plan when it finishes; no completeness proof (LaCAM has one)"),
     PlannerEntry("auto", solve_auto, AutoConfig, Capabilities(_ALL, "complete"),
                  "`cbs` up to 32 agents, then `pp`, then `lacam`, each on the previous "
                  "one's timeout",

@@ -319,9 +319,10 @@ LIMIT = 0.2
 
 
 def crowded_warehouse(mapf_data: Path) -> Instance:
-    """400 agents of a MovingAI warehouse scenario, too many to plan within ``LIMIT``."""
+    """1,000 agents of a MovingAI warehouse scenario, too many to plan within ``LIMIT`` (LaCAM
+    solves 400 in about 0.2 s since issue 23, 1,000 in seconds)."""
     name = "warehouse-10-20-10-2-1"
-    problem = load_problem(mapf_data / f"{name}.map", mapf_data / f"{name}-random-1.scen", 400)
+    problem = load_problem(mapf_data / f"{name}.map", mapf_data / f"{name}-random-1.scen", 1000)
     return Instance(problem.grid, problem.starts, [g[None] for g in problem.goals])
 
 

@@ -24,7 +24,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train", "ablation", "shield",
-              "lifelong")
+              "lifelong", "distances", "fleet")
 
 COMMANDS = [
     (["-m", "warehouse"], "python -m warehouse"),
