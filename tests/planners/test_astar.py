@@ -98,3 +98,21 @@ def test_bad_cells_raise():
         astar(grid, (0, 0), (5, 0))
     with pytest.raises(InstanceError, match="connectivity"):
         astar(grid, (0, 0), (2, 2), connectivity=6)
+
+
+@settings(max_examples=60, deadline=None)
+@given(grids())
+def test_grid_distance_tables_equal_networkx_breadth_first_lengths(case):
+    free, _, _ = case
+    grid = GridMap(free)
+    graph = nx.Graph()
+    graph.add_nodes_from(range(grid.n))
+    for i, (c, r) in enumerate(grid.cells):
+        for dc, dr in ((1, 0), (0, 1)):
+            if r + dr < grid.rows and c + dc < grid.cols and grid.index[r + dr, c + dc] >= 0:
+                graph.add_edge(i, int(grid.index[r + dr, c + dc]))
+    sources = list(range(0, grid.n, 2))
+    table = grid.distances(sources)
+    for row, source in zip(table, sources, strict=True):
+        lengths = nx.single_source_shortest_path_length(graph, source)
+        assert row.tolist() == [lengths.get(i, -1) for i in range(grid.n)]
