@@ -8,6 +8,10 @@ step at which the rolling mean of the last 50 training episodes first reaches 0.
 completion (on ``complex-fixed`` also fewer than 0.5 collisions per episode). Finished
 runs are reused, so an interrupted ablation resumes.
 
+The figures are env-step counts, not times, so they carry between machines as they are; the
+reference measured in the same run is the PPO row, and the target is SDRL's steps to target
+over PPO's.
+
     python tools/bench.py ablation --seeds 3 --out runs/ablation
 """
 
@@ -24,6 +28,7 @@ from typing import Any, Literal
 import numpy as np
 import tyro
 
+from perf.reference import ratio_line
 from perf.train_bench import first_reach, run_jobs, spread, train_run, write_results
 
 ROWS: dict[str, tuple[str, list[str]]] = {
@@ -70,7 +75,7 @@ def run_dir(args: AblationArgs, row: str, scenario: str, seed: int) -> Path:
 
 def measure(args: AblationArgs) -> dict[str, Any]:
     """Train (or reuse) every run; per run the steps to target and the evaluation."""
-    jobs = [(r, s, seed) for s in args.scenarios for r in args.rows
+    jobs: list[tuple[str, str, int]] = [(r, s, seed) for s in args.scenarios for r in args.rows
             for seed in range(1, args.seeds + 1)]
 
     def one(row: str, scenario: str, seed: int) -> dict[str, Any]:
@@ -105,6 +110,10 @@ def report(results: dict[str, Any], args: AblationArgs) -> list[str]:
                      for row in ("ppo", "defaults")}
             ppo_ok = sum(v is not None for v in steps["ppo"])
             sdrl_ok = sum(v is not None for v in steps["defaults"])
+            if ppo_ok:
+                reached = [v for v in steps["ppo"] if v is not None]
+                verdicts.append(ratio_line(f"ppo on {scenario}, {ppo_ok} seeds",
+                                           float(np.mean(reached)), "env steps to target"))
             if ppo_ok == len(seeds) and sdrl_ok == len(seeds):
                 ratio = float(np.mean(steps["defaults"]) / np.mean(steps["ppo"]))
                 verdicts.append(f"{scenario}: sdrl/ppo env steps to target {ratio:.2f}")

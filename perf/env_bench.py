@@ -5,7 +5,9 @@ autoreset on) of the single gymnasium env, the vector engine at B = 10, 256 and 
 as the baseline measured in the same run, ``gymnasium.vector.SyncVectorEnv`` over single envs
 at the same B. For the continuous model it also times the swept-disc collision test of the
 hot path (``warehouse.collide``, batched numpy) against the same queries through FCL
-(``CollisionWorld.segment``, one at a time).
+(``CollisionWorld.segment``, one at a time). Beside each vector row it times the reference
+grid world (:mod:`perf.reference`) at the same B, vehicles and grid size, in the same run; the
+throughput target is a ratio to it.
 """
 
 from __future__ import annotations
@@ -14,20 +16,24 @@ import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import partial
 
 import gymnasium as gym
 import numpy as np
 import tyro
 from tqdm import tqdm
 
+from perf.reference import GridWorld, interleaved_rates, ratio_line
 from warehouse.collide import BoxArrays, outside_world, segment_box_distance
 from warehouse.env import WarehouseEnv
 from warehouse.geometry import CollisionWorld
 from warehouse.scenarios import MOTIONS, PAPER_SCENARIOS, Motion, PaperScenario, get_scenario
 from warehouse.vector import WarehouseVectorEnv
 
-TARGET = 1_000_000
-"""Agent-steps/s the vector engine must reach at B = 1024 on ``dynamic`` (one core)."""
+TARGET_VS_REFERENCE = 1.35
+"""The vector engine's agent-steps/s at B = 1024 on ``dynamic`` over the reference grid
+world's. It was 1,000,000 agent-steps/s, 0.68 of the rate measured with it; the engine ran at
+2.0x the reference when the reference was introduced, hence 0.68 x 2.0."""
 TARGET_ROW = ("dynamic", "lattice", 1024)
 """The measurement the target is for: scenario, motion model, batch size."""
 
@@ -77,6 +83,19 @@ def vector_rate(envs: gym.vector.VectorEnv, n_vehicles: int, seconds: float) -> 
     return _rate(lambda i: envs.step(actions[i % 64]), envs.num_envs * n_vehicles, seconds)
 
 
+def engine_and_reference(envs: WarehouseVectorEnv, seconds: float) -> tuple[float, float]:
+    """Agent-steps/s of the vector engine and of the reference grid world at the same B,
+    vehicles and grid size, timed in alternating slices."""
+    b, n = envs.num_envs, envs.n_vehicles
+    envs.reset(seed=0)
+    actions = np.random.default_rng(0).integers(0, 5, size=(64, b, n))
+    steps = iter(range(1 << 62))
+    world = GridWorld(b, n, max(envs.core.rows, envs.core.cols))
+    engine, reference = interleaved_rates(
+        [lambda: envs.step(actions[next(steps) % 64]), world.step], [b * n, world.agent_steps],
+        seconds)
+    return engine, reference
+
 def collision_rates(
     scenario: str, count: int = 200_000, fcl_count: int = 5_000
 ) -> tuple[float, float]:
@@ -104,7 +123,8 @@ def main(argv: list[str] | None = None) -> int:
     args = tyro.cli(EnvBenchArgs, args=sys.argv[1:] if argv is None else argv,
                     prog="bench.py env", description=__doc__.split("\n\n")[0])
 
-    rows = []
+    rows: list[tuple[str, str, int, float, float | None]] = []
+    references: dict[tuple[str, str, int], float] = {}
     jobs = [(s, m, b) for m in args.motions for s in args.scenarios for b in [1, *args.batches]]
     for scenario, motion, batch in tqdm(jobs, desc="env bench", unit="run"):
         n = WarehouseEnv(scenario=scenario).n_vehicles
@@ -112,25 +132,26 @@ def main(argv: list[str] | None = None) -> int:
             rows.append((scenario, motion, 1, single_env_rate(scenario, motion, args.seconds),
                          None))
             continue
-        engine = vector_rate(WarehouseVectorEnv(batch, scenario=scenario, motion=motion), n,
-                             args.seconds)
+        engine, references[scenario, motion, batch] = engine_and_reference(
+            WarehouseVectorEnv(batch, scenario=scenario, motion=motion), 2 * args.seconds)
         baseline = None
         if args.baseline:
             sync = gym.vector.SyncVectorEnv(
-                [lambda s=scenario, m=motion: WarehouseEnv(scenario=s, motion=m)
-                 for _ in range(batch)],
+                [partial(WarehouseEnv, scenario=scenario, motion=motion) for _ in range(batch)],
                 autoreset_mode=gym.vector.AutoresetMode.SAME_STEP,
             )
             baseline = vector_rate(sync, n, args.seconds)
         rows.append((scenario, motion, batch, engine, baseline))
 
     print(f"\n{'scenario':<15}{'motion':<12}{'B':>6}{'agent-steps/s':>16}{'SyncVectorEnv':>16}"
-          f"{'ratio':>8}")
+          f"{'ratio':>8}{'reference':>12}{'vs ref':>8}")
     for scenario, motion, batch, rate, baseline in rows:
         base = f"{baseline:>16,.0f}" if baseline else f"{'-':>16}"
         ratio = f"{rate / baseline:>7.1f}x" if baseline else f"{'-':>8}"
         label = "single env" if batch == 1 else str(batch)
-        print(f"{scenario:<15}{motion:<12}{label:>6}{rate:>16,.0f}{base}{ratio}")
+        ref = references.get((scenario, motion, batch))
+        versus = f"{ref:>12,.0f}{rate / ref:>7.2f}x" if ref else f"{'-':>12}{'-':>8}"
+        print(f"{scenario:<15}{motion:<12}{label:>6}{rate:>16,.0f}{base}{ratio}{versus}")
     if "continuous" in args.motions:
         print(f"\n{'scenario':<15}{'numpy swept checks/s':>22}{'FCL checks/s':>14}{'ratio':>8}")
         for scenario in args.scenarios:
@@ -138,10 +159,14 @@ def main(argv: list[str] | None = None) -> int:
             print(f"{scenario:<15}{fast:>22,.0f}{fcl_rate:>14,.0f}{fast / fcl_rate:>7.0f}x")
     target = [r for r in rows if r[:3] == TARGET_ROW]
     if target:
-        verdict = "met" if target[0][3] >= TARGET else "NOT met"
         scenario, motion, batch = TARGET_ROW
-        print(f"\ntarget >= {TARGET:,} agent-steps/s at B={batch} on {scenario} ({motion}): "
-              f"{verdict}")
+        reference = references[TARGET_ROW]
+        print(ratio_line(f"numpy grid world, B = {batch} on {scenario}'s grid", reference,
+                         "agent-steps/s"))
+        share = target[0][3] / reference
+        verdict = "met" if share >= TARGET_VS_REFERENCE else "NOT met"
+        print(f"\ntarget >= {TARGET_VS_REFERENCE:.2f}x the reference at B={batch} on {scenario} "
+              f"({motion}): {verdict} ({share:.2f}x)")
     return 0
 
 

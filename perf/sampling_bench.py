@@ -13,6 +13,11 @@ visibility graph reaches the goal; its length is the baseline of every path leng
 only. The validity check rate compares FCL footprint queries called directly (the
 baseline) with the same queries through OMPL's ``SpaceInformation.isValid`` and the
 Python validity checker, on the same random states.
+
+The direct FCL check rate is also the run's machine reference (:mod:`perf.reference`'s
+convention): each planner's FCL queries/s are printed over it (``vs ref``). The target is a
+success rate and a path quality at a wall-clock budget, so it is not a ratio; a ``vs ref``
+well below the other rows' says a run was starved of CPU rather than that a planner got worse.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import tyro
 from ompl import geometric as og
 from tqdm import tqdm
 
+from perf.reference import ratio_line
 from planners.cli import SamplingPlannerName
 from planners.sampling import SAMPLING_PLANNERS, plan_path, visibility_shortest_path
 from planners.sampling.backend import make_space
@@ -71,7 +77,7 @@ def draw_pairs(layout: Layout, count: int, rng: np.random.Generator
             if world.footprint(x, y) == FREE:
                 return float(x), float(y)
 
-    pairs = []
+    pairs: list[tuple[Point, Point, float]] = []
     while len(pairs) < count:
         start, goal = valid_point(), valid_point()
         found = visibility_shortest_path(layout, start, goal)
@@ -145,17 +151,20 @@ def main(argv: list[str] | None = None) -> int:
                              statistics.median(times), statistics.median(queries)))
     bar.close()
 
+    reference = {scenario: direct for scenario, direct, _ in rates}
     print(f"\nDisc motion, {args.pairs} pairs per layout; length / visibility-graph shortest")
     print(f"{'scenario':<15}{'planner':<18}{'budget s':>9}{'success':>9}{'median':>9}"
-          f"{'worst':>9}{'time s':>9}{'FCL q/s':>10}")
-    for scenario, planner, budget, success, median, worst, took, qps in rows:
-        print(f"{scenario:<15}{planner:<18}{budget:>9g}{success:>9.0%}{median:>9.4f}"
-              f"{worst:>9.4f}{took:>9.3f}{qps:>10,.0f}")
+          f"{'worst':>9}{'time s':>9}{'FCL q/s':>10}{'vs ref':>8}")
+    for scenario, name, budget, success, median, worst, took, qps in rows:
+        print(f"{scenario:<15}{name:<18}{budget:>9g}{success:>9.0%}{median:>9.4f}"
+              f"{worst:>9.4f}{took:>9.3f}{qps:>10,.0f}{qps / reference[scenario]:>7.3f}x")
 
     print(f"\nFootprint checks per second ({args.checks:,} random states)")
     print(f"{'scenario':<15}{'FCL direct':>12}{'via OMPL':>12}{'ratio':>8}")
     for scenario, direct, through in rates:
         print(f"{scenario:<15}{direct:>12,.0f}{through:>12,.0f}{through / direct:>7.2f}x")
+        print(ratio_line(f"FCL footprint checks called directly, {scenario}", direct,
+                         "checks/s"))
 
     budget, rate, bound = TARGET
     print(f"\ntarget at {budget:g} s: {rate:.0%} success and worst length <= {bound} x shortest")

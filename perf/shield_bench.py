@@ -5,7 +5,9 @@ On the MovingAI warehouse map (and generated racks where the fleet fits), random
 drive one env through the shield for a fixed number of steps. Printed per fleet size: the
 engine's ``step`` time (the baseline, measured in the same run), the naive and PIBT shields'
 time per step, and each as a ratio of the engine step; PIBT's swap operations and the
-fallback's planner-driven share are printed beside it.
+fallback's planner-driven share are printed beside it; and the step time of the reference
+grid world of :mod:`perf.reference` with as many agents on a grid of about the map's cells
+(``REFERENCE_SIDE`` squared), timed in the same run, with PIBT's time over it.
 """
 
 from __future__ import annotations
@@ -18,9 +20,13 @@ import numpy as np
 import tyro
 from tqdm import tqdm
 
+from perf.reference import GridWorld, interleaved_rates, ratio_line
 from sdrl.benchmark.suites import layout_group, movingai_map
 from sdrl.common.shielding import Shielder
 from warehouse.vector import WarehouseVectorEnv
+
+REFERENCE_SIDE = 101
+"""Side of the reference grid world: about the 10,143 cells of warehouse-10-20-10-2-1."""
 
 
 @dataclass(frozen=True)
@@ -61,6 +67,8 @@ def time_fleet(vehicles: int, steps: int, seed: int) -> dict[str, float]:
             out["swaps"] = shielder.pibt.swaps / steps
             out["planner_share"] = float(shielder.planner_share[0])
         envs.close()
+    world = GridWorld(1, vehicles, REFERENCE_SIDE)
+    out["reference"] = 1000 / interleaved_rates([world.step], [1.0], 0.5, slices=1)[0]
     return out
 
 
@@ -72,11 +80,15 @@ def main(argv: list[str] | None = None) -> int:
             for k in tqdm(args.fleets, desc="shield bench", unit="fleet")]
     print(f"\nMovingAI warehouse-10-20-10-2-1, random proposals, {args.steps} steps")
     print(f"{'vehicles':>9}{'engine ms':>11}{'naive ms':>10}{'x engine':>9}{'pibt ms':>9}"
-          f"{'x engine':>9}{'swaps/step':>11}{'planner share':>14}")
+          f"{'x engine':>9}{'swaps/step':>11}{'planner share':>14}{'ref ms':>9}{'x ref':>8}")
     for k, m in rows:
         print(f"{k:>9}{m['engine']:>11.3f}{m['naive']:>10.3f}{m['naive'] / m['engine']:>9.2f}"
               f"{m['pibt']:>9.3f}{m['pibt'] / m['engine']:>9.2f}{m['swaps']:>11.2f}"
-              f"{m['planner_share']:>14.3f}")
+              f"{m['planner_share']:>14.3f}{m['reference']:>9.3f}"
+              f"{m['pibt'] / m['reference']:>8.2f}")
+    for k, m in rows:
+        print(ratio_line(f"numpy grid world, {k} agents on {REFERENCE_SIDE} x {REFERENCE_SIDE}",
+                         m["reference"], "ms per step"))
     return 0
 
 

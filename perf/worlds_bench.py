@@ -5,27 +5,34 @@ For each fleet (K vehicles, C cargoes, layout sides) and batch size B it times r
 rollouts (observations included, autoresets with new layouts included) of
 ``warehouse/Procedural-v0``, and as the baseline in the same run the same engine on one fixed
 generated layout of the fleet's largest size, with the same K and C drawn per episode and the
-same step-limit rule. It also reports one reset with a new layout, and the engine's memory per
-env (every per-env array, distance fields included) on the MovingAI map
-``warehouse-10-20-10-2-1`` and on 256 x 256 generated layouts.
+same step-limit rule; and the reference grid world (:mod:`perf.reference`) at the same B and K,
+to which the rate target is a ratio. The four take turns in short slices, so that a change of
+the machine's load falls on all of them. It also reports one reset with a new layout, and
+the engine's memory per env (every per-env array, distance fields included) on the MovingAI
+map ``warehouse-10-20-10-2-1`` and on 256 x 256 generated layouts.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import tyro
 
+from perf.reference import GridWorld, interleaved_rates, ratio_line
 from warehouse.core import WarehouseCore
 from warehouse.generate import RackParams, generate_world
 from warehouse.vector import WarehouseVectorEnv
 
 MAPS = Path(__file__).resolve().parents[2] / "shared" / "data" / "mapf-benchmark"
-TARGET = 500_000
-"""Agent-steps/s Procedural-v0 must reach at B = 256 x 8 vehicles on one core."""
+TARGET_VS_REFERENCE = 0.65
+"""Procedural-v0's agent-steps/s at B = 256 x 8 vehicles over the reference grid world's at the
+same B and K (was 500,000 agent-steps/s on one core of the machine of the earlier figures)."""
+TARGET_VS_FIXED = 0.6
+"""Procedural-v0's rate over the fixed layout's at B = 256 x 8 vehicles."""
 FLEETS = {8: (24, 16, 32, 2), 32: (64, 32, 48, 2), 128: (256, 64, 72, 3)}
 """Vehicles K: (cargo C, smallest side, largest side, loading-area depth) of the worlds."""
 STEPS_PER_CELL = 4.0
@@ -41,7 +48,7 @@ class WorldsBenchArgs:
     batches: tuple[int, ...] = (64, 256)
     """Batch sizes B."""
     seconds: float = 3.0
-    """Time per measurement (long enough for many resets)."""
+    """Time per rate measured (long enough for many resets; the four of a row interleaved)."""
     memory: bool = True
     """Also report memory per env on the large maps."""
 
@@ -63,19 +70,21 @@ def fixed(k: int, b: int) -> WarehouseVectorEnv:
                               max_steps=round(STEPS_PER_CELL * 2 * high))
 
 
-def rate(envs: WarehouseVectorEnv, seconds: float) -> tuple[float, int]:
-    """Agent-steps/s of random actions, and the episodes that ended meanwhile."""
+def rollout(envs: WarehouseVectorEnv, ended: list[int]) -> Callable[[], None]:
+    """A step of random actions in ``envs`` (reset, three steps taken), adding the episodes
+    that end to ``ended[0]``."""
+    actions = np.random.default_rng(0).integers(0, 5, size=(32, envs.num_envs, envs.n_vehicles))
     envs.reset(seed=0)
-    n = envs.n_vehicles
-    actions = np.random.default_rng(0).integers(0, 5, size=(32, envs.num_envs, n))
-    for i in range(3):
-        envs.step(actions[i])
-    count, ended, start = 0, 0, time.perf_counter()
-    while (elapsed := time.perf_counter() - start) < seconds or count < 5:
-        *_, info = envs.step(actions[count % 32])
-        ended += int(np.count_nonzero(info.get("_metrics", ())))
-        count += 1
-    return count * envs.num_envs * n / elapsed, ended
+    steps = iter(range(1 << 62))
+
+    def step() -> None:
+        *_, info = envs.step(actions[next(steps) % 32])
+        ended[0] += int(np.count_nonzero(info.get("_metrics", ())))
+
+    for _ in range(3):
+        step()
+    ended[0] = 0
+    return step
 
 
 def reset_ms(envs: WarehouseVectorEnv, resets: int = 20) -> float:
@@ -101,22 +110,29 @@ def memory_per_env(core: WarehouseCore) -> float:
 def main(argv: list[str] | None = None) -> int:
     args = tyro.cli(WorldsBenchArgs, args=argv, prog="bench.py worlds")
     print(f"\n{'K x C':<10}{'sides':>8}{'B':>6}{'procedural':>13}{'fixed':>12}{'ratio':>8}"
-          f"{'guided':>12}{'episodes':>10}{'reset ms':>10}")
+          f"{'guided':>12}{'episodes':>10}{'reset ms':>10}{'reference':>12}{'vs ref':>8}")
     verdict = None
     for k in args.fleets:
         cargo, low, high, _ = FLEETS[k]
         for b in args.batches:
-            ours, ended = rate(procedural(k, b), args.seconds)
-            base, _ = rate(fixed(k, b), args.seconds)
-            guided, _ = rate(procedural(k, b, guidance=True), args.seconds)
+            ended = [0]
+            world = GridWorld(b, k, side=high)
+            ours, base, guided, reference = interleaved_rates(
+                [rollout(procedural(k, b), ended), rollout(fixed(k, b), [0]),
+                 rollout(procedural(k, b, guidance=True), [0]), world.step],
+                [b * k, b * k, b * k, world.agent_steps], 4 * args.seconds)
             reset = reset_ms(procedural(k, 1))
             print(f"{f'{k} x {cargo}':<10}{f'{low}-{high}':>8}{b:>6}{ours:>13,.0f}{base:>12,.0f}"
-                  f"{ours / base:>7.2f}x{guided:>12,.0f}{ended:>10}{reset:>10.1f}")
+                  f"{ours / base:>7.2f}x{guided:>12,.0f}{ended[0]:>10}{reset:>10.1f}"
+                  f"{reference:>12,.0f}{ours / reference:>7.2f}x")
             if (k, b) == (8, 256):
-                verdict = ours >= TARGET and ours >= base / 2
+                print(ratio_line(f"numpy grid world, B = {b} x {k}, {high} x {high}", reference,
+                                 "agent-steps/s"))
+                verdict = (ours >= TARGET_VS_REFERENCE * reference
+                           and ours >= TARGET_VS_FIXED * base)
     if verdict is not None:
-        print(f"target >= {TARGET:,} agent-steps/s at B = 256 x 8 and >= half the fixed "
-              f"layout's rate: {'met' if verdict else 'NOT met'}")
+        print(f"target at B = 256 x 8: >= {TARGET_VS_REFERENCE:.2f}x the reference and >= "
+              f"{TARGET_VS_FIXED:.2f}x the fixed layout's rate: {'met' if verdict else 'NOT met'}")
     if args.memory:
         print(f"\n{'world':<44}{'K x C':>10}{'MB / env':>10}")
         worlds = [

@@ -1,5 +1,5 @@
 """Benchmarks: ``python tools/bench.py NAME [options]``, NAME one of env, worlds, planners,
-sampling, experts, train, ablation, shield, lifelong.
+sampling, experts, train, ablation, shield, lifelong, distances, fleet.
 
 Each benchmark takes ``--help``; ``python tools/bench.py --help`` lists them.
 
@@ -27,6 +27,8 @@ BENCHMARKS = {
     "ablation": "perf.ablation_bench",
     "shield": "perf.shield_bench",
     "lifelong": "perf.lifelong_bench",
+    "distances": "perf.distances_bench",
+    "fleet": "perf.fleet_bench",
 }
 USAGE = f"usage: python tools/bench.py {{{','.join(BENCHMARKS)}}} [options]"
 

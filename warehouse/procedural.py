@@ -10,7 +10,8 @@ sizes that normalise observations, and the step limits.
 At a reset the env's own generator asks the layout source for the next layout, draws the
 episode's vehicles and cargo from its zones (:mod:`warehouse.draws`), and builds the
 geodesic distance fields from the episode's cargo only: ``k`` BFS fields per env, memory
-``B * k * cells`` int16, never an all-pairs table.
+``B * k * cells`` int16 and, up to ``CELL_MAJOR_BYTES``, as much again for their cell-major
+copy (what ``step`` reads), never an all-pairs table.
 """
 
 from __future__ import annotations
@@ -68,6 +69,10 @@ class LayoutSource(Protocol):
     def build(self, key: tuple[int, ...]) -> SourcedLayout:
         """The layout of a :attr:`SourcedLayout.key` again (to restore a snapshot)."""
         ...
+
+
+CELL_MAJOR_BYTES = 1 << 28
+"""Largest distance table also kept cell-major (:meth:`ProceduralCore.distances`)."""
 
 
 class ProceduralObserver(Observer):
@@ -132,6 +137,7 @@ class ProceduralCore(WarehouseCore):
         self.geodesic = config.rewards.distance == "geodesic"
         self.paper_shaping = config.rewards.shaping == "paper"
         self.per_env_fields = self.geodesic
+        self.by_cell: np.ndarray | None = None
         if self.geodesic:
             self.table = np.full(num_envs * self.n_cargo * self.cells_per_env, FAR,
                                  dtype=np.int16)
@@ -191,16 +197,32 @@ class ProceduralCore(WarehouseCore):
 
     def _cargo_rows(self, envs: np.ndarray, cargo: np.ndarray) -> np.ndarray:
         k, cells = self.n_cargo, self.cells_per_env
-        table = self.table.reshape(self.num_envs, k * cells)
+        table = self.table.reshape(self.num_envs, k, cells)
+        if self.by_cell is None and table.nbytes <= CELL_MAJOR_BYTES:
+            self.by_cell = np.ascontiguousarray(table.transpose(0, 2, 1))
         for env, row in zip(envs, cargo, strict=True):
             grid = self.grids[env]
             assert grid is not None  # installed by _draw
-            table[env] = self.distance_rows(grid == FREE, self.to_cells(row)).ravel()
+            table[env] = self.distance_rows(grid == FREE, self.to_cells(row))
+            if self.by_cell is not None:
+                self.by_cell[env] = table[env].T
         return envs[:, None] * k + np.arange(k)
 
+    def distances(self, rows: slice | np.ndarray) -> np.ndarray:
+        """As :meth:`WarehouseCore.distances`, read from the cell-major copy of the fields:
+        a vehicle's distances to every cargo are one short row, not one cache line of the
+        ``B * k * cells`` table per cargo."""
+        if self.by_cell is None:
+            return super().distances(rows)
+        env = np.arange(self.num_envs)[rows]
+        return self.by_cell[env[:, None], self.cell[rows]].astype(np.int64)
+
     def restore(self, snapshot: Mapping[str, Any]) -> None:
-        """As :meth:`WarehouseCore.restore`, then the layouts rebuilt from their keys."""
+        """As :meth:`WarehouseCore.restore`, then the cell-major copy of the fields refreshed
+        and the layouts rebuilt from their keys."""
         super().restore(snapshot)
+        if self.by_cell is not None:
+            self.by_cell[:] = self.table.reshape(self.num_envs, self.n_cargo, -1).transpose(0, 2, 1)
         for env, key in enumerate(self.layout_keys):
             if key[0] >= 0:
                 sourced = self.source.build(tuple(int(x) for x in key))
