@@ -61,13 +61,16 @@ SB3_TARGET = 5.0
 """Stable-Baselines3's wall clock to the completion target over ours, to reach."""
 SPEED_CHECK_STEPS = 500_000
 """The speed check's budget: the trainer's default on procedural worlds."""
+SPEED_CHECK_ROWS = ("ppo", "ppo shared trunk")
+"""The speed check's rows: the shipped update against the faster shared trunk."""
 THROUGHPUT_ROWS = {
     "ppo": ("ppo", []),
-    "ppo before": ("ppo", ["--update-threads", "1", "--ppo.no-shared-trunk"]),
+    "ppo before": ("ppo", ["--update-threads", "1"]),
+    "ppo shared trunk": ("ppo", ["--ppo.shared-trunk"]),
     "sdrl": ("sdrl", []),
 }
 """Throughput rows: run label and extra flags. ``ppo before`` is the update as it was before
-the speed work (one thread, separate actor and critic): the baseline of the same run."""
+the speed work (on one thread): the baseline of the same run."""
 BenchScenario = Literal["simple-fixed", "dynamic", "complex-fixed"]
 
 
@@ -98,8 +101,9 @@ class TrainBenchArgs:
     throughput_completion: float = 0.9
     """Rolling training completion the throughput runs are timed to."""
     speed_check: bool = False
-    """Also train PPO as shipped and as before on the throughput world at the default
-    budget (or ``--total-steps``), ``--seeds`` each, and score each on procedural-32."""
+    """Also train PPO as shipped and with the shared trunk on the throughput world at the
+    default budget (or ``--total-steps``), ``--seeds`` each, and score each on
+    procedural-32."""
     throughput_envs: tuple[int, ...] = (10,)
     """Vector-env sizes of the throughput runs."""
     sb3: bool = False
@@ -380,13 +384,13 @@ def throughput(args: TrainBenchArgs) -> list[str]:
 
 
 def speed_check(args: TrainBenchArgs) -> tuple[dict[str, Any], list[str]]:
-    """The throughput rows' learning, compared at the default budget: PPO as shipped against
-    PPO as before on the throughput world, each seed scored at its final ``latest.pt`` on the
+    """Learning at the default budget on the throughput world: PPO as shipped against PPO with
+    the shared trunk (the faster update), each seed scored by its env steps to a rolling
+    training completion of ``--throughput-completion`` and at its final ``latest.pt`` on the
     held-out training split and on the ``procedural-32`` benchmark suite."""
     results: dict[str, Any] = {}
     steps = args.total_steps or SPEED_CHECK_STEPS
-    jobs = [(name, "procedural", seed) for name in ("ppo", "ppo before")
-            for seed in args.seed_list]
+    jobs = [(name, "procedural", seed) for name in SPEED_CHECK_ROWS for seed in args.seed_list]
 
     def one(name: str, scenario: str, seed: int) -> dict[str, Any]:
         algo, extra = THROUGHPUT_ROWS[name]
@@ -400,24 +404,27 @@ def speed_check(args: TrainBenchArgs) -> tuple[dict[str, Any], list[str]]:
                             str(scored), "--record", "0"], check=True, capture_output=True)
         suite = json.loads((scored / "results" / "ppo.json").read_text())
         summary = json.loads((out / "summary.json").read_text())
-        return {**final_window(out / "metrics.csv", args.window),
+        reached, _ = first_reach(out / "metrics.csv", args.throughput_completion, None,
+                                 args.window)
+        return {"steps_to_target": reached, **final_window(out / "metrics.csv", args.window),
                 "eval_completion": summary["completion_rate"],
                 "eval_collisions": summary["collisions_per_episode"],
                 **{f"p32_{key}": suite[key]["mean"] for key in
                    ("success_rate", "completion_rate", "collisions_per_vehicle", "steps")}}
 
     results = run_jobs(jobs, one, args.jobs, "speed check runs")
-    columns = {"train_completion": "training completion", "eval_completion":
+    columns = {"steps_to_target": f"env steps to {args.throughput_completion}",
+               "train_completion": "training completion", "eval_completion":
                "held-out completion", "eval_collisions": "held-out collisions / episode",
                "p32_success_rate": "procedural-32 success", "p32_completion_rate":
                "procedural-32 completion", "p32_collisions_per_vehicle":
                "procedural-32 collisions / vehicle", "p32_steps": "procedural-32 steps"}
-    lines = [f"PPO as shipped against PPO as before, `--scenario procedural "
+    lines = [f"PPO as shipped against its shared trunk, `--scenario procedural "
              f"{' '.join(THROUGHPUT_FLAGS)}`, {steps:,} env steps, latest.pt of seeds "
              f"{args.seed_list} (mean ± std over seeds):", "",
              "| learner | " + " | ".join(columns.values()) + " |",
              "| --- |" + " --- |" * len(columns)]
-    for name in ("ppo", "ppo before"):
+    for name in SPEED_CHECK_ROWS:
         runs = [results[f"{name}/procedural/{seed}"] for seed in args.seed_list]
         lines.append(f"| {name} | " + " | ".join(spread([r[key] for r in runs])
                                                    for key in columns) + " |")
