@@ -1,12 +1,23 @@
-"""Grid planner benchmark: CBS (with each improvement switched off) against pymapf's CBS, and
-the large-fleet solvers on warehouse-10-20-10-2-1, and how closely short time limits hold.
+"""Grid planner benchmark: CBS (with each improvement switched off) against pymapf's CBS, the
+held-out scenarios and the warehouse ladder for the CBSH2-style CBS, the large-fleet solvers
+on warehouse-10-20-10-2-1, and how closely short time limits hold.
 
 ``python tools/bench.py planners`` or ``python perf/planners_bench.py``; the defaults
 are the full protocol (every map of the MovingAI data, the first 5 random scenarios,
-K = 5..30, 60 s per instance; fleets of K = 50..200 in 10 s), which takes hours. A quick run:
+K = 5..30, 60 s per instance; the held-out ``-even-1`` scenarios of five maps at
+K = 10..25; the warehouse ladder K = 20..120; fleets of K = 50..200 in 10 s), which takes
+hours. A quick run (a few minutes):
 
     python perf/planners_bench.py --maps empty-8-8 random-32-32-10 --scens 1 2 \\
-        --agents 5 10 15 --time-limit 5 --fleet-agents 50 200 --fleet-scens 1
+        --agents 5 10 15 --time-limit 5 --heldout-maps empty-16-16 random-32-32-10 \\
+        --ladder-agents 20 40 60 --ladder-scens 1 3 --no-pymapf --fleet-agents 50 200 \\
+        --fleet-scens 1
+
+The held-out section (``--heldout-*``) runs the configurations of ``--compare`` (default:
+``full`` and ``old``, the configuration before WDG and symmetry reasoning, as the baseline)
+and pymapf on scenarios never used to tune anything; the ladder runs them on
+warehouse-10-20-10-2-1 at growing K, beside the published CBSH2-RTC figures (quoted, not
+run). Both print each solver's time over the baseline measured in the same run.
 
 Protocol (as in the MovingAI MAPF papers): agents are the first K lines of a scenario; K
 grows, and once a solver fails at some K on a scenario it is counted as failing every larger
@@ -52,19 +63,31 @@ REPO = Path(__file__).resolve().parents[1]
 ALL_MAPS = ("empty-8-8", "empty-16-16", "random-32-32-10", "room-32-32-4", "maze-32-32-2",
             "warehouse-10-20-10-2-1", "warehouse-10-20-10-2-2")
 FLEET_MAP = "warehouse-10-20-10-2-1"
-Variant = Literal["full", "no-prioritize", "no-bypass", "no-heuristic", "no-cat", "no-target",
-                  "plain"]
-"""CBS configurations: all improvements, each one switched off, and none."""
+Variant = Literal["full", "no-prioritize", "no-bypass", "no-heuristic", "cg", "dg", "no-cat",
+                  "no-target", "no-rectangle", "no-corridor", "old", "plain"]
+"""CBS configurations: all improvements, each one switched off (or the heuristic weakened),
+the configuration before WDG and symmetry reasoning (``old``), and none."""
 VARIANTS: dict[Variant, CBSConfig] = {
     "full": CBSConfig(),
     "no-prioritize": CBSConfig(prioritize=False),
     "no-bypass": CBSConfig(bypass=False),
-    "no-heuristic": CBSConfig(heuristic=False),
+    "no-heuristic": CBSConfig(heuristic="none"),
+    "cg": CBSConfig(heuristic="cg"),
+    "dg": CBSConfig(heuristic="dg"),
     "no-cat": CBSConfig(conflict_avoidance=False),
     "no-target": CBSConfig(target_reasoning=False),
-    "plain": CBSConfig(prioritize=False, bypass=False, heuristic=False, conflict_avoidance=False,
-                       target_reasoning=False),
+    "no-rectangle": CBSConfig(rectangle_reasoning=False),
+    "no-corridor": CBSConfig(corridor_reasoning=False),
+    "old": CBSConfig(heuristic="cg", rectangle_reasoning=False, corridor_reasoning=False),
+    "plain": CBSConfig(prioritize=False, bypass=False, heuristic="none", conflict_avoidance=False,
+                       target_reasoning=False, rectangle_reasoning=False,
+                       corridor_reasoning=False),
 }
+HELDOUT_MAPS = ("empty-8-8", "empty-16-16", "random-32-32-10", "room-32-32-4", "maze-32-32-2")
+"""Maps of the held-out section (their ``-even-1`` scenarios, never used for tuning)."""
+CBSH2_RTC_REFERENCE = ("published CBSH2-RTC (Li et al. 2021, C++), as quoted in issue 23, not "
+                       "run here: all five warehouse-10-20-10-2-1 random scenarios at K = 60 "
+                       "in 0.06-0.15 s each, and solving on up to K = 120")
 PYMAPF = "pymapf"
 TARGET_RATIO = 0.5
 """Our CBS time over pymapf's CBS time to reach."""
@@ -132,7 +155,20 @@ class PlannersBenchArgs:
     """Seconds each solver gets in the deadline section."""
     deadline_rounds: int = 10
     """Rounds of the deadline section (each grows the heap, then runs both ways)."""
-    sections: tuple[Literal["cbs", "fleet", "deadline"], ...] = ("cbs", "fleet", "deadline")
+    compare: tuple[Variant, ...] = ("full", "old")
+    """CBS configurations of the held-out and ladder sections; the last is the baseline."""
+    heldout_maps: tuple[str, ...] = HELDOUT_MAPS
+    """Maps of the held-out section."""
+    heldout_scen: str = "even-1"
+    """Scenario of the held-out section (outside the random-1..5 protocol)."""
+    heldout_agents: tuple[int, ...] = (10, 15, 20, 25)
+    """Agent counts of the held-out section."""
+    ladder_agents: tuple[int, ...] = (20, 40, 60, 80, 100, 120)
+    """Agent counts of the warehouse ladder, increasing."""
+    ladder_scens: tuple[int, ...] = (1, 2, 3, 4, 5)
+    """Random scenarios of the warehouse ladder."""
+    sections: tuple[Literal["cbs", "heldout", "ladder", "fleet", "deadline"], ...] = (
+        "cbs", "heldout", "ladder", "fleet", "deadline")
     """Sections to run."""
 
 
@@ -255,6 +291,123 @@ def print_cbs(args: PlannersBenchArgs, table: dict, mismatches: list[str]) -> bo
     return ok and not mismatches
 
 
+Outcome = tuple[bool, float | None, float]
+"""(solved, cost, wall seconds, the limit if unsolved) of one solver on one instance."""
+
+
+def _compare(args: PlannersBenchArgs, map_name: str, scen: str, ks: tuple[int, ...],
+             ladder: bool) -> dict[tuple[int, str], Outcome]:
+    """Every compared solver on the first K agents of one scenario for each K in ``ks``;
+    on a ``ladder`` a solver that fails at some K counts as failing the larger K, unrun."""
+    map_path = args.data / f"{map_name}.map"
+    grid = load_grid(map_path)
+    agents = load_scen(args.data / f"{map_name}-{scen}.scen")
+    pm = _pymapf_runner(map_path) if args.pymapf else None
+    names = [*args.compare, *([PYMAPF] if args.pymapf else [])]
+    for name in names:  # untimed warm-up, as in the CBS section
+        _attempt(name, grid, pm, np.array([a.start for a in agents[:2]]),
+                 np.array([a.goal for a in agents[:2]]), args.time_limit)
+    out: dict[tuple[int, str], Outcome] = {}
+    failed: set[str] = set()
+    for k in ks:
+        starts = np.array([a.start for a in agents[:k]])
+        goals = np.array([a.goal for a in agents[:k]])
+        for name in names:
+            if name in failed or k > len(agents):
+                out[(k, name)] = (False, None, args.time_limit)
+                continue
+            ok, cost, took = _attempt(name, grid, pm, starts, goals, args.time_limit)
+            out[(k, name)] = (ok, cost, took if ok else args.time_limit)
+            if not ok and ladder:
+                failed.add(name)
+    return out
+
+
+def _ratios(runs: dict[str, list[Outcome]], names: list[str]) -> None:
+    """Print solved counts and each solver's time over the baseline (last compared)."""
+    base = names[len(names) - 1 if PYMAPF not in names else len(names) - 2]
+    for name in names:
+        rows = runs[name]
+        solved = sum(r[0] for r in rows)
+        line = f"  {name:<14} solved {solved}/{len(rows)}, total {sum(r[2] for r in rows):.1f} s"
+        both = [(a[2], b[2]) for a, b in zip(rows, runs[base], strict=True) if a[0] and b[0]]
+        if name != base and both:
+            total = sum(a for a, _ in both) / sum(b for _, b in both)
+            geo = float(np.exp(np.mean([np.log(max(a, 1e-4) / max(b, 1e-4)) for a, b in both])))
+            line += (f"; time / {base} on the {len(both)} both solved: total {total:.3f}, "
+                     f"geometric mean {geo:.3f}")
+        print(line)
+
+
+def _mismatches(outcomes: dict[tuple[int, str], Outcome], label: str) -> list[str]:
+    costs: dict[int, dict[str, float]] = {}
+    for (k, name), (ok, cost, _) in outcomes.items():
+        if ok and cost is not None:
+            costs.setdefault(k, {})[name] = cost
+    return [f"{label} K={k}: {c}" for k, c in costs.items() if len(set(c.values())) > 1]
+
+
+def run_heldout(args: PlannersBenchArgs) -> bool:
+    """The compared configurations on the held-out scenario; True if the first solves all."""
+    names = [*args.compare, *([PYMAPF] if args.pymapf else [])]
+    print(f"\nHeld-out {args.heldout_scen} scenarios, {args.time_limit:g} s limit: seconds "
+          "per instance (-- unsolved)")
+    print(f"{'map':<24}{'K':>4}" + "".join(f"{n[:13]:>15}" for n in names))
+    runs: dict[str, list[Outcome]] = {n: [] for n in names}
+    bad: list[str] = []
+    for map_name in tqdm(args.heldout_maps, desc="held-out", unit="map", file=sys.stderr):
+        out = _compare(args, map_name, args.heldout_scen, args.heldout_agents, ladder=False)
+        bad += _mismatches(out, map_name)
+        for k in args.heldout_agents:
+            cells = [f"{out[(k, n)][2]:.2f}" if out[(k, n)][0] else "--" for n in names]
+            print(f"{map_name:<24}{k:>4}" + "".join(f"{c:>15}" for c in cells))
+            for n in names:
+                runs[n].append(out[(k, n)])
+    _ratios(runs, names)
+    print(f"cost mismatches between optimal solvers: {len(bad)}")
+    for line in bad:
+        print(f"  {line}")
+    ok = all(r[0] for r in runs[names[0]]) and not bad
+    print(f"  target: {names[0]} solves all {len(runs[names[0]])} within "
+          f"{args.time_limit:g} s: {'met' if ok else 'MISSED'}")
+    return ok
+
+
+def run_ladder(args: PlannersBenchArgs) -> bool:
+    """Growing K on warehouse-10-20-10-2-1; True if the first solver solves all five at 60."""
+    names = [*args.compare, *([PYMAPF] if args.pymapf else [])]
+    by_k: dict[int, dict[str, list[Outcome]]] = {k: {n: [] for n in names}
+                                                 for k in args.ladder_agents}
+    bad: list[str] = []
+    for scen in tqdm(args.ladder_scens, desc="ladder", unit="scen", file=sys.stderr):
+        out = _compare(args, FLEET_MAP, f"random-{scen}", args.ladder_agents, ladder=True)
+        bad += _mismatches(out, f"scen {scen}")
+        for (k, n), outcome in out.items():
+            by_k[k][n].append(outcome)
+    print(f"\nCBS ladder on {FLEET_MAP} ({len(args.ladder_scens)} random scenarios, "
+          f"{args.time_limit:g} s limit): solved, median / max seconds")
+    print(f"{'K':>4}" + "".join(f"{n[:22]:>24}" for n in names))
+    for k, runs in by_k.items():
+        cells = []
+        for n in names:
+            rows = runs[n]
+            times = [r[2] for r in rows]
+            cells.append(f"{sum(r[0] for r in rows)}/{len(rows)} {statistics.median(times):6.2f}"
+                         f" / {max(times):6.2f}")
+        print(f"{k:>4}" + "".join(f"{c:>24}" for c in cells))
+    print(f"  reference: {CBSH2_RTC_REFERENCE}")
+    _ratios({n: [o for k in by_k for o in by_k[k][n]] for n in names}, names)
+    print(f"cost mismatches between optimal solvers: {len(bad)}")
+    ok = not bad
+    if 60 in by_k:
+        at60 = by_k[60][names[0]]
+        met = all(r[0] for r in at60)
+        print(f"  target: {names[0]} solves all {len(at60)} at K = 60 within "
+              f"{args.time_limit:g} s: {'met' if met else 'MISSED'}")
+        ok &= met
+    return ok
+
+
 def run_fleet(args: PlannersBenchArgs) -> bool:
     """Large-fleet solvers on warehouse-10-20-10-2-1; True if the 200-agent target holds."""
     grid = load_grid(args.data / f"{FLEET_MAP}.map")
@@ -354,6 +507,10 @@ def main(argv: list[str] | None = None) -> int:
     if "cbs" in args.sections:
         table, mismatches = run_cbs(args)
         ok &= print_cbs(args, table, mismatches)
+    if "heldout" in args.sections:
+        ok &= run_heldout(args)
+    if "ladder" in args.sections:
+        ok &= run_ladder(args)
     if "fleet" in args.sections:
         ok &= run_fleet(args)
     if "deadline" in args.sections:

@@ -134,8 +134,8 @@ _PLANNERS: dict[str, PlannerEntry] = {e.name: e for e in (
                  "A* (Hart et al. 1968), 4- or 8-connected (octile, no corner cutting)",
                  "optimal; 8-connected lengths equal the `.scen` `optimal_length` column"),
     PlannerEntry("cbs", _cbs, CBSConfig, Capabilities(_ALL, "optimal"),
-                 "CBS (Sharon et al. 2015) + ICBS prioritisation, bypass, CG heuristic, "
-                 "target reasoning, conflict-avoidance tie-breaking",
+                 "CBS (Sharon et al. 2015) + ICBS prioritisation, bypass, WDG heuristic, "
+                 "rectangle, corridor and target reasoning, conflict-avoidance tie-breaking",
                  "optimal sum of costs, or `TIMEOUT` with a lower bound"),
     PlannerEntry("ecbs", _ecbs, ECBSConfig, Capabilities(_ALL, "bounded"),
                  "ECBS (Barer et al. 2014): focal search at both levels, weight `w` = 1.5",

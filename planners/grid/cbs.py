@@ -16,9 +16,14 @@ Improvements, each switchable in :class:`CBSConfig` so the benchmark can measure
   ones are split first.
 * **Bypass** (Boyarski et al. 2015b): a child with the parent's cost and fewer conflicts
   gives its path to the parent instead of being added to the tree.
-* **CG heuristic** (Felner et al. 2018): the minimum vertex cover of the graph of agents
-  with cardinal conflicts is an admissible high-level heuristic; it is evaluated lazily
-  when a node is popped and inherited by children (pathmax).
+* **Heuristics** (:mod:`planners.grid.cbs_heuristics`): CG (Felner et al. 2018), DG and
+  WDG (Li et al. 2019, "Improved heuristics for multi-agent path finding with
+  conflict-based search"), admissible lower bounds evaluated lazily when a node is popped
+  and inherited by children (pathmax); WDG solves each dependent pair with a small CBS.
+* **Rectangle and corridor reasoning** (:mod:`planners.grid.cbs_symmetry`; Li et al. 2021,
+  "Pairwise symmetry reasoning for multi-agent path finding search"): a rectangle conflict
+  is split with barrier constraints, a corridor conflict with range constraints, both
+  expressed as sets of vertex constraints, so the low level needs nothing new.
 * **Target reasoning** (Li et al. 2021, target symmetry): a vertex conflict on the goal of
   an agent already parked there splits on that agent's final arrival (after ``t``, or by
   ``t`` with the cell closed to the other agent from ``t`` on) instead of on one time step,
@@ -34,170 +39,102 @@ from __future__ import annotations
 import heapq
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
+from typing import Literal, get_args
 
 import numpy as np
 
 from planners.checks import check_budget
+from planners.errors import InstanceError
 from planners.gc_pause import without_gc
-from planners.grid.conflicts import EDGE, VERTEX, IdConflict, pair_conflicts
+from planners.grid.cbs_heuristics import dependent, min_vertex_cover, min_weighted_vertex_cover
+from planners.grid.cbs_symmetry import CorridorFinder, rectangle_split
+from planners.grid.cbs_tree import (
+    Constraint,
+    CTNode,
+    apply_constraint,
+    branch_constraints,
+    conflicts_with,
+    constraint_table,
+    is_target_conflict,
+    split,
+)
+from planners.grid.conflicts import VERTEX, IdConflict, pair_conflicts
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance, infeasible_result, make_result
 from planners.grid.spacetime import (
     ConflictTable,
     SearchTimeout,
     SpaceTimeTable,
+    Task,
     build_mdd,
     space_time_astar,
 )
 from planners.result import PlanResult, PlanStatus
 
-Constraint = tuple[int, int, int, int, int]
-"""``(agent, kind, t, a, b)``: kind ``VERTEX`` forbids ``a`` at ``t``; ``EDGE`` the move
-``a -> b`` arriving at ``t``; ``BLOCK`` forbids ``a`` from ``t`` on; ``FINISH`` makes the
-agent's final arrival no later than ``t``, ``LATE`` later than ``t``."""
-BLOCK, FINISH, LATE = 2, 3, 4
-
 _NON, _CARDINAL = 0, 2
 """Conflict classes: how many of the two agents' MDDs are one cell wide there (1: semi)."""
-_EXACT_COVER_EDGES = 24
+_PAIR_NODE_LIMIT = 64
+"""Expansions a WDG pair search may use before its lower bound stands in for the optimum."""
+Heuristic = Literal["none", "cg", "dg", "wdg"]
 
 
 @dataclass(frozen=True)
 class CBSConfig:
-    """Which CBS improvements are on (all by default; the benchmark switches them off)."""
+    """Which CBS improvements are on (all by default; the benchmark switches them off).
+
+    Raises:
+        InstanceError: on an unknown ``heuristic`` (names the valid ones).
+    """
 
     prioritize: bool = True
     """Split cardinal, then semi-cardinal conflicts first (MDD-based, ICBS)."""
     bypass: bool = True
     """Adopt a child's path when it keeps the cost and lowers the conflict count."""
-    heuristic: bool = True
-    """Use the CG heuristic (minimum vertex cover of the cardinal conflict graph)."""
+    heuristic: Heuristic = "wdg"
+    """High-level heuristic: ``"none"``, ``"cg"`` (cardinal conflict graph), ``"dg"``
+    (dependency graph) or ``"wdg"`` (weighted dependency graph, the strongest and dearest)."""
     conflict_avoidance: bool = True
     """Low-level tie-breaking on fewest conflicts with the other agents' paths."""
     target_reasoning: bool = True
     """Split a conflict on a parked agent's goal by its arrival time (Li et al. 2021)."""
+    rectangle_reasoning: bool = True
+    """Split a rectangle conflict with barrier constraints (Li et al. 2019, 2021)."""
+    corridor_reasoning: bool = True
+    """Split a conflict in a corridor of degree-2 cells with range constraints (Li et al.
+    2021)."""
 
-
-class CTNode:
-    """A constraint-tree node: its branch's newest constraints, paths and conflicts."""
-
-    __slots__ = ("parent", "constraints", "paths", "sets", "cost", "f", "conflicts", "mdds",
-                 "classes", "h")
-
-    def __init__(self, parent: CTNode | None, constraints: tuple[Constraint, ...],
-                 paths: list[list[int]], sets: list[frozenset[int]],
-                 conflicts: list[IdConflict], mdds: list[tuple[frozenset[int], ...] | None]):
-        self.parent = parent
-        self.constraints = constraints
-        self.paths = paths
-        self.sets = sets
-        self.cost = sum(len(p) - 1 for p in paths)
-        self.f = self.cost
-        self.conflicts = conflicts
-        self.mdds = mdds
-        self.classes: list[int] | None = None
-        self.h = 0
-
-
-def constraint_table(node: CTNode | None, agent: int, n: int) -> SpaceTimeTable:
-    """The constraints on ``agent`` along the branch from the root to ``node``."""
-    table = SpaceTimeTable(n)
-    while node is not None:
-        for c in node.constraints:
-            if c[0] == agent:
-                apply_constraint(table, c)
-        node = node.parent
-    return table
-
-
-def apply_constraint(table: SpaceTimeTable, c: Constraint) -> None:
-    """Add one constraint (of any kind) to an agent's table."""
-    _, kind, t, a, b = c
-    if kind == VERTEX:
-        table.forbid_vertex(a, t)
-    elif kind == EDGE:
-        table.forbid_move(a, b, t)
-    elif kind == BLOCK:
-        table.block_from(a, t)
-    elif kind == FINISH:
-        table.finish_by = min(table.finish_by, t)
-    else:
-        table.finish_later_than(t)
-
-
-def split(conflict: IdConflict, side: int, paths: list[list[int]], finals: list[int],
-          target_reasoning: bool) -> tuple[int, tuple[Constraint, ...]]:
-    """The agent to replan and the constraints of child ``side`` (0 or 1) of a conflict.
-
-    A vertex conflict on the goal of an agent already parked there (a target conflict) is
-    split on that agent's final arrival: after ``t`` (left; it may still pass its goal
-    earlier), or by ``t`` and then the other agent never stands on the cell from ``t`` on
-    (right). Otherwise, the standard split.
-    """
-    t, kind, i, j, a, b = conflict
-    if kind == VERTEX:
-        if target_reasoning:
-            for parked, other in ((i, j), (j, i)):
-                if finals[parked] == a and t >= len(paths[parked]) - 1:
-                    if side == 0:
-                        return parked, ((parked, LATE, t, a, a),)
-                    return other, ((other, BLOCK, t, a, a), (parked, FINISH, t, a, a))
-        agent = (i, j)[side]
-        return agent, ((agent, VERTEX, t, a, a),)
-    if side == 0:
-        return i, ((i, EDGE, t, a, b),)
-    return j, ((j, EDGE, t, b, a),)
-
-
-def conflicts_with(agent: int, paths: list[list[int]], sets: list[frozenset[int]]) -> list:
-    """All conflicts between ``agent``'s path and the others' (lower agent index first)."""
-    out: list[IdConflict] = []
-    pa, sa = paths[agent], sets[agent]
-    for other, (po, so) in enumerate(zip(paths, sets, strict=True)):
-        if other < agent:
-            out += pair_conflicts(other, po, so, agent, pa, sa)
-        elif other > agent:
-            out += pair_conflicts(agent, pa, sa, other, po, so)
-    return out
-
-
-def min_vertex_cover(edges: set[tuple[int, int]]) -> int:
-    """Size of a minimum vertex cover (exact for small graphs, else a matching lower bound).
-
-    Both are admissible as the CG heuristic: a maximal matching never exceeds the optimum.
-    """
-    if len(edges) > _EXACT_COVER_EDGES:
-        covered: set[int] = set()
-        for a, b in sorted(edges):
-            if a not in covered and b not in covered:
-                covered.update((a, b))
-        return len(covered) // 2
-
-    def cover(es: frozenset[tuple[int, int]], budget: int) -> bool:
-        if not es:
-            return True
-        if budget == 0:
-            return False
-        a, b = min(es)
-        return any(cover(frozenset(e for e in es if x not in e), budget - 1) for x in (a, b))
-
-    frozen = frozenset(edges)
-    k = 0
-    while not cover(frozen, k):
-        k += 1
-    return k
+    def __post_init__(self) -> None:
+        if self.heuristic not in get_args(Heuristic):
+            raise InstanceError(f"CBSConfig.heuristic must be one of {get_args(Heuristic)}, "
+                                f"got {self.heuristic!r}")
 
 
 class _Search:
-    def __init__(self, instance: Instance, config: CBSConfig, deadline: float):
-        self.inst = instance
+    """One best-first search over a constraint tree (the whole instance, or a WDG pair)."""
+
+    def __init__(self, grid: GridMap, tasks: Sequence[Task], finals: Sequence[int],
+                 config: CBSConfig, deadline: float):
+        self.grid = grid
+        self.tasks = tasks
+        self.finals = list(finals)
         self.cfg = config
         self.deadline = deadline
-        self.nbrs = instance.grid.nbrs4
-        self.n = instance.grid.n
+        self.nbrs = grid.nbrs4
+        self.n = grid.n
+        self.use_mdd = config.prioritize or config.heuristic != "none"
+        self.corridors = CorridorFinder(self.nbrs) if config.corridor_reasoning else None
+        self.pairs: dict[tuple, int] = {}
+        self.cat = ConflictTable(self.n) if config.conflict_avoidance else None
+        self.cat_paths: list[list[int]] = []
+        self._earliest: np.ndarray | None = None
+        self.lower = 0.0
+        self.expanded = 0
+        self.exhausted = False
         self.stats: dict[str, float] = {
             "generated": 0, "low_level_expanded": 0, "bypasses": 0, "mdds": 0,
+            "target_splits": 0, "corridor_splits": 0, "rectangle_splits": 0,
+            "pair_searches": 0,
         }
 
     def check_clock(self) -> None:
@@ -207,43 +144,64 @@ class _Search:
         if time.perf_counter() > self.deadline:
             raise SearchTimeout
 
-    def plan(self, node_paths: list[list[int]], agent: int, table: SpaceTimeTable,
-             cat: ConflictTable | None = None) -> list | None:
-        """Replan ``agent``; ``cat`` (when given) already holds the others' paths."""
-        if cat is None and self.cfg.conflict_avoidance:
-            cat = ConflictTable(self.n)
-            for other, path in enumerate(node_paths):
-                if other != agent and path:
-                    cat.add(path)
-        task = self.inst.tasks[agent]
-        return space_time_astar(self.nbrs, task, table, cat, self.deadline, self.stats)
+    def plan(self, paths: list[list[int]], agent: int, table: SpaceTimeTable) -> list | None:
+        """Replan ``agent`` against the others' ``paths`` (tie-breaking on conflicts).
+
+        ``table`` only adds to the constraints the agent's current path is optimal under,
+        so that path's cost bounds the new one from below.
+        """
+        cat = self.cat
+        floor = len(paths[agent]) - 1
+        if cat is None:
+            return space_time_astar(self.nbrs, self.tasks[agent], table, None, self.deadline,
+                                    self.stats, floor)
+        self.sync(paths)
+        cat.remove(paths[agent])
+        try:
+            return space_time_astar(self.nbrs, self.tasks[agent], table, cat, self.deadline,
+                                    self.stats, floor)
+        finally:
+            cat.add(paths[agent])
+
+    def sync(self, paths: list[list[int]]) -> None:
+        """Make the conflict-avoidance table hold ``paths``: one table follows the search,
+        and consecutive nodes differ in few paths, so only those are swapped."""
+        assert self.cat is not None
+        held = self.cat_paths
+        for agent, path in enumerate(paths):
+            old = held[agent]
+            if old is not path:
+                self.cat.remove(old)
+                self.cat.add(path)
+                held[agent] = path
 
     def root(self) -> CTNode | None:
-        paths: list[list[int]] = [[] for _ in range(self.inst.n)]
-        # At the root the others' paths are those planned so far: one table grows with them
-        # (the same counts as rebuilding it per agent, in linear instead of quadratic time).
-        cat = ConflictTable(self.n) if self.cfg.conflict_avoidance else None
-        for agent in range(self.inst.n):
+        count = len(self.tasks)
+        paths: list[list[int]] = [[] for _ in range(count)]
+        # At the root the others' paths are those planned so far: the table grows with them.
+        for agent in range(count):
             self.check_clock()
-            path = self.plan(paths, agent, SpaceTimeTable(self.n), cat)
+            path = space_time_astar(self.nbrs, self.tasks[agent], SpaceTimeTable(self.n),
+                                    self.cat, self.deadline, self.stats)
             if path is None:
                 return None
             paths[agent] = path
-            if cat is not None:
-                cat.add(path)
+            if self.cat is not None:
+                self.cat.add(path)
+        self.cat_paths = list(paths)
         sets = [frozenset(p) for p in paths]
         conflicts: list[IdConflict] = []
-        for agent in range(self.inst.n):
+        for agent in range(count):
             self.check_clock()
             conflicts += [c for c in conflicts_with(agent, paths, sets) if c[2] == agent]
-        return CTNode(None, (), paths, sets, conflicts, [None] * self.inst.n)
+        return CTNode(None, (), paths, sets, conflicts, [None] * count)
 
     def mdd(self, node: CTNode, agent: int) -> tuple[frozenset[int], ...]:
         mdd = node.mdds[agent]
         if mdd is None:
             self.check_clock()
             table = constraint_table(node, agent, self.n)
-            mdd = build_mdd(self.nbrs, self.inst.tasks[agent], table, len(node.paths[agent]) - 1)
+            mdd = build_mdd(self.nbrs, self.tasks[agent], table, len(node.paths[agent]) - 1)
             node.mdds[agent] = mdd
             self.stats["mdds"] += 1
         return mdd
@@ -255,16 +213,60 @@ class _Search:
         return t < len(mdd) and mdd[t - 1] == {a} and mdd[t] == {b}
 
     def classify(self, node: CTNode) -> None:
+        """Class of each conflict (MDD widths) and the node's heuristic value."""
         classes = []
         for t, kind, i, j, a, b in node.conflicts:
             ci = self.cardinal_for(node, i, t, a, b, kind)
             cj = self.cardinal_for(node, j, t, b, a, kind)
             classes.append(int(ci) + int(cj))
         node.classes = classes
-        if self.cfg.heuristic:
-            edges = {(c[2], c[3]) for c, k in zip(node.conflicts, classes, strict=True)
-                     if k == _CARDINAL}
-            node.h = min_vertex_cover(edges)
+        if self.cfg.heuristic != "none":
+            node.h = self.heuristic(node, classes)
+
+    def heuristic(self, node: CTNode, classes: list[int]) -> int:
+        """CG, DG or WDG value of ``node`` (see :mod:`planners.grid.cbs_heuristics`)."""
+        cardinal = {(c[2], c[3]) for c, k in zip(node.conflicts, classes, strict=True)
+                    if k == _CARDINAL}
+        if self.cfg.heuristic == "cg":
+            return min_vertex_cover(cardinal)
+        pairs = sorted({(c[2], c[3]) for c in node.conflicts})
+        own = branch_constraints(node)
+        weights: dict[tuple[int, int], int] = {}
+        for i, j in pairs:
+            key = (i, j, own.get(i, frozenset()), own.get(j, frozenset()))
+            w = self.pairs.get(key)
+            if w is None:
+                w = int((i, j) in cardinal or dependent(self.nbrs, self.mdd(node, i),
+                                                        self.mdd(node, j)))
+                if w and self.cfg.heuristic == "wdg":
+                    w = self.pair_increase(node, i, j, key[2] | key[3])
+                self.pairs[key] = w
+            if w:
+                weights[(i, j)] = w
+        if self.cfg.heuristic == "dg":
+            return min_vertex_cover(set(weights))
+        return min_weighted_vertex_cover(weights)
+
+    def pair_increase(self, node: CTNode, i: int, j: int, own: frozenset[Constraint]) -> int:
+        """Optimal two-agent cost increase of dependent ``i`` and ``j`` (at least 1).
+
+        A small CBS (CG heuristic) on the pair under their branch constraints; past
+        :data:`_PAIR_NODE_LIMIT` expansions its proved lower bound stands in.
+        """
+        self.stats["pair_searches"] += 1
+        remap = {i: 0, j: 1}
+        cons = tuple((remap[c[0]], *c[1:]) for c in sorted(own))
+        sub = _Search(self.grid, [self.tasks[i], self.tasks[j]], [self.finals[i], self.finals[j]],
+                      replace(self.cfg, heuristic="cg"), self.deadline)
+        paths = [node.paths[i], node.paths[j]]
+        sets = [node.sets[i], node.sets[j]]
+        root = CTNode(None, cons, paths, sets, pair_conflicts(0, paths[0], sets[0], 1, paths[1],
+                                                               sets[1]),
+                      [node.mdds[i], node.mdds[j]])
+        goal = sub.run(root, _PAIR_NODE_LIMIT)
+        self.stats["low_level_expanded"] += sub.stats["low_level_expanded"]
+        best = goal.cost if goal is not None else (1 << 30 if sub.exhausted else sub.lower)
+        return max(1, int(best) - root.cost)
 
     def choose(self, node: CTNode) -> tuple[IdConflict, int]:
         if node.classes is None or not self.cfg.prioritize:
@@ -273,10 +275,37 @@ class _Search:
                 key=lambda x: (-node.classes[x], node.conflicts[x]))  # type: ignore[index]
         return node.conflicts[k], node.classes[k]
 
-    def child(self, node: CTNode, conflict: IdConflict, side: int) -> tuple[CTNode, int] | None:
+    def earliest(self) -> np.ndarray:
+        """``(agents, N)`` BFS distances from each agent's start (unreachable: huge)."""
+        if self._earliest is None:
+            dist = self.grid.distances([task.start for task in self.tasks]).astype(np.int64)
+            self._earliest = np.where(dist < 0, 1 << 40, dist)
+        return self._earliest
+
+    def sides(self, node: CTNode, conflict: IdConflict) -> list[tuple[int, tuple]]:
+        """The agent to replan and the new constraints of each child of ``conflict``."""
+        cfg = self.cfg
+        if cfg.target_reasoning and is_target_conflict(conflict, node.paths, self.finals):
+            self.stats["target_splits"] += 1
+        else:
+            found = None
+            if self.corridors is not None:
+                found = self.corridors.split(conflict, node.paths)
+                kind = "corridor_splits"
+            if found is None and cfg.rectangle_reasoning:
+                found = rectangle_split(conflict, node.paths, self.grid.cells, self.grid.index,
+                                        self.earliest())
+                kind = "rectangle_splits"
+            if found is not None:
+                self.stats[kind] += 1
+                return [(agent, tuple((agent, VERTEX, t, v, v) for v, t in cells))
+                        for agent, cells in found]
+        return [split(conflict, side, node.paths, self.finals, cfg.target_reasoning)
+                for side in (0, 1)]
+
+    def child(self, node: CTNode, agent: int, constraints: tuple[Constraint, ...]
+              ) -> tuple[CTNode, int] | None:
         self.check_clock()  # bypasses expand a node again and again without popping the heap
-        agent, constraints = split(conflict, side, node.paths, self.inst.finals,
-                                   self.cfg.target_reasoning)
         table = constraint_table(node, agent, self.n)
         for c in constraints:
             if c[0] == agent:
@@ -294,52 +323,52 @@ class _Search:
                      mdds)
         return kid, agent
 
-    def solve(self, began: float) -> PlanResult:
-        inst, cfg = self.inst, self.cfg
-        use_mdd = cfg.prioritize or cfg.heuristic
-        lower = float(inst.lower_bound())
-        expanded = 0
-        try:
-            root = self.root()
-            if root is None:
-                return make_result(inst, "cbs", PlanStatus.INFEASIBLE, began,
-                                   message="an agent has no path", stats=self.stats)
-            seq = 0
-            heap: list[tuple[int, int, int, CTNode]] = [(root.f, len(root.conflicts), 0, root)]
-            while heap:
-                if time.perf_counter() > self.deadline:
-                    raise SearchTimeout
-                f, _, _, node = heapq.heappop(heap)
-                lower = max(lower, float(f))
-                while True:
-                    if not node.conflicts:
-                        return make_result(
-                            inst, "cbs", PlanStatus.OPTIMAL, began, paths=node.paths,
-                            nodes=expanded, lower_bound=float(node.cost), stats=self.stats,
-                        )
-                    if use_mdd and node.classes is None:
-                        self.classify(node)
-                        if node.cost + node.h > node.f:
-                            node.f = node.cost + node.h
-                            if heap and heap[0][0] < node.f:
-                                seq += 1
-                                heapq.heappush(heap, (node.f, len(node.conflicts), -seq, node))
-                                break
-                    conflict, klass = self.choose(node)
-                    expanded += 1
-                    kids = [k for k in (self.child(node, conflict, s) for s in (0, 1)) if k]
-                    if cfg.bypass and klass != _CARDINAL and self.bypass(node, kids):
-                        continue
-                    for kid, _ in kids:
-                        kid.f = max(kid.cost, node.f)
-                        seq += 1
-                        heapq.heappush(heap, (kid.f, len(kid.conflicts), -seq, kid))
-                    break
-            return make_result(inst, "cbs", PlanStatus.INFEASIBLE, began, nodes=expanded,
-                               message="the constraint tree is exhausted", stats=self.stats)
-        except SearchTimeout:
-            return make_result(inst, "cbs", PlanStatus.TIMEOUT, began, nodes=expanded,
-                               lower_bound=lower, message="time limit reached", stats=self.stats)
+    def run(self, root: CTNode, node_limit: int | None = None) -> CTNode | None:
+        """Best-first from ``root``: the first conflict-free node, else ``None`` (the tree
+        is exhausted, :attr:`exhausted`, or ``node_limit`` expansions were spent), with the
+        best proved bound in :attr:`lower`.
+
+        Raises:
+            SearchTimeout: past the deadline.
+        """
+        self.exhausted = False
+        if self.cat is not None and not self.cat_paths:
+            for path in root.paths:
+                self.cat.add(path)
+            self.cat_paths = list(root.paths)
+        seq = 0
+        heap: list[tuple[int, int, int, CTNode]] = [(root.f, len(root.conflicts), 0, root)]
+        while heap:
+            if time.perf_counter() > self.deadline:
+                raise SearchTimeout
+            f, _, _, node = heapq.heappop(heap)
+            self.lower = max(self.lower, float(f))
+            while True:
+                if not node.conflicts:
+                    return node
+                if node_limit is not None and self.expanded >= node_limit:
+                    return None
+                if self.use_mdd and node.classes is None:
+                    self.classify(node)
+                    if node.cost + node.h > node.f:
+                        node.f = node.cost + node.h
+                        if heap and heap[0][0] < node.f:
+                            seq += 1
+                            heapq.heappush(heap, (node.f, len(node.conflicts), -seq, node))
+                            break
+                conflict, klass = self.choose(node)
+                self.expanded += 1
+                kids = [k for k in (self.child(node, agent, cons)
+                                    for agent, cons in self.sides(node, conflict)) if k]
+                if self.cfg.bypass and klass != _CARDINAL and self.bypass(node, kids):
+                    continue
+                for kid, _ in kids:
+                    kid.f = max(kid.cost, node.f)
+                    seq += 1
+                    heapq.heappush(heap, (kid.f, len(kid.conflicts), -seq, kid))
+                break
+        self.exhausted = True
+        return None
 
     def bypass(self, node: CTNode, kids: list[tuple[CTNode, int]]) -> bool:
         for kid, agent in kids:
@@ -350,6 +379,44 @@ class _Search:
                 self.stats["bypasses"] += 1
                 return True
         return False
+
+
+def _solve(instance: Instance, config: CBSConfig, began: float, deadline: float) -> PlanResult:
+    search = _Search(instance.grid, instance.tasks, instance.finals, config, deadline)
+    search.lower = float(instance.lower_bound())
+    try:
+        root = search.root()
+        if root is None:
+            return make_result(instance, "cbs", PlanStatus.INFEASIBLE, began,
+                               message="an agent has no path", stats=search.stats)
+        goal = search.run(root)
+    except SearchTimeout:
+        return make_result(instance, "cbs", PlanStatus.TIMEOUT, began, nodes=search.expanded,
+                           lower_bound=search.lower, message="time limit reached",
+                           stats=search.stats)
+    if goal is None:
+        return make_result(instance, "cbs", PlanStatus.INFEASIBLE, began, nodes=search.expanded,
+                           message="the constraint tree is exhausted", stats=search.stats)
+    return make_result(instance, "cbs", PlanStatus.OPTIMAL, began, paths=goal.paths,
+                       nodes=search.expanded, lower_bound=float(goal.cost), stats=search.stats)
+
+
+def root_bound(instance: Instance, config: CBSConfig | None = None) -> tuple[int, int]:
+    """The root node's cost and heuristic value under ``config`` (with no time limit).
+
+    ``cost + h`` never exceeds the optimal sum of costs (the heuristics are admissible).
+
+    Raises:
+        InstanceError: if an agent has no path at all.
+    """
+    search = _Search(instance.grid, instance.tasks, instance.finals, config or CBSConfig(),
+                     float("inf"))
+    root = search.root()
+    if root is None:
+        raise InstanceError("an agent of the instance has no path; the root does not exist")
+    if root.conflicts and search.cfg.heuristic != "none":
+        search.classify(root)
+    return root.cost, root.h
 
 
 @without_gc
@@ -372,8 +439,7 @@ def solve_cbs(
     failed = infeasible_result(instance, "cbs", began)
     if failed is not None:
         return failed
-    search = _Search(instance, config or CBSConfig(), began + time_limit)
-    return search.solve(began)
+    return _solve(instance, config or CBSConfig(), began, began + time_limit)
 
 
 def cbs(

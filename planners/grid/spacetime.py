@@ -25,6 +25,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 
 _CHECK_EVERY = 2048
+_SPAN = 1 << 24
+"""Packing base of the low level's heap keys: conflict counts and times stay below it."""
 
 
 class SearchTimeout(Exception):
@@ -140,13 +142,15 @@ class ConflictTable:
 
     ``at``: ``t * n + v`` -> agents there; ``moves``: ``(t * n + u) * n + w`` -> agents moving
     ``u -> w`` arriving at ``t`` (a move ``w -> u`` then swaps with them); ``parked``: cell ->
-    first time an agent stays there for good.
+    first time an agent stays there for good (``ends`` holds every agent's such time).
+    Paths can be added and removed again, so one table can follow a changing set of paths.
     """
 
     n: int
     at: dict[int, int] = field(default_factory=dict)
     moves: dict[int, int] = field(default_factory=dict)
     parked: dict[int, int] = field(default_factory=dict)
+    ends: dict[int, list[int]] = field(default_factory=dict)
     horizon: int = 0
 
     def add(self, path: Sequence[int]) -> None:
@@ -162,8 +166,37 @@ class ConflictTable:
                 moves[move] = moves.get(move, 0) + 1
             prev = v
         end, v = len(path) - 1, path[-1]
+        self.ends.setdefault(v, []).append(end)
         self.parked[v] = min(end, self.parked.get(v, end))
         self.horizon = max(self.horizon, end)
+
+    def remove(self, path: Sequence[int]) -> None:
+        """Undo :meth:`add` of the same path (``horizon`` keeps its maximum)."""
+        n = self.n
+        at, moves = self.at, self.moves
+        prev = path[0]
+        for t, v in enumerate(path):
+            key = t * n + v
+            left = at[key] - 1
+            if left:
+                at[key] = left
+            else:
+                del at[key]
+            if v != prev:
+                move = (t * n + prev) * n + v
+                left = moves[move] - 1
+                if left:
+                    moves[move] = left
+                else:
+                    del moves[move]
+            prev = v
+        v = path[-1]
+        ends = self.ends[v]
+        ends.remove(len(path) - 1)
+        if ends:
+            self.parked[v] = min(ends)
+        else:
+            del self.ends[v], self.parked[v]
 
 
 def space_time_astar(
@@ -173,6 +206,7 @@ def space_time_astar(
     cat: ConflictTable | None = None,
     deadline: float = float("inf"),
     stats: dict[str, float] | None = None,
+    min_cost: int = 0,
 ) -> list[int] | None:
     """The cheapest path for ``task`` that respects ``table``.
 
@@ -183,6 +217,9 @@ def space_time_astar(
         cat: other agents' paths for tie-breaking (fewest conflicts among optimal paths).
         deadline: a ``time.perf_counter`` value.
         stats: if given, ``"low_level_expanded"`` is increased by the expansions.
+        min_cost: a known lower bound on the cost (CBS: the agent's cost before the new
+            constraint); states below it tie at it, so the search dives instead of
+            exhausting them.
 
     Returns:
         The path as cell ids per time step, ending at its final arrival, or ``None`` if no
@@ -207,21 +244,31 @@ def space_time_astar(
     finish_by = table.finish_by
     k0 = task.first_k
     start = task.start
+    # The final arrival comes after ``hold`` and costs at least ``min_cost``: every f is at
+    # least ``floor``, which lets the search dive depth-first through the tied states of a
+    # long wait (target reasoning and range constraints delay agents by many steps).
+    floor = max(hold + 1, min_cost)
     h0 = htab[k0][start] + suffix[k0]
-    if h0 < 0 or h0 > finish_by:
+    if h0 < 0:
+        return None
+    h0 = max(h0, floor)
+    if h0 > finish_by:
         return None
     sid0 = k0 * n + start
     parent = {sid0: -1}
-    best = {sid0: (h0, 0)}
-    heap = [(h0, 0, 0, sid0)]
+    # Heap keys pack (f, conflicts, -t) into one int, best-so-far (f, conflicts) too: int
+    # comparisons are what this loop spends its time on.
+    best = {sid0: h0 * _SPAN}
+    heap = [(h0 * _SPAN * _SPAN + _SPAN - 1, sid0)]
     closed: set[int] = set()
     expanded = 0
+    layer = stride * n
     try:
         while heap:
-            f, conf, neg_t, sid = heapq.heappop(heap)
-            t = -neg_t
-            rest, v = divmod(sid, n)
-            k = rest - t * stride
+            packed, sid = heapq.heappop(heap)
+            conf = packed // _SPAN % _SPAN
+            t, rest = divmod(sid, layer)
+            k, v = divmod(rest, n)
             key = (static * stride + k) * n + v if t > static else sid
             if key in closed:
                 continue
@@ -237,6 +284,7 @@ def space_time_astar(
                 raise SearchTimeout
             nt = t + 1
             base = nt * n
+            late = _SPAN - 1 - nt
             for u in (*nbrs[v], v):
                 vk = base + u
                 if vk in vertex or (u != v and ((base + v) * n + u) in edge):
@@ -249,11 +297,13 @@ def space_time_astar(
                 hu = htab[nk][u]
                 if hu < 0:
                     continue
-                nsid = (nt * stride + nk) * n + u
+                nsid = nt * layer + nk * n + u
                 nkey = (static * stride + nk) * n + u if nt > static else nsid
                 if nkey in closed:
                     continue
                 nf = nt + hu + suffix[nk]
+                if nf < floor:
+                    nf = floor
                 if nf > finish_by:
                     continue
                 nc = conf
@@ -264,12 +314,13 @@ def space_time_astar(
                     p = cat_park.get(u)
                     if p is not None and nt > p:
                         nc += 1
+                score = nf * _SPAN + nc
                 old = best.get(nkey)
-                if old is not None and old <= (nf, nc):
+                if old is not None and old <= score:
                     continue
-                best[nkey] = (nf, nc)
+                best[nkey] = score
                 parent[nsid] = sid
-                heapq.heappush(heap, (nf, nc, -nt, nsid))
+                heapq.heappush(heap, (score * _SPAN + late, nsid))
         return None
     finally:
         if stats is not None:
@@ -289,35 +340,44 @@ def build_mdd(
     kk = len(goals)
     final = goals[-1]
     vertex, edge, blocked = table.vertex, table.edge, table.blocked_from
-    levels: list[dict[tuple[int, int], list[tuple[int, int]]]] = []
-    frontier = {(task.start, task.first_k)}
+    htab = [task.htabs[min(k, kk - 1)] for k in range(kk + 1)]
+    suffix = [*task.suffix, 0]
+    goal_state = kk * n + final
+    # States are ``k * n + cell``; each level maps a state to its successors one step on.
+    levels: list[dict[int, list[int]]] = []
+    frontier = {task.first_k * n + task.start}
     for t in range(cost):
         nt = t + 1
         base = nt * n
         left = cost - nt
-        succ: dict[tuple[int, int], list[tuple[int, int]]] = {}
-        nxt: set[tuple[int, int]] = set()
-        for v, k in frontier:
+        succ: dict[int, list[int]] = {}
+        nxt: set[int] = set()
+        for state in frontier:
+            k, v = divmod(state, n)
             outs = []
             for u in (*nbrs[v], v):
                 vk = base + u
                 if vk in vertex or (u != v and ((base + v) * n + u) in edge):
                     continue
-                bf = blocked.get(u)
-                if bf is not None and nt >= bf:
-                    continue
+                if blocked:
+                    bf = blocked.get(u)
+                    if bf is not None and nt >= bf:
+                        continue
                 nk = k + 1 if k < kk and u == goals[k] else k
-                hu = task.h(u, nk)
-                if hu < 0 or hu > left or (left == 0 and (nk != kk or u != final)):
+                hu = htab[nk][u]
+                if hu < 0 or hu + suffix[nk] > left:
                     continue
-                outs.append((u, nk))
-            succ[(v, k)] = outs
+                ns = nk * n + u
+                if left == 0 and ns != goal_state:
+                    continue
+                outs.append(ns)
+            succ[state] = outs
             nxt.update(outs)
         levels.append(succ)
         frontier = nxt
-    alive = {(final, kk)} if (final, kk) in frontier else set()
-    cells = [frozenset(v for v, _ in alive)]
+    alive = {goal_state} if goal_state in frontier else set()
+    cells = [frozenset(s % n for s in alive)]
     for succ in reversed(levels):
         alive = {state for state, outs in succ.items() if any(o in alive for o in outs)}
-        cells.append(frozenset(v for v, _ in alive))
+        cells.append(frozenset(s % n for s in alive))
     return tuple(reversed(cells))

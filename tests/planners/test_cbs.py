@@ -10,7 +10,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from planners import CBSConfig, GridMap, PlanStatus, astar, cbs, solve
-from planners.grid.cbs import min_vertex_cover, solve_cbs
+from planners.grid.cbs import solve_cbs
+from planners.grid.cbs_heuristics import min_vertex_cover
 from planners.grid.ecbs import ECBSConfig
 from planners.grid.instance import Instance
 
@@ -18,10 +19,14 @@ ABLATIONS = {
     "full": CBSConfig(),
     "no-prioritize": CBSConfig(prioritize=False),
     "no-bypass": CBSConfig(bypass=False),
-    "no-heuristic": CBSConfig(heuristic=False),
+    "no-heuristic": CBSConfig(heuristic="none"),
+    "cg": CBSConfig(heuristic="cg"),
+    "dg": CBSConfig(heuristic="dg"),
     "no-cat": CBSConfig(conflict_avoidance=False),
     "no-target": CBSConfig(target_reasoning=False),
-    "plain": CBSConfig(False, False, False, False, False),
+    "no-rectangle": CBSConfig(rectangle_reasoning=False),
+    "no-corridor": CBSConfig(corridor_reasoning=False),
+    "plain": CBSConfig(False, False, "none", False, False, False, False),
 }
 
 
@@ -71,7 +76,8 @@ def test_cbs_equals_brute_force(joint_optimum, plan_checker, case, variant):
 def test_cbs_on_benchmark_scenarios(map_name, k, scen_instance, plan_checker):
     grid, starts, goals = scen_instance(map_name, "random-1", k)
     costs = set()
-    for variant in ("full", "no-prioritize", "no-bypass", "no-heuristic", "no-cat", "no-target"):
+    for variant in ("full", "no-prioritize", "no-bypass", "no-heuristic", "cg", "no-cat",
+                    "no-target", "no-rectangle", "no-corridor"):
         result = cbs(grid, starts, goals, time_limit=20, config=ABLATIONS[variant])
         assert result.status is PlanStatus.OPTIMAL, variant
         plan_checker(grid.free, starts.tolist(), goals[:, None].tolist(), result.paths)

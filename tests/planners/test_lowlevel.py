@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from planners import GridMap
 from planners.grid.instance import Instance
 from planners.grid.sipp import Reservations, sipp
-from planners.grid.spacetime import SpaceTimeTable, build_mdd, space_time_astar
+from planners.grid.spacetime import ConflictTable, SpaceTimeTable, build_mdd, space_time_astar
 
 
 def _corridor(length: int = 5) -> GridMap:
@@ -135,3 +135,27 @@ def test_sipp_and_space_time_astar_agree(case):
             for walk in others:
                 for t in range(len(path), len(walk)):
                     assert walk[t] != path[-1], "parked on a cell crossed later"
+
+
+@settings(max_examples=100, deadline=None)
+@given(reserved_instances(), st.integers(0, 3))
+def test_a_lower_bound_on_the_cost_keeps_it_and_removal_undoes_a_path(case, slack):
+    """``min_cost`` at or below the optimum changes nothing but the search order; a conflict
+    table that adds and removes a path is back to empty."""
+    grid, start, goal, others = case
+    task = _task(grid, start, [goal])
+    table = SpaceTimeTable(grid.n)
+    for walk in others:
+        table.reserve_path(walk)
+    plain = space_time_astar(grid.nbrs4, task, table)
+    if plain is None:
+        return
+    cost = len(plain) - 1
+    bounded = space_time_astar(grid.nbrs4, task, table, min_cost=max(0, cost - slack))
+    assert bounded is not None and len(bounded) - 1 == cost
+    cat = ConflictTable(grid.n)
+    for walk in others:
+        cat.add(walk)
+    for walk in others:
+        cat.remove(walk)
+    assert cat.at == {} and cat.moves == {} and cat.parked == {} and cat.ends == {}

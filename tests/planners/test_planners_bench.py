@@ -24,12 +24,19 @@ def test_quick_benchmark_prints_every_table(mapf_data, capsys):
         "--data", str(mapf_data), "--maps", "empty-8-8", "--scens", "1", "--agents", "4", "8",
         "--time-limit", "5", "--variants", "full", "plain", "--fleet-agents", "30",
         "--fleet-scens", "1", "--fleet-solvers", "pp", "lacam", "--deadline-agents", "50",
-        "--deadline-limit", "0.05", "--deadline-rounds", "1",
+        "--deadline-limit", "0.05", "--deadline-rounds", "1", "--heldout-maps", "empty-8-8",
+        "--heldout-agents", "4", "8", "--ladder-agents", "10", "20", "--ladder-scens", "1",
+        "--compare", "full", "plain",
     ])
     out = capsys.readouterr().out
     assert code in (0, 1)
     assert "time ours/pymapf on the" in out
-    assert "cost mismatches between optimal solvers: 0" in out
+    assert "Held-out even-1 scenarios" in out
+    assert "target: full solves all 2 within 5 s: met" in out
+    assert "CBS ladder on warehouse-10-20-10-2-1" in out
+    assert "published CBSH2-RTC" in out
+    assert "time / plain on the" in out
+    assert out.count("cost mismatches between optimal solvers: 0") == 3
     assert "Large fleet on warehouse-10-20-10-2-1" in out
     assert "Deadlines on warehouse-10-20-10-2-1" in out
     assert out.count("100%") >= 7
