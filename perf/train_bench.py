@@ -327,7 +327,7 @@ def sb3_ppo(seed: int, steps: int, window: int, num_envs: int,
             "agent_sps": model.num_timesteps / elapsed}
 
 
-def throughput(args: TrainBenchArgs) -> list[str]:
+def throughput(args: TrainBenchArgs) -> tuple[dict[str, Any], list[str]]:
     """Runs alone on the machine on the throughput world: PPO as shipped, PPO as it was
     before the speed work (the baseline of this run), SDRL, and (``--sb3``) SB3's PPO."""
     world = f"--scenario procedural {' '.join(THROUGHPUT_FLAGS)}"
@@ -337,6 +337,7 @@ def throughput(args: TrainBenchArgs) -> list[str]:
              "| learner | envs | agent-steps/s | x before | env steps to C | seconds to C |",
              "| --- | --- | --- | --- | --- | --- |"]
     verdicts = []
+    results: dict[str, Any] = {}
     for num_envs in args.throughput_envs:
         rows: dict[str, list[dict[str, Any]]] = {}
         for name, (algo, extra) in THROUGHPUT_ROWS.items():
@@ -358,6 +359,7 @@ def throughput(args: TrainBenchArgs) -> list[str]:
                         args.throughput_completion)
                 for seed in tqdm(args.seed_list, desc=f"throughput: SB3, {num_envs} envs",
                                  unit="run")]
+        results.update({f"throughput/{name}/e{num_envs}": runs for name, runs in rows.items()})
         rate = {name: float(np.mean([r["agent_sps"] for r in runs]))
                 for name, runs in rows.items()}
         for name, runs in rows.items():
@@ -380,7 +382,7 @@ def throughput(args: TrainBenchArgs) -> list[str]:
                 ratio = float(np.mean(theirs)) / float(np.mean(ours))
                 verdicts.append(f"sb3's seconds to C over ours >= {SB3_TARGET:g}: "
                                 f"{'met' if ratio >= SB3_TARGET else 'NOT met'} ({ratio:.2f}x)")
-    return [*lines, "", *verdicts]
+    return results, [*lines, "", *verdicts]
 
 
 def speed_check(args: TrainBenchArgs) -> tuple[dict[str, Any], list[str]]:
@@ -451,7 +453,9 @@ def main(argv: list[str] | None = None) -> int:
         results.update(checked)
         lines += ["", *table]
     if args.throughput:
-        lines += ["", *throughput(args)]
+        timed, table = throughput(args)
+        results.update(timed)
+        lines += ["", *table]
     return write_results(args.out, results, lines, started)
 
 
