@@ -215,9 +215,9 @@ class GAIL:
         extra = labelled if labelled is not None and len(labelled) else None
         experts = fixed + (len(extra) if extra is not None else 0)
         for _ in range(cfg.epochs if epochs is None else epochs):
-            order = rng.permutation(len(policy))
-            for start in range(0, len(order), cfg.minibatch_size):
-                pol = policy[torch.as_tensor(order[start : start + cfg.minibatch_size])]
+            shuffled = policy[torch.as_tensor(rng.permutation(len(policy)))]
+            for start in range(0, len(shuffled), cfg.minibatch_size):
+                pol = shuffled[start : start + cfg.minibatch_size]
                 pick = rng.integers(0, experts, size=len(pol))
                 if extra is None:
                     exp = self.expert_inputs[torch.as_tensor(pick)]
@@ -250,10 +250,11 @@ class GAIL:
         """Unnormalised w_in of assembled inputs."""
         return reward_from_logits(self.disc(inputs), self.config.reward_form).cpu().numpy()
 
+    @torch.no_grad()
     def action_rewards(self, obs: np.ndarray) -> np.ndarray:
         """``(N, NUM_ACTIONS)`` unnormalised w_in of every action at each observation."""
-        return np.stack([self.raw_rewards(self.policy_inputs(
-            obs, np.full(len(obs), a, np.int64), 0)) for a in range(NUM_ACTIONS)], axis=1)
+        logits = self.disc.action_logits(torch.as_tensor(obs, device=self.device))
+        return reward_from_logits(logits, self.config.reward_form).cpu().numpy()
 
     @torch.no_grad()
     def internal_rewards(

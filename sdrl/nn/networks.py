@@ -181,6 +181,23 @@ class Discriminator(nn.Module):
         """``(N,)`` logits of already assembled inputs (:func:`sdrl.learners.gail.disc_inputs`)."""
         return self.net(inputs).squeeze(-1)
 
+    def action_logits(self, obs: torch.Tensor) -> torch.Tensor:
+        """``(N, NUM_ACTIONS)`` logits of each (non-absorbing) observation with every action.
+
+        The first layer's product with the observation is computed once and each action
+        adds its own column of weights, instead of five forward passes over five assembled
+        input batches (the same sums in another order).
+        """
+        if self.state_only:
+            raise ValueError("a state-only discriminator does not score actions")
+        first = self.net[0]
+        assert isinstance(first, nn.Linear)
+        obs_dim = self.in_dim - 1 - NUM_ACTIONS
+        shared = obs @ first.weight[:, :obs_dim].T + first.bias
+        columns = first.weight[:, obs_dim + 1:].T  # (NUM_ACTIONS, hidden): one-hot rows
+        hidden = shared[:, None, :] + columns[None, :, :]
+        return self.net[1:](hidden).squeeze(-1)
+
     def input_gradient(self, inputs: torch.Tensor) -> torch.Tensor:
         """``(N, in_dim)`` gradients of the logits with respect to the inputs, in closed form.
 

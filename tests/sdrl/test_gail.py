@@ -153,3 +153,13 @@ def test_the_closed_form_input_gradient_and_its_penalty_match_double_backprop():
         ours = torch.zeros_like(weight) if ours is None else ours
         theirs = torch.zeros_like(weight) if theirs is None else theirs
         assert torch.allclose(ours, theirs, atol=1e-6)
+
+
+def test_the_logits_of_every_action_equal_five_forward_passes():
+    disc = Discriminator(9, (16, 8), torch.Generator().manual_seed(5))
+    obs = torch.randn(32, 9, generator=torch.Generator().manual_seed(6))
+    every = disc.action_logits(obs)
+    for action in range(5):
+        inputs = disc_inputs(obs, torch.full((32,), action), torch.zeros(32, dtype=torch.bool),
+                             state_only=False)
+        assert torch.allclose(every[:, action], disc(inputs), atol=1e-6)
