@@ -58,7 +58,8 @@ def resume_config(given: TrainConfig) -> TrainConfig:
                 "resume it, or start a new run with another --out"
             )
     return replace(saved, device=given.device, torch_threads=given.torch_threads,
-                   update_threads=given.update_threads, resume=True, out=given.out)
+                   update_threads=given.update_threads or saved.update_threads, resume=True,
+                   out=given.out)
 
 
 def load_experts(config: TrainConfig, obs_dim: int) -> tuple[ExpertTransitions | None, str | None]:

@@ -90,7 +90,7 @@ def config_of(parsed: TrainConfig) -> TrainConfig:
         raise TrainConfigError(f"--config {path} holds the whole config; drop {flag_of(extra[0])}")
     return replace(loaded, out=given.out or loaded.out, resume=given.resume,
                    device=given.device, torch_threads=given.torch_threads,
-                   update_threads=given.update_threads)
+                   update_threads=given.update_threads or loaded.update_threads)
 
 
 def learner_flags(options: type) -> set[str]:

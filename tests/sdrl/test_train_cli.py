@@ -220,3 +220,14 @@ def test_resume_keeps_writing_to_the_runs_tensorboard_directory(tmp_path):
     resumed = run("--out", str(out), "--resume")
     assert resumed.returncode == 0, resumed.stderr[-2000:]
     assert len(list(board.glob("events.out.tfevents.*"))) == 2  # one per session, one directory
+
+
+def test_a_config_file_keeps_its_update_threads_unless_the_command_line_gives_them(tmp_path):
+    from sdrl.training.commandline import config_of, parse_command_line
+    from sdrl.training.config import TrainConfig, to_dict
+
+    path = tmp_path / "run.json"
+    path.write_text(json.dumps(to_dict(TrainConfig(algo="ppo", update_threads=1))))
+    assert config_of(parse_command_line(["--config", str(path)])).update_threads == 1
+    given = config_of(parse_command_line(["--config", str(path), "--update-threads", "2"]))
+    assert given.update_threads == 2
