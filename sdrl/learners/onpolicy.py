@@ -45,7 +45,7 @@ from warehouse.vector import WarehouseVectorEnv
 
 PARALLEL_MINIBATCH = 2048
 """PPO minibatches of at least this many samples update on every core by default: two
-threads run the 5120-sample minibatches of 10 envs x 16 vehicles 1.4x faster, and were
+threads run the 5120-sample minibatches of 10 envs x 16 vehicles 1.4-1.7x faster, and were
 slower than one on the 320-sample minibatches of the single-vehicle scenarios (measured)."""
 
 

@@ -73,9 +73,9 @@ class PPOConfig:
     """Hidden layer widths of the actor and of the critic (tanh MLPs)."""
     shared_trunk: bool = False
     """The critic shares the actor's hidden layers and adds a linear value head, instead of
-    being a separate MLP: 1.5x the agent-steps/s end to end on procedural worlds with 16
+    being a separate MLP: 1.4x the agent-steps/s end to end on procedural worlds with 16
     vehicles. Off by default: there it needed 2.1-3.9x the env steps to a training
-    completion of 0.9, 2.4x the wall clock, and collided 2.1x as often on held-out worlds of
+    completion of 0.9, 2.5x the wall clock, and collided 2.1x as often on held-out worlds of
     the training distribution (three seeds; docs/training.md)."""
     target_kl: float | None = None
     """Stop an update's epochs early once the approximate KL to the rollout policy exceeds

@@ -177,7 +177,7 @@ class TrainConfig:
     update_threads: int | None = None
     """Torch intra-op threads of the on-policy learners' updates (default: every core this
     process may use when a PPO minibatch has at least 2048 samples, where two threads run
-    1.4x faster, else ``torch_threads``; ``sdrl.compare`` gives 1 to each of several runs
+    1.4-1.7x faster, else ``torch_threads``; ``sdrl.compare`` gives 1 to each of several runs
     trained at once)."""
     checkpoint_every: int = 20_000
     """Env steps between checkpoints (latest and best); one is always written at the end."""
