@@ -9,7 +9,7 @@ Finished runs are reused, so an interrupted benchmark resumes.
 
 Throughput runs (``--throughput``), alone on the machine, on procedural worlds with 16
 vehicles and 32 cargoes: PPO as shipped, PPO as it was before the speed work (one update
-thread, separate actor and critic: the baseline measured in the same run), SDRL, and
+thread: the baseline measured in the same run), PPO with the shared trunk, SDRL, and
 Stable-Baselines3's PPO with the same hyperparameters, network and reward scale (through a
 thin ``VecEnv`` adapter of the same vector env); agent-steps/s and the time to a completion
 target.
@@ -257,16 +257,15 @@ def report(results: dict[str, Any], args: TrainBenchArgs) -> list[str]:
 
 def sb3_ppo(seed: int, steps: int, window: int, num_envs: int,
             completion: float) -> dict[str, Any]:
-    """SB3 PPO on the throughput world with our hyperparameters and network; its agent-steps/s
-    and the env steps and seconds until its rolling training completion reaches
-    ``completion`` (each env's episode counted once, as in our metrics.csv)."""
+    """SB3 PPO on the throughput world with our default hyperparameters and network (separate
+    actor and critic MLPs); its agent-steps/s and the env steps and seconds until its rolling
+    training completion reaches ``completion`` (each env's episode counted once, as in our
+    metrics.csv)."""
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.callbacks import BaseCallback
-    from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 
     from sdrl.learners.ppo import PPOConfig
-    from sdrl.nn.networks import mlp
 
     torch.set_num_threads(1)
     config = PPOConfig()
@@ -289,23 +288,6 @@ def sb3_ppo(seed: int, steps: int, window: int, num_envs: int,
                 return False
             return True
 
-    class Trunk(BaseFeaturesExtractor):
-        """Our shared actor-critic trunk, for SB3 to put its two linear heads on."""
-
-        def __init__(self, space: Any):
-            super().__init__(space, config.hidden_sizes[-1])
-            generator = torch.Generator().manual_seed(seed)
-            self.net = mlp(space.shape[0], config.hidden_sizes[:-1], config.hidden_sizes[-1],
-                           generator, out_gain=float(np.sqrt(2.0)))
-            self.net.append(torch.nn.Tanh())
-
-        def forward(self, obs: torch.Tensor) -> torch.Tensor:
-            return self.net(obs)
-
-    network: dict[str, Any] = (
-        {"features_extractor_class": Trunk, "net_arch": {"pi": [], "vf": []}}
-        if config.shared_trunk else
-        {"net_arch": {"pi": list(config.hidden_sizes), "vf": list(config.hidden_sizes)}})
     env = WarehouseSB3VecEnv(WarehouseVectorEnv(num_envs=num_envs, scenario="procedural",
                                                 n_vehicles=vehicles, n_cargo=THROUGHPUT_CARGO),
                              reward_scale=config.reward_scale)
@@ -318,7 +300,9 @@ def sb3_ppo(seed: int, steps: int, window: int, num_envs: int,
                 gae_lambda=config.gae_lambda, clip_range=config.clip_coef,
                 ent_coef=config.ent_coef, vf_coef=config.vf_coef,
                 max_grad_norm=config.max_grad_norm, seed=seed, device="cpu",
-                policy_kwargs={**network, "activation_fn": torch.nn.Tanh})
+                policy_kwargs={"net_arch": {"pi": list(config.hidden_sizes),
+                                            "vf": list(config.hidden_sizes)},
+                               "activation_fn": torch.nn.Tanh})
     callback = Target()
     model.learn(total_timesteps=steps * vehicles, callback=callback)
     elapsed = time.perf_counter() - callback.started
@@ -328,8 +312,9 @@ def sb3_ppo(seed: int, steps: int, window: int, num_envs: int,
 
 
 def throughput(args: TrainBenchArgs) -> tuple[dict[str, Any], list[str]]:
-    """Runs alone on the machine on the throughput world: PPO as shipped, PPO as it was
-    before the speed work (the baseline of this run), SDRL, and (``--sb3``) SB3's PPO."""
+    """Runs alone on the machine on the throughput world: the :data:`THROUGHPUT_ROWS` (PPO as
+    shipped, as before the speed work, the baseline of this run, and with the shared trunk;
+    SDRL) and (``--sb3``) SB3's PPO."""
     world = f"--scenario procedural {' '.join(THROUGHPUT_FLAGS)}"
     lines = [f"Alone on the machine, `{world}`, {args.throughput_steps:,} env steps, seeds "
              f"{args.seed_list}; C = rolling training completion {args.throughput_completion}.",
@@ -390,7 +375,6 @@ def speed_check(args: TrainBenchArgs) -> tuple[dict[str, Any], list[str]]:
     the shared trunk (the faster update), each seed scored by its env steps to a rolling
     training completion of ``--throughput-completion`` and at its final ``latest.pt`` on the
     held-out training split and on the ``procedural-32`` benchmark suite."""
-    results: dict[str, Any] = {}
     steps = args.total_steps or SPEED_CHECK_STEPS
     jobs = [(name, "procedural", seed) for name in SPEED_CHECK_ROWS for seed in args.seed_list]
 

@@ -26,14 +26,7 @@ from collections import deque
 import numpy as np
 
 from planners.gc_pause import without_gc
-from planners.grid.fleet_pibt import (
-    AgentGoals,
-    Pibt,
-    ensure_recursion,
-    next_priorities,
-    service_order,
-    solved_result,
-)
+from planners.grid.fleet_pibt import next_priorities, search_parts, service_order, solved_result
 from planners.grid.instance import Instance, infeasible_result, make_result
 from planners.result import PlanResult, PlanStatus
 
@@ -98,10 +91,7 @@ def solve_lacam(instance: Instance, *, time_limit: float = 10.0,
     failed = infeasible_result(instance, "lacam", began)
     if failed is not None:
         return failed
-    rng = rng if rng is not None else np.random.default_rng(0)
-    ensure_recursion(instance.n)
-    pibt = Pibt(instance.grid, rng)
-    goals = AgentGoals(instance)
+    pibt, goals, rng = search_parts(instance, rng)
     nbrs = instance.grid.nbrs4
     n = instance.n
     deadline = began + time_limit

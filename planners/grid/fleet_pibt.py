@@ -110,10 +110,6 @@ def service_order(priorities: np.ndarray) -> list[int]:
     return np.argsort(-priorities, kind="stable").tolist()
 
 
-def ensure_recursion(n: int) -> None:
-    """Let priority inheritance recurse through all ``n`` agents (a chain in a corridor)."""
-    if sys.getrecursionlimit() < n + 200:
-        sys.setrecursionlimit(n + 200)
 
 
 class Pibt:
@@ -294,6 +290,17 @@ class Pibt:
         return False
 
 
+def search_parts(instance: Instance, rng: np.random.Generator | None
+                 ) -> tuple[Pibt, AgentGoals, np.random.Generator]:
+    """What a PIBT-driven search starts from: the one-step planner, the agents' goals and the
+    tie-break generator (``rng``, or one seeded with 0), with the recursion limit raised so
+    priority inheritance can pass through all agents (a chain in a corridor)."""
+    rng = rng if rng is not None else np.random.default_rng(0)
+    if sys.getrecursionlimit() < instance.n + 200:
+        sys.setrecursionlimit(instance.n + 200)
+    return Pibt(instance.grid, rng), AgentGoals(instance), rng
+
+
 def trimmed_paths(configs: Sequence[Sequence[int]], finals: Sequence[int]) -> list[list[int]]:
     """Per-agent id paths of a configuration sequence, without the waits at the end."""
     cells = np.asarray(configs, dtype=np.int64)
@@ -343,10 +350,7 @@ def solve_pibt(instance: Instance, *, time_limit: float = 10.0, max_steps: int |
     failed = infeasible_result(instance, "pibt", began)
     if failed is not None:
         return failed
-    rng = rng if rng is not None else np.random.default_rng(0)
-    ensure_recursion(instance.n)
-    pibt = Pibt(instance.grid, rng)
-    goals = AgentGoals(instance)
+    pibt, goals, _ = search_parts(instance, rng)
     limit = max_steps if max_steps is not None else 4 * instance.grid.n
     deadline = began + time_limit
     config: tuple[int, ...] = tuple(instance.starts)

@@ -206,7 +206,7 @@ class Discriminator(nn.Module):
         that are on at ``x``. Built from plain products, it is differentiable in the
         weights with one ordinary backward pass, where ``torch.autograd.grad(...,
         create_graph=True)`` would record and replay a double-backward graph (the gradient
-        penalty runs about twice as fast, measured; equal to autograd, tested).
+        penalty runs 1.6-1.8x as fast, measured; equal to autograd, tested).
         """
         linears = [layer for layer in self.net if isinstance(layer, nn.Linear)]
         masks = []
