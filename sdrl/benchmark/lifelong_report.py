@@ -6,7 +6,9 @@ Lifelong results are drawn from the lifelong results of their suite only
 time, collisions, idle share and decision time; with several fleet sizes
 ``throughput_vs_fleet.png`` and ``time_per_step_ms_vs_fleet.png`` (a panel per world); and per
 recorded episode ``rrd/<method>-<group>-<seed>.rrd`` with the vehicles, the throughput curve
-and the congestion heat maps (:func:`sdrl.reporting.viz.log_lifelong_episode`).
+and the congestion heat maps (:func:`sdrl.reporting.viz.log_lifelong_episode`). ``table.md``
+also has one row per label over its seeds (the IQM, :func:`sdrl.benchmark.report.seed_rows`);
+a file there that is not a lifelong result is named in a warning and left out.
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ from typing import Any
 import numpy as np
 
 from sdrl.benchmark.lifelong import LIFELONG_AGGREGATES
+from sdrl.benchmark.metrics import GROUP_FIELDS
 from sdrl.benchmark.report import (
+    SEED_NOTE,
     checkpoint_cell,
     colour,
     csv_text,
@@ -30,11 +34,13 @@ from sdrl.benchmark.report import (
     instances_csv,
     markdown_table,
     method_label,
+    read_results,
+    seed_rows,
 )
-from sdrl.common.runfiles import write_atomic
 from sdrl.reporting import viz
 from sdrl.reporting.figures import plt, save_figure
 from sdrl.reporting.viz import LifelongTrace
+from warehouse.atomic import write_atomic
 
 LIFELONG_LABELS = {"throughput": "throughput", "throughput_per_vehicle": "throughput / vehicle",
                    "service_time": "service time", "collisions_per_vehicle": "collisions / vehicle",
@@ -48,6 +54,8 @@ LIFELONG_PLOTS = tuple(LIFELONG_AXES)
 LIFELONG_COLOURS = {"rhcr": (20, 20, 20), "pibt": (140, 140, 140)}
 """Line colours of the lifelong planners (whatever their options); a policy's line takes its
 learner's colour (:func:`sdrl.reporting.viz.algo_colour`)."""
+LIFELONG_GROUP_FIELDS = {**GROUP_FIELDS, "world": (str,), "vehicles": (int,)}
+"""What the lifelong tables and plots read of every group of a result."""
 _UNSAFE = re.compile(r"[^A-Za-z0-9_.+-]+")
 
 
@@ -79,12 +87,15 @@ def lifelong_style(method: str) -> str:
 
 def significant_cell(value: Mapping[str, Any] | None) -> str:
     """``mean [lo, hi]`` with three significant digits of the mean (throughput per vehicle is
-    in thousandths), ``-`` without a value."""
+    in thousandths); the mean alone without an interval, ``-`` without a value."""
     if value is None or value["mean"] is None:
         return "-"
-    mean, (low, high) = value["mean"], value["ci95"]
+    mean = value["mean"]
     digits = 2 - math.floor(math.log10(abs(mean))) if mean else 3
     digits = min(max(digits, 0), 6)
+    if value.get("ci95") is None:
+        return f"{mean:.{digits}f}"
+    low, high = value["ci95"]
     return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
 
 
@@ -103,7 +114,8 @@ def lifelong_rows(results: Sequence[Mapping[str, Any]], by_group: bool) -> list[
 
 
 def format_lifelong_tables(results: Sequence[Mapping[str, Any]]) -> str:
-    """The markdown tables of lifelong ``results`` (one suite): overall, then per group."""
+    """The markdown tables of lifelong ``results`` (one suite): overall, per label over its
+    seeds, then per group."""
     titles = [LIFELONG_LABELS[k] for k in LIFELONG_AGGREGATES]
     suite = results[0]["suite"] if results else "?"
     horizon = results[0].get("horizon") if results else None
@@ -112,6 +124,9 @@ def format_lifelong_tables(results: Sequence[Mapping[str, Any]]) -> str:
     return "\n\n".join([
         note, markdown_table(["method", "checkpoint", "episodes", *titles],
                              lifelong_rows(results, False)),
+        SEED_NOTE[0].upper() + SEED_NOTE[1:] + ":",
+        markdown_table(["label", "checkpoint", "seeds", "groups", *titles],
+                       seed_rows(results, LIFELONG_AGGREGATES, significant_cell)),
         markdown_table(["method", "group", "vehicles", "episodes", *titles],
                        lifelong_rows(results, True)),
     ])
@@ -169,12 +184,11 @@ def plot_lifelong(results: Sequence[Mapping[str, Any]], key: str, path: Path) ->
 
 
 def saved_lifelong_results(out_dir: Path, suite: str) -> list[dict[str, Any]]:
-    """The lifelong results of ``suite`` saved in ``out_dir/results`` (others are named on
-    stderr and left out), ordered by file name."""
+    """The lifelong results of ``suite`` saved in ``out_dir/results`` (others, and files that
+    are not results, are named on stderr and left out), ordered by file name."""
     results = []
-    for path in sorted((out_dir / "results").glob("*.json")):
-        result = json.loads(path.read_text())
-        if result.get("task") == "lifelong" and result.get("suite") == suite:
+    for path, result in read_results(out_dir, LIFELONG_AGGREGATES, LIFELONG_GROUP_FIELDS):
+        if result.get("task") == "lifelong" and result["suite"] == suite:
             results.append(result)
         else:
             print(f"note: {path} is not a lifelong result of suite {suite!r}; left out of the "

@@ -1,5 +1,6 @@
 """Benchmark metrics: one row per instance, measured from the env's own step infos, and
-their means with 95% bootstrap intervals.
+their means with 95% bootstrap intervals; and the shape a saved result must have to be drawn
+(:func:`result_problem`).
 
 A policy's episode and a planner's replayed plan are measured by the same
 :class:`EpisodeTally` from the same ``info`` dicts, so the metrics agree by construction:
@@ -24,6 +25,7 @@ vehicles standing: the episode counts to the step limit with what was collected 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -156,3 +158,59 @@ def aggregate(rows: Sequence[Mapping[str, Any]]) -> dict[str, dict[str, Any]]:
     return {key: mean_ci([None if r.get(ROW_KEY.get(key, key)) is None
                           else float(r[ROW_KEY.get(key, key)]) for r in rows])
             for key in AGGREGATES}
+
+
+GROUP_FIELDS = {"group": (str,), "vehicles": (int, type(None)), "episodes": (int,)}
+"""What the tables and plots read of every group of a result, with the types allowed."""
+RESULT_FIELDS = {"method": (str,), "suite": (str,), "groups": (list,), "instances": (list,),
+                 "checkpoint": (str, type(None)), "global_step": (int, type(None)),
+                 "reference": (str, type(None))}
+"""What they read of a result itself (the last three may be missing)."""
+_OPTIONAL = ("checkpoint", "global_step", "reference")
+_JSON_NAMES = {dict: "object", list: "array", str: "string", int: "integer", float: "number",
+               bool: "boolean", type(None): "null"}
+
+
+def _kinds(kinds: tuple[type, ...]) -> str:
+    return " or ".join(_JSON_NAMES[k] for k in kinds)
+
+
+def _is_number(value: Any) -> bool:
+    """A finite JSON number (json reads NaN and Infinity too; no table or IQM can use them)."""
+    return (isinstance(value, (int, float)) and not isinstance(value, bool)
+            and math.isfinite(value))
+
+
+def _bad_aggregate(value: Any) -> bool:
+    if not isinstance(value, dict) or not (value.get("mean") is None or
+                                           _is_number(value["mean"])):
+        return True
+    ci95 = value.get("ci95")
+    if value.get("mean") is None:
+        return ci95 is not None
+    return not (isinstance(ci95, list) and len(ci95) == 2 and all(map(_is_number, ci95)))
+
+
+def result_problem(result: Any, aggregates: Sequence[str] = AGGREGATES,
+                   group_fields: Mapping[str, tuple[type, ...]] = GROUP_FIELDS) -> str | None:
+    """Why ``result`` (a parsed ``results/*.json``) is not a benchmark result the tables can
+    draw, or None when it is one: the fields they read, of the right types, and every
+    aggregate of ``aggregates`` it has shaped ``{"mean", "ci95"}``."""
+    if not isinstance(result, dict):
+        return f"holds a JSON {_JSON_NAMES.get(type(result), 'value')}, not a result object"
+    for key, kinds in RESULT_FIELDS.items():
+        if key not in result and key in _OPTIONAL:
+            continue
+        if not isinstance(result.get(key), kinds) or isinstance(result.get(key), bool):
+            return f"has no {key!r} {_kinds(kinds)}"
+    if not all(isinstance(part, dict) for part in [*result["groups"], *result["instances"]]):
+        return "has a group or instance that is not an object"
+    for group in result["groups"]:
+        for key, kinds in group_fields.items():
+            if not isinstance(group.get(key), kinds) or isinstance(group.get(key), bool):
+                return f"has a group without a {key!r} {_kinds(kinds)}"
+    for part in [result, *result["groups"]]:
+        for key in aggregates:
+            if key in part and _bad_aggregate(part[key]):
+                return f"has a {key!r} that is not {{\"mean\", \"ci95\"}} of finite numbers"
+    return None

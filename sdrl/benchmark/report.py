@@ -5,7 +5,8 @@ and the tables and plots are drawn from every result there of the same suite, so
 invocations (a planner, then a checkpoint) end in one table and one plot::
 
     DIR/results/<method>.json      the --json object of each method
-    DIR/table.md                   per method (all instances), then per method and group
+    DIR/table.md                   per method (all instances), per label over its seeds (the
+                                   IQM, :mod:`sdrl.reporting.aggregates`), per method and group
     DIR/table.csv                  the same numbers, one row per method and group ("all")
     DIR/instances.csv              every method's instance rows
     DIR/success_vs_fleet.png       success rate against fleet size, a line per label
@@ -15,9 +16,11 @@ invocations (a planner, then a checkpoint) end in one table and one plot::
     DIR/rrd/<method>-<group>-<seed>.rrd   a few instances: the method beside the reference
 
 Lifelong results (``--task lifelong``) have their own tables, plots and recordings
-(:mod:`sdrl.benchmark.lifelong_report`).
+(:mod:`sdrl.benchmark.lifelong_report`). A file in ``DIR/results`` that is not a benchmark
+result (broken JSON, another program's notes: :func:`sdrl.benchmark.metrics.result_problem`)
+is named in a one-line warning and left out, so it never stops the tables after a run.
 
-Text files are written atomically (:func:`sdrl.common.runfiles.write_atomic`), figures through a
+Text files are written atomically (:func:`warehouse.atomic.write_atomic`), figures through a
 temporary file and a rename.
 """
 
@@ -28,7 +31,7 @@ import io
 import json
 import re
 import sys
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -36,12 +39,13 @@ from typing import Any
 import numpy as np
 
 from sdrl.benchmark.methods import Method, PlannerName
-from sdrl.benchmark.metrics import AGGREGATES
+from sdrl.benchmark.metrics import AGGREGATES, GROUP_FIELDS, result_problem
 from sdrl.benchmark.suites import InstanceGroup
-from sdrl.common.runfiles import write_atomic
 from sdrl.reporting import viz
+from sdrl.reporting.aggregates import RESAMPLES, iqm_interval
 from sdrl.reporting.figures import plt, save_figure
 from sdrl.reporting.recording import EpisodeTrace, TraceRecorder, log_pairs, play_expert
+from warehouse.atomic import write_atomic
 
 LABELS = {"success_rate": "success", "completion_rate": "completion",
           "collisions_per_vehicle": "collisions / vehicle", "steps": "steps",
@@ -59,13 +63,21 @@ learned methods: sdrl.reporting.viz's)."""
 
 
 def cell(value: Mapping[str, Any] | None) -> str:
-    """``mean [lo, hi]`` of an aggregate (``-`` when it has no value, or a result written
-    before the aggregate existed has none)."""
+    """``mean [lo, hi]`` of an aggregate (the mean alone without an interval; ``-`` when it
+    has no value, or a result written before the aggregate existed has none)."""
     if value is None or value["mean"] is None:
         return "-"
-    mean, (low, high) = value["mean"], value["ci95"]
+    mean = value["mean"]
     digits = 3 if abs(mean) < 10 else 1
+    if value.get("ci95") is None:
+        return f"{mean:.{digits}f}"
+    low, high = value["ci95"]
     return f"{mean:.{digits}f} [{low:.{digits}f}, {high:.{digits}f}]"
+
+
+def shown(results: Sequence[Mapping[str, Any]], keys: Sequence[str]) -> list[str]:
+    """The ``keys`` some result has (a column older results all lack is left out)."""
+    return [key for key in keys if any(key in r for r in results)] or list(keys)
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -85,15 +97,45 @@ def checkpoint_cell(result: Mapping[str, Any]) -> str:
 def summary_rows(results: Sequence[Mapping[str, Any]], by_group: bool) -> list[list[str]]:
     """Table rows: per method (all instances, and the checkpoint scored), or per method and
     group."""
-    rows = []
+    rows, keys = [], shown(results, AGGREGATES)
     for result in results:
         parts = result["groups"] if by_group else [result]
         for part in parts:
             n = str(part["episodes"] if by_group else len(result["instances"]))
             lead = ([result["method"], part["group"]] if by_group else
                     [result["method"], checkpoint_cell(result)])
-            rows.append([*lead, n, *(cell(part.get(key)) for key in AGGREGATES)])
+            rows.append([*lead, n, *(cell(part.get(key)) for key in keys)])
     return rows
+
+
+def seed_rows(results: Sequence[Mapping[str, Any]], keys: Sequence[str],
+              format_cell: Callable[[Mapping[str, Any] | None], str]) -> list[list[str]]:
+    """Table rows per label (:func:`method_label`) over its seeds: the checkpoint files, the
+    seeds and groups, and of every key the IQM of the seeds' group means with its stratified
+    bootstrap interval (seeds resampled within each group; :mod:`sdrl.reporting.aggregates`)."""
+    by_label: dict[str, list[Mapping[str, Any]]] = {}
+    for result in results:
+        by_label.setdefault(method_label(result["method"]), []).append(result)
+    rows = []
+    for label, runs in by_label.items():
+        files = sorted({Path(r["checkpoint"]).name for r in runs if r.get("checkpoint")})
+        groups = sorted({g["group"] for r in runs for g in r["groups"]})
+        cells = []
+        for key in keys:
+            by_group = {name: [g[key]["mean"] for r in runs for g in r["groups"]
+                               if g["group"] == name and (g.get(key) or {}).get("mean")
+                               is not None] for name in groups}
+            found = iqm_interval(list(by_group.values()))
+            cells.append(format_cell(None if found is None else found.as_value()))
+        rows.append([label, ", ".join(files) or "-", str(len(runs)), str(len(groups)), *cells])
+    return rows
+
+
+SEED_NOTE = (f"per label over its seeds (the `-seed<k>` methods pooled): the interquartile mean "
+             "(IQM) of every seed's group means [95% stratified bootstrap interval: seeds "
+             f"drawn with replacement within each group, {RESAMPLES} resamples, percentiles; "
+             "Agarwal et al. 2021]; a label of one seed, such as a planner, has the IQM alone")
+"""The caption of the table of :func:`seed_rows`."""
 
 
 def table_note(results: Sequence[Mapping[str, Any]]) -> str:
@@ -112,10 +154,16 @@ def table_note(results: Sequence[Mapping[str, Any]]) -> str:
 
 
 def method_table(results: Sequence[Mapping[str, Any]]) -> str:
-    """One row per method over all the suite's instances."""
-    titles = [LABELS[k] for k in AGGREGATES]
-    return markdown_table(["method", "checkpoint", "instances", *titles],
-                          summary_rows(results, False))
+    """One row per method over all the suite's instances, then (:data:`SEED_NOTE`) one per
+    label over its seeds."""
+    keys = shown(results, AGGREGATES)
+    titles = [LABELS[k] for k in keys]
+    return "\n\n".join([
+        markdown_table(["method", "checkpoint", "instances", *titles],
+                       summary_rows(results, False)),
+        SEED_NOTE[0].upper() + SEED_NOTE[1:] + ":",
+        markdown_table(["label", "checkpoint", "seeds", "groups", *titles],
+                       seed_rows(results, keys, cell))])
 
 
 def label_values(results: Sequence[Mapping[str, Any]], key: str) -> dict[str, list[float]]:
@@ -129,9 +177,10 @@ def label_values(results: Sequence[Mapping[str, Any]], key: str) -> dict[str, li
 
 
 def format_tables(results: Sequence[Mapping[str, Any]]) -> str:
-    """The markdown tables of ``results`` (one suite): overall, then per group. Intervals
-    are 95% percentile-bootstrap intervals of the mean."""
-    titles = [LABELS[k] for k in AGGREGATES]
+    """The markdown tables of ``results`` (one suite): overall and per label over its seeds
+    (:func:`method_table`), then per group. Intervals are 95% percentile-bootstrap intervals
+    of the mean over instances, and of the IQM over seeds."""
+    titles = [LABELS[k] for k in shown(results, AGGREGATES)]
     suite = results[0]["suite"] if results else "?"
     return "\n\n".join([
         f"suite {suite}: {table_note(results)}", method_table(results),
@@ -215,8 +264,9 @@ def fleet_lines(results: Sequence[Mapping[str, Any]], key: str) -> list[FleetLin
         by_label.setdefault(method_label(result["method"]), []).append(result)
     lines = []
     for label, runs in by_label.items():
-        per_run = [{g["vehicles"]: g[key] for g in run["groups"]
-                    if g[key]["mean"] is not None and g["vehicles"] is not None} for run in runs]
+        per_run = [{g["vehicles"]: g[key] for g in run["groups"]  # older results lack a key
+                    if (g.get(key) or {}).get("mean") is not None and g["vehicles"] is not None}
+                   for run in runs]
         sizes = sorted(set.intersection(*(set(groups) for groups in per_run)))
         if not sizes:
             continue
@@ -253,13 +303,35 @@ def plot_against_fleet(results: Sequence[Mapping[str, Any]], key: str, path: Pat
     save_figure(fig, path)
 
 
-def saved_results(out_dir: Path, suite: str) -> list[dict[str, Any]]:
-    """The results saved in ``out_dir/results`` of ``suite`` (others are named on stderr
-    and left out), ordered by method name."""
-    results = []
+def read_results(out_dir: Path, aggregates: Sequence[str] = AGGREGATES,
+                 group_fields: Mapping[str, tuple[type, ...]] = GROUP_FIELDS,
+                 ) -> list[tuple[Path, dict[str, Any]]]:
+    """Every benchmark result in ``out_dir/results/*.json`` with its path, by file name; a
+    file that is not one (unreadable, not JSON, not shaped as a result with ``aggregates``:
+    :func:`~sdrl.benchmark.metrics.result_problem`) is named in a one-line warning on stderr
+    and skipped, so a stray file never stops the tables after a run."""
+    found = []
     for path in sorted((out_dir / "results").glob("*.json")):
-        result = json.loads(path.read_text())
-        if result.get("suite") == suite:
+        try:
+            result = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError) as error:  # ValueError: bad JSON or UTF-8
+            problem: str | None = f"cannot be read as JSON ({error})"
+        else:
+            problem = result_problem(result, aggregates, group_fields)
+        if problem is None:
+            found.append((path, result))
+        else:
+            print(f"warning: {path} {problem}; not a benchmark result, left out of the "
+                  "tables and plots", file=sys.stderr)
+    return found
+
+
+def saved_results(out_dir: Path, suite: str) -> list[dict[str, Any]]:
+    """The results saved in ``out_dir/results`` of ``suite`` (others, and files that are not
+    results, are named on stderr and left out), ordered by method name."""
+    results = []
+    for path, result in read_results(out_dir):
+        if result["suite"] == suite:
             results.append(result)
         else:
             print(f"note: {path} is of suite {result.get('suite')!r}, not {suite!r}; left out "

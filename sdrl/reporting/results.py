@@ -6,7 +6,8 @@ directory (``docs/results`` for the documentation):
     <scenario>/<label>-seed<k>/summary.json     the run's final evaluation
     <scenario>/<label>-seed<k>/metrics.csv.gz   its training episodes (gzip, no timestamp)
     <scenario>.png                              the four metrics (sdrl.reporting.figures)
-    paper.md                                    the evaluation table and the claims table
+    paper.md                                    the evaluation table, the IQM across
+                                                scenarios and the claims table
     paper-headline.md                           a few headline rows of both
 
 The tables and figures are drawn from the published files, so the committed data
@@ -26,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from sdrl.common.runfiles import read_metrics, write_atomic
+from sdrl.common.runfiles import read_metrics
+from sdrl.reporting.aggregates import RESAMPLES, interval_cell, iqm_interval
 from sdrl.reporting.claims import (
     CLAIMS,
     STATUSES,
@@ -39,6 +41,7 @@ from sdrl.reporting.claims import (
 )
 from sdrl.reporting.figures import write_figures
 from sdrl.training.registry import label_rank
+from warehouse.atomic import write_atomic
 from warehouse.scenarios import PAPER_SCENARIOS
 
 """The paper's order of its scenarios (others follow by name)."""
@@ -146,34 +149,75 @@ def _reached(runs: Sequence[RunData]) -> str:
         f" ({reached}/{len(runs)} seeds)" if reached < len(runs) else "")
 
 
+def _gaps(runs: Sequence[RunData]) -> list[float]:
+    return [float(r.summary["optimality_gap"]) for r in runs
+            if r.summary.get("optimality_gap") is not None]
+
+
+def _completions(runs: Sequence[RunData]) -> list[float]:
+    return [float(r.summary["completion_rate"]) for r in runs]
+
+
 def evaluation_rows(results: Results) -> list[str]:
-    """Markdown rows: per scenario and label, the final evaluation and steps to 0.9."""
-    lines = ["| scenario | run | seeds | budget (env steps) | completion | return | steps | "
-             "collisions / ep | optimality gap | env steps to 0.9 completion |",
-             "|" + " --- |" * 10]
+    """Markdown rows: per scenario and label, the final evaluation (with the IQM of the
+    completion over seeds) and steps to 0.9."""
+    lines = ["| scenario | run | seeds | budget (env steps) | completion | completion IQM "
+             "[95% CI] | return | steps | collisions / ep | optimality gap | env steps to 0.9 "
+             "completion |", "|" + " --- |" * 11]
     for scenario, labels in results.items():
         for label, runs in labels.items():
-            gaps = [float(r.summary["optimality_gap"]) for r in runs
-                    if r.summary.get("optimality_gap") is not None]
             cells = [scenario, label, str(len(runs)),
                      f"{int(runs[0].summary['global_step']):,}",
+                     spread(_completions(runs), 2),
+                     interval_cell(iqm_interval([_completions(runs)]), 2),
                      *(spread([float(r.summary[k]) for r in runs], d) for k, d in (
-                         ("completion_rate", 2), ("return", 1), ("steps", 1),
-                         ("collisions_per_episode", 2))),
-                     spread(gaps, runs=len(runs)), _reached(runs)]
+                         ("return", 1), ("steps", 1), ("collisions_per_episode", 2))),
+                     spread(_gaps(runs), runs=len(runs)), _reached(runs)]
             lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
+def across_rows(results: Results) -> list[str]:
+    """Markdown rows: per label, the IQM over every scenario's seeds of the completion and
+    the optimality gap, with their stratified bootstrap intervals (tasks: the scenarios)."""
+    lines = ["| run | scenarios | seeds per scenario | completion IQM [95% CI] | "
+             "optimality gap IQM [95% CI] |", "|" + " --- |" * 5]
+    labels = sorted({label for runs in results.values() for label in runs}, key=label_rank)
+    for label in labels:
+        seeds = [runs[label] for runs in results.values() if runs.get(label)]
+        counts = sorted({len(runs) for runs in seeds})
+        gap = iqm_interval([_gaps(runs) for runs in seeds])
+        total, found = sum(len(runs) for runs in seeds), gap.scores if gap else 0
+        cells = [label, str(len(seeds)),
+                 f"{counts[0]}" + (f"-{counts[-1]}" if len(counts) > 1 else ""),
+                 interval_cell(iqm_interval([_completions(runs) for runs in seeds]), 2),
+                 interval_cell(gap, 2) + (f" ({found}/{total} runs)" if 0 < found < total
+                                          else "")]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def tables(results: Results) -> list[str]:
-    """The generated page: the evaluation table, then the claims table."""
+    """The generated page: the evaluation table, the IQM across scenarios, then the claims
+    table."""
     return [
         f"Final evaluation of {CHECKPOINT_NOTE}: 20 held-out episodes on fixed seeds, sampled "
         "actions; mean ± sample standard deviation (ddof=1) over seeds. \"k/n seeds\": the "
         "figure is over the k seeds that have it (the optimality gap needs a completed "
         "episode). \"env steps to 0.9\": the first step at which the mean completion of the "
         f"last {WINDOW} training episodes reaches 0.9, mean over seeds, a seed that never "
-        "does counted with its budget.", "", *evaluation_rows(results), "",
+        "does counted with its budget. \"completion IQM\": the interquartile mean over seeds "
+        f"with a 95% bootstrap interval ({RESAMPLES} resamples of the seeds, percentiles; "
+        "below 4 seeds the IQM is the mean, see `sdrl.reporting.aggregates`).", "",
+        *evaluation_rows(results), "",
+        f"Across the scenarios, per run label, the figures of {CHECKPOINT_NOTE}: the "
+        "interquartile mean (IQM, the mean of the middle half) of the pooled "
+        "per-seed-per-scenario figures, with "
+        f"a 95% stratified bootstrap interval ({RESAMPLES} resamples drawing seeds with "
+        "replacement within each scenario, percentiles), as Agarwal et al. 2021 recommend "
+        "(`sdrl.reporting.aggregates`). Only the completion and the optimality gap, which "
+        "share one scale in every scenario; \"k/n runs\": the gap needs a completed "
+        "episode. The claims below still read the means:", "", *across_rows(results), "",
         "The paper's claims, judged from the same files by `sdrl.reporting.claims` (definitions "
         "and tie rules in its docstring: figures within 5% are *tied*, whichever leads, and a "
         "tie never counts as held; a run that never reaches 0.9 is *not reached* and ranks "

@@ -15,7 +15,7 @@ from sdrl.reporting.claims import (
     stability,
     standing,
 )
-from sdrl.reporting.results import evaluation_rows, headline, spread, tables
+from sdrl.reporting.results import across_rows, evaluation_rows, headline, spread, tables
 
 CLAIM = {claim.key: claim for claim in CLAIMS}
 
@@ -221,7 +221,30 @@ def test_the_evaluation_table_uses_the_sample_deviation_and_counts_missing_seeds
     runs[2] = RunData(3, {**runs[2].summary, "optimality_gap": None}, runs[2].metrics)
     rows = evaluation_rows({"dynamic": {"sdrl": runs}})
     cells = [c.strip() for c in rows[2].strip("|").split("|")]
-    assert cells[2] == "3" and cells[8] == "1.00 ± 0.00 (2/3 seeds)", cells
+    assert cells[2] == "3" and cells[9] == "1.00 ± 0.00 (2/3 seeds)", cells
+
+
+def test_the_tables_give_the_iqm_over_seeds_beside_the_mean() -> None:
+    # Completions 0, 0.5, 0.6, 0.7, 1 over five seeds: the mean 0.56, the IQM 0.6.
+    runs = [run(ramp(10), seed=k, eval_completion=c)
+            for k, c in enumerate((0.0, 0.5, 0.6, 0.7, 1.0), 1)]
+    cells = [c.strip() for c in evaluation_rows({"dynamic": {"sdrl": runs}})[2].strip("|")
+             .split("|")]
+    assert cells[4] == "0.56 ± 0.36" and cells[5].startswith("0.60 ["), cells
+    # Across scenarios the seeds are resampled within each one: two scenarios whose seeds
+    # agree give a zero-width interval (pooled 0.5, 0.5, 1, 1, 1: the IQM of the middle
+    # three); the gap counts the runs that have one.
+    full = run(ramp(10), seed=3)
+    lone = RunData(3, {**full.summary, "optimality_gap": None}, full.metrics)
+    results = {"dynamic": {"sdrl": [run(ramp(10), seed=k, eval_completion=0.5)
+                                    for k in (1, 2)]},
+               "simple-fixed": {"sdrl": [run(ramp(10), seed=k) for k in (1, 2)] + [lone],
+                                "ppo": [run(ramp(10))]}}
+    rows = across_rows(results)
+    assert rows[2] == ("| sdrl | 2 | 2-3 | 0.83 [0.83, 0.83] | 1.00 [1.00, 1.00] "
+                       "(4/5 runs) |"), rows
+    assert rows[3] == "| ppo | 1 | 1 | 1.00 | 1.00 |", rows  # one seed: no interval
+    assert "Agarwal et al. 2021" in "".join(tables(results))
 
 
 def test_the_pages_name_the_policy_they_score() -> None:
