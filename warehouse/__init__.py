@@ -18,6 +18,7 @@ from warehouse.errors import (
     StateError,
     WarehouseError,
 )
+from warehouse.extras import VERSION as __version__  # noqa: F401 (not in __all__)
 from warehouse.generate import RackParams, RandomParams, generate_layout, generate_world
 from warehouse.layout import Box, Layout
 from warehouse.loaders import load_layout, load_movingai_map
@@ -33,6 +34,7 @@ from warehouse.scenarios import (
     ScenarioName,
     get_scenario,
 )
+from warehouse.single import SingleVehicle
 from warehouse.spec import CUSTOM_ENV_ID, ENV_IDS, EnvSpec
 from warehouse.worlds import World
 from warehouse.writers import save_layout
@@ -56,6 +58,7 @@ __all__ = [
     "RandomParams",
     "ResetNeededError",
     "ScenarioName",
+    "SingleVehicle",
     "RewardConfig",
     "StateError",
     "WarehouseError",

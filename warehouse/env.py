@@ -45,19 +45,42 @@ def first_env(batched: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def core_options(options: Mapping[str, Any]) -> dict[str, Any]:
-    """``options`` with gymnasium's ``max_episode_steps`` (which ``gym.make_vec`` passes a
-    vector entry point) as the env's own ``max_steps``."""
+def step_limit_alias(options: Mapping[str, Any], alias: str) -> dict[str, Any]:
+    """``options`` with ``alias``, another library's name for the step limit, as the env's own
+    ``max_steps``.
+
+    Raises:
+        ConfigError: both are given and differ.
+    """
     out = dict(options)
-    if "max_episode_steps" in out:
-        steps = out.pop("max_episode_steps")
+    if alias in out:
+        steps = out.pop(alias)
         # Only a max_steps given beside it can disagree (NaN would disagree with itself).
         if out.setdefault("max_steps", steps) is not steps and out["max_steps"] != steps:
             raise ConfigError(
-                f"max_episode_steps={steps!r} and max_steps={out['max_steps']!r} are one "
-                "setting; give one of them"
+                f"{alias}={steps!r} and max_steps={out['max_steps']!r} are one setting; give "
+                "one of them"
             )
     return out
+
+
+def core_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    """``options`` with gymnasium's ``max_episode_steps`` (which ``gym.make_vec`` passes a
+    vector entry point) as the env's own ``max_steps``."""
+    return step_limit_alias(options, "max_episode_steps")
+
+
+def check_reset_options(options: Mapping[str, Any] | None, known: tuple[str, ...],
+                        face: str) -> None:
+    """Refuse the keys of ``reset(options=...)`` that ``face`` does not know.
+
+    Raises:
+        ConfigError: naming the first unknown key and the known ones.
+    """
+    unknown = sorted(set(options or ()) - set(known), key=str)
+    if unknown:
+        takes = ", ".join(known) if known else "none (env options are given when it is made)"
+        raise ConfigError(f"unknown reset option {unknown[0]!r}; {face}'s reset takes: {takes}")
 
 
 def step_limit(core: WarehouseCore, options: Mapping[str, Any]) -> int | None:
@@ -181,6 +204,12 @@ class WarehouseEnv(StepLimitSpec, gym.Env):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
+        """Start an episode (``seed`` reseeds the env's generator).
+
+        Raises:
+            ConfigError: ``options`` has a key: this env's reset takes none.
+        """
+        check_reset_options(options, (), "WarehouseEnv")
         super().reset(seed=seed)
         self.core.rngs[0] = self.np_random
         self.core.reset(np.zeros(1, dtype=np.int64))

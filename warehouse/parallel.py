@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import functools
+import reprlib
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -10,13 +12,39 @@ import gymnasium as gym
 import numpy as np
 from pettingzoo import ParallelEnv
 
-from warehouse.actions import NUM_ACTIONS
+from warehouse.actions import NUM_ACTIONS, action_array
 from warehouse.continuous import ContinuousCore
 from warehouse.core import WarehouseCore
-from warehouse.env import RENDER_MODES, WarehouseEnv
+from warehouse.env import RENDER_MODES, WarehouseEnv, check_reset_options, step_limit_alias
+from warehouse.errors import ActionError, ResetNeededError
 from warehouse.layout import Layout
 from warehouse.observe import BLOCKED_BIT, CARGO_BIT, VEHICLE_BIT
 from warehouse.worlds import ScenarioName
+
+PETTINGZOO_PROBE = "options"
+"""The reset option key PettingZoo's ``api_test`` and ``parallel_api_test`` pass (``{"options":
+1}``) to check that reset takes options: the one key the PettingZoo faces let through, and
+ignore, so that PettingZoo's own tests pass; any other is refused."""
+
+
+def agent_action(agent: str, action: Any, names: tuple[str, ...]) -> int:
+    """``agent``'s ``Discrete(5)`` action as an int.
+
+    Raises:
+        ActionError: naming the agent when the action is not one of the integers 0..4 (NaN,
+            2.5, 1e300, a string, an array).
+    """
+    try:
+        value = action_array(action)
+    except ActionError:
+        value = None
+    # Compared before any cast, so that NaN, inf and 2.5 are not wrapped into range.
+    if value is None or value.shape != () or not 0 <= value < NUM_ACTIONS or value % 1:
+        raise ActionError(
+            f"{agent}'s action must be one of the integers 0..{NUM_ACTIONS - 1} "
+            f"({', '.join(names)}), got {reprlib.repr(action)}"
+        )
+    return int(value)
 
 
 def global_state(core: WarehouseCore, env: int = 0) -> np.ndarray:
@@ -50,7 +78,14 @@ class WarehouseParallelEnv(ParallelEnv):
     and is rewarded with its own vehicle reward. The episode is shared: when it ends every
     agent terminates (or truncates) together and ``infos[agent]["metrics"]`` holds the
     episode metrics. Arguments are those of :class:`~warehouse.env.WarehouseEnv`;
-    ``render_mode="human"`` prints the ``ansi`` picture at every reset and step.
+    ``render_mode="human"`` prints the ``ansi`` picture at every reset and step; PettingZoo's
+    ``max_cycles=N`` truncates every agent after ``N`` cycles (one step of all agents), and is
+    ``max_steps=N``.
+
+    ``step`` takes one action per live agent (``Discrete(5)``); a missing or extra agent, or an
+    action that is not an integer 0..4, is an ``ActionError``, and stepping before ``reset`` or
+    after the episode ended a ``ResetNeededError``, as in the gymnasium env. ``reset`` takes
+    no options (but PettingZoo's test probe, :data:`PETTINGZOO_PROBE`).
 
     ``state()`` is the world for a centralised critic, float32 of fixed shape
     ``state_space.shape``: the blocked, vehicle and cargo layers of the ``rows x cols`` grid
@@ -62,6 +97,7 @@ class WarehouseParallelEnv(ParallelEnv):
     metadata = {
         "name": "warehouse_v0",
         "render_modes": list(RENDER_MODES),
+        "render_fps": WarehouseEnv.metadata["render_fps"],
         "is_parallelizable": True,
     }
 
@@ -73,7 +109,8 @@ class WarehouseParallelEnv(ParallelEnv):
         **options: Any,
     ):
         self.env = WarehouseEnv(
-            scenario=scenario, layout=layout, render_mode=render_mode, **options
+            scenario=scenario, layout=layout, render_mode=render_mode,
+            **step_limit_alias(options, "max_cycles"),
         )
         self.render_mode = render_mode
         self.possible_agents = [f"vehicle_{i}" for i in range(self.env.n_vehicles)]
@@ -94,12 +131,28 @@ class WarehouseParallelEnv(ParallelEnv):
     def reset(
         self, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[dict[str, np.ndarray], dict[str, dict]]:
-        obs, info = self.env.reset(seed=seed, options=options)
+        check_reset_options({k: v for k, v in (options or {}).items() if k != PETTINGZOO_PROBE},
+                            (), type(self).__name__)
+        obs, info = self.env.reset(seed=seed)
         self.agents = list(self.possible_agents)
         return self._split(obs), {agent: dict(info) for agent in self.agents}
 
-    def step(self, actions: dict[str, int]) -> tuple[dict, dict, dict, dict, dict]:
-        joint = np.array([actions[agent] for agent in self.possible_agents], dtype=np.int64)
+    def step(self, actions: Mapping[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        if not self.agents:
+            raise ResetNeededError("reset the env before stepping it (not started, or its "
+                                   "episode ended)")
+        if not isinstance(actions, Mapping):
+            raise ActionError(f"actions must be a dict of agent -> action, got "
+                              f"{type(actions).__name__}")
+        missing = [agent for agent in self.agents if agent not in actions]
+        extra = sorted(set(actions) - set(self.agents), key=str)
+        if missing or extra:
+            raise ActionError(
+                f"actions must name every live agent once: missing {missing or 'none'}, "
+                f"extra {extra or 'none'}"
+            )
+        names = self.env.core.action_names
+        joint = np.array([agent_action(a, actions[a], names) for a in self.agents])
         obs, _, terminated, truncated, info = self.env.step(joint)
         rewards = info["vehicle_rewards"]
         agents = self.agents

@@ -28,7 +28,7 @@ from sdrl.training.checkpoint import (
 )
 from sdrl.training.config import TrainConfig
 from sdrl.training.rundir import Run
-from warehouse.vector import WarehouseVectorEnv
+from warehouse.vector import WarehouseVectorEnv, final_observations
 
 
 class Transition(NamedTuple):
@@ -126,7 +126,8 @@ class Session:
         self.run.log_episodes(episodes, self.global_step)
         self.returns += [ep["return"] for ep in episodes]
         self.completions += [ep["completion_rate"] for ep in episodes]
-        final_obs = info["final_obs"].reshape(self.agents, -1) if "_final_obs" in info else None
+        final_obs = (final_observations(info, obs).reshape(self.agents, -1)
+                     if "_final_obs" in info else None)
         ended = per_agent(info["_final_obs"], n) if "_final_obs" in info else np.zeros(
             self.agents, dtype=bool)
         return Transition(self.obs, info["vehicle_rewards"].reshape(self.agents),

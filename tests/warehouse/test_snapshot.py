@@ -40,7 +40,7 @@ def assert_same(a: Any, b: Any, where: str = "") -> None:
         assert a.keys() == b.keys(), where
         for key in a:
             assert_same(a[key], b[key], f"{where}.{key}")
-    elif isinstance(a, tuple | list):
+    elif isinstance(a, tuple | list) or getattr(a, "dtype", None) == np.object_:  # final_obs
         assert len(a) == len(b), where
         for i, (x, y) in enumerate(zip(a, b, strict=True)):
             assert_same(x, y, f"{where}[{i}]")
