@@ -18,6 +18,7 @@ from planners.errors import ScenarioFileError
 from planners.grid.graph import GridMap
 from warehouse.errors import LayoutError
 from warehouse.loaders import load_movingai_map
+from warehouse.readers import read_text
 
 
 @dataclass(frozen=True)
@@ -81,15 +82,11 @@ def load_scen(path: str | Path) -> tuple[ScenAgent, ...]:
     """All agents of a ``.scen`` file.
 
     Raises:
-        ScenarioFileError: naming the file and line, if it cannot be read or is malformed.
+        ScenarioFileError: naming the file and line, if it cannot be read, is not a regular
+            file of at most ``warehouse.readers.MAX_FILE_BYTES`` of UTF-8, or is malformed.
     """
     path = Path(path)
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise ScenarioFileError(f"{path}: cannot read scenario: {exc.strerror}") from None
-    except UnicodeDecodeError:
-        raise ScenarioFileError(f"{path}: not a text file") from None
+    lines = read_text(path, "scenario", ScenarioFileError).splitlines()
     if not lines or lines[0].split()[:1] != ["version"]:
         raise ScenarioFileError(f"{path}:1: a scenario starts with a 'version 1' line")
     agents = [_parse_line(path, i + 1, line) for i, line in enumerate(lines) if i and line.strip()]

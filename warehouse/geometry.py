@@ -11,7 +11,8 @@ so every 3-D intersection is exactly the 2-D one.
 centred on it collides, as FCL decides; obstacles take precedence over walls for the kind.
 
 FCL only ever sees layouts within :func:`bounds_problem`'s limits (``MIN_LENGTH`` to
-``MAX_LENGTH`` metres, at most ``MAX_CELLS`` cells): :class:`CollisionWorld` refuses others.
+``MAX_LENGTH`` metres, at most ``MAX_BOXES`` boxes and ``MAX_CELLS`` cells):
+:class:`CollisionWorld` refuses others.
 """
 
 from __future__ import annotations
@@ -50,6 +51,23 @@ MAX_CELLS = 1_000_000
 """Most cells a world may have (1,000 x 1,000, say): the occupancy grid costs one FCL query
 per cell (about 5 us), so this bounds rasterising to seconds; the largest MovingAI map of
 the MAPF benchmark (orz900d, 1491 x 656) fits."""
+
+
+MAX_BOXES = 100_000
+"""Most box obstacles a layout may have (explicit boxes plus a grid's or map's row runs).
+Every box is checked and handed to FCL one by one; the benchmark maps in ``../shared/data``
+need at most 566 runs, while a 1,000 x 1,000 grid with 30 % of its cells blocked at random
+makes 210,000."""
+
+
+def boxes_count_problem(what: str, count: int) -> str | None:
+    """Why ``count`` boxes (of ``what``) are too many (over ``MAX_BOXES``), or None."""
+    if count <= MAX_BOXES:
+        return None
+    return (
+        f"{what} makes {count:,} boxes, more than the {MAX_BOXES:,} allowed; merge boxes, "
+        "block whole runs of cells or use larger cells"
+    )
 
 
 def cells_problem(rows: int, cols: int) -> str | None:
@@ -104,7 +122,8 @@ def _boxes_problem(boxes: tuple[Box, ...]) -> tuple[str, str] | None:
 def bounds_problem(layout: Layout) -> tuple[str, str] | None:
     """The first number of a layout outside the limits FCL is trusted with, as ``(field path,
     problem)``, or None: lengths in ``[MIN_LENGTH, MAX_LENGTH]`` m, box centres within
-    ``MAX_LENGTH`` m of the origin, yaws within ``MAX_YAW_DEG``, at most ``MAX_CELLS`` cells."""
+    ``MAX_LENGTH`` m of the origin, yaws within ``MAX_YAW_DEG``, at most ``MAX_BOXES`` boxes
+    and ``MAX_CELLS`` cells."""
     lengths = {
         "size[0]": layout.size[0],
         "size[1]": layout.size[1],
@@ -116,6 +135,9 @@ def bounds_problem(layout: Layout) -> tuple[str, str] | None:
         problem = length_problem(path, value)
         if problem is not None:
             return path, problem
+    too_many = boxes_count_problem("the layout", len(layout.obstacles))
+    if too_many is not None:
+        return "obstacles", too_many
     boxes = _boxes_problem(layout.obstacles)
     if boxes is not None:
         return boxes
@@ -180,13 +202,15 @@ class CollisionWorld:
         self._point = fcl.CollisionObject(fcl.Sphere(1e-9), fcl.Transform())
         self.queries = 0
 
-    def _hit(self, obj: fcl.CollisionObject) -> int:
+    def _hit(self, obj: fcl.CollisionObject, walls: bool = True) -> int:
         self.queries += 1
         if self._has_obstacles:
             data = fcl.CollisionData(request=fcl.CollisionRequest())
             self._obstacles.collide(obj, data, fcl.defaultCollisionCallback)
             if data.result.is_collision:
                 return OBSTACLE
+        if not walls:
+            return FREE
         data = fcl.CollisionData(request=fcl.CollisionRequest())
         self._walls.collide(obj, data, fcl.defaultCollisionCallback)
         return WALL if data.result.is_collision else FREE
@@ -196,10 +220,11 @@ class CollisionWorld:
         self._point.setTranslation(np.array([x, y, 0.0]))
         return self._hit(self._point)
 
-    def footprint(self, x: float, y: float) -> int:
-        """What the vehicle's disc footprint centred at ``(x, y)`` touches."""
+    def footprint(self, x: float, y: float, walls: bool = True) -> int:
+        """What the vehicle's disc footprint centred at ``(x, y)`` touches (obstacles only,
+        ``FREE`` or ``OBSTACLE``, when ``walls`` is False)."""
         self._disc.setTranslation(np.array([x, y, 0.0]))
-        return self._hit(self._disc)
+        return self._hit(self._disc, walls)
 
     def segment(self, start: Point, end: Point) -> int:
         """What the footprint touches when swept along the straight segment ``start -> end``."""
@@ -217,17 +242,78 @@ class CollisionWorld:
         return self._hit(capsule)
 
 
+_MARGIN = 1e-6
+"""Metres by which the rasteriser's shortcuts stay clear of a box's edge, a thousand times
+FCL's tolerances, so that FCL would decide every skipped cell the same way."""
+
+
+def box_corners(boxes: tuple[Box, ...]) -> np.ndarray:
+    """``(N, 4, 2)`` corners of many boxes at once, as :meth:`Box.corners` gives each."""
+    if not boxes:
+        return np.zeros((0, 4, 2))
+    table = np.array([(*b.center, *b.size, b.yaw_deg) for b in boxes], dtype=np.float64)
+    yaw = np.radians(table[:, 4])
+    cos, sin = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    local = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * (table[:, None, 2:4] / 2.0)
+    x = local[..., 0] * cos - local[..., 1] * sin + table[:, None, 0]
+    y = local[..., 0] * sin + local[..., 1] * cos + table[:, None, 1]
+    return np.stack([x, y], axis=-1)
+
+
+def range_mask(shape: tuple[int, int], low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """``(rows, cols)`` bool: the union of the inclusive cell ranges ``low..high`` (``(N, 2)``
+    ``(col, row)`` arrays, clipped to the world), by summed corner marks: one pass over the
+    world however many ranges overlap (filling each would cost its area)."""
+    rows, cols = shape
+    low = np.clip(low, 0, (cols, rows))
+    high = np.clip(high + 1, 0, (cols, rows))
+    keep = (low < high).all(axis=1)
+    low, high = low[keep], high[keep]
+    marks = np.zeros((rows + 1, cols + 1), dtype=np.int64)
+    for r, c, sign in ((low, low, 1), (low, high, -1), (high, low, -1), (high, high, 1)):
+        np.add.at(marks, (r[:, 1], c[:, 0]), sign)
+    return marks.cumsum(axis=0).cumsum(axis=1)[:rows, :cols] > 0
+
+
+def _shortcuts(layout: Layout) -> tuple[np.ndarray, np.ndarray]:
+    """``(rows, cols)`` masks ``(near, inside)``: cells whose footprint's bounding square
+    comes within ``_MARGIN`` of some box's bounding box (the only ones FCL can find touching
+    an obstacle), and cells centred more than ``_MARGIN`` inside an unrotated box (FCL
+    finds those touching it, as the disc's centre is in the box)."""
+    cs, radius = layout.cell_size, layout.vehicle_radius
+    corners = box_corners(layout.obstacles)
+    low, high = corners.min(axis=1), corners.max(axis=1)  # (N, 2) x, y
+    reach = radius + _MARGIN
+    near = range_mask(layout.shape, np.ceil((low - reach) / cs - 0.5).astype(np.int64),
+                 np.floor((high + reach) / cs - 0.5).astype(np.int64))
+    square = np.array([b.yaw_deg == 0.0 for b in layout.obstacles], dtype=bool)
+    inside = range_mask(layout.shape,
+                   np.floor((low[square] + _MARGIN) / cs - 0.5).astype(np.int64) + 1,
+                   np.ceil((high[square] - _MARGIN) / cs - 0.5).astype(np.int64) - 1)
+    return near, inside
+
+
 @lru_cache(maxsize=64)
 def occupancy_grid(layout: Layout) -> np.ndarray:
     """The ``(rows, cols)`` int8 grid of ``FREE``/``OBSTACLE``/``WALL`` codes of a layout.
+
+    FCL decides every cell it could find touching something: the cells whose footprint
+    reaches the world's edge (the walls') and the cells near a box; the others are
+    ``FREE``, and cells centred deep inside an unrotated box ``OBSTACLE``, without a query
+    (a map's obstacles cost a few queries instead of one per cell).
 
     Cached per layout (layouts are immutable and hashable); the returned array is read-only.
     """
     world = CollisionWorld(layout)
     rows, cols = layout.shape
     grid = np.zeros((rows, cols), dtype=np.int8)
-    for r in range(rows):
-        for c in range(cols):
-            grid[r, c] = world.footprint(*layout.cell_center(c, r))
+    near, inside = _shortcuts(layout)
+    grid[inside] = OBSTACLE
+    # The walls lie outside the world, so only footprints reaching its edge can touch them.
+    depth = max(1, math.floor((layout.vehicle_radius + _MARGIN) / layout.cell_size - 0.5) + 1)
+    ring = np.ones((rows, cols), dtype=bool)
+    ring[depth:-depth, depth:-depth] = False
+    for r, c in np.argwhere((near | ring) & ~inside).tolist():
+        grid[r, c] = world.footprint(*layout.cell_center(c, r), walls=bool(ring[r, c]))
     grid.setflags(write=False)
     return grid

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 import re
 import reprlib
+import warnings
 from collections.abc import Collection, Mapping
 from dataclasses import replace
 from pathlib import Path
@@ -22,12 +23,12 @@ from typing import Any
 import numpy as np
 
 from warehouse.errors import LayoutError
-from warehouse.geometry import MAX_YAW_DEG, length_problem
+from warehouse.geometry import MAX_YAW_DEG, boxes_count_problem, length_problem, range_mask
 from warehouse.layout import Box, Cell, Layout, Point
 from warehouse.readers import read_structured
 from warehouse.textgrid import GridCells, load_movingai_map, parse_grid, run_boxes, zone_cells
 from warehouse.validate import Blame, validate_layout, validate_world
-from warehouse.zones import ALL_ZONES, ZONES, ZoneName
+from warehouse.zones import ALL_ZONES, MAX_ZONE_ITEMS, ZONES, ZoneName
 
 LAYOUT_KEYS = frozenset(
     {
@@ -61,10 +62,14 @@ class _Where:
 
     def __init__(self, source: str, lines: Mapping[str, int], columns: Mapping[str, int]):
         self.source = source
-        self.lines = lines
+        self.lines = dict(lines)  # a copy: POGEMA letters add the lines of their vehicles
         self.columns = columns
 
     def fail(self, path: str, problem: str) -> LayoutError:
+        return LayoutError(f"{self.at(path)}: {problem}")
+
+    def at(self, path: str) -> str:
+        """``file:line[:column]`` of a field path (as far as its lines are known)."""
         probe = path
         while probe and probe not in self.lines:
             parent = re.sub(r"(\.?[^.\[\]]+|\[\d+\])$", "", probe)
@@ -75,7 +80,7 @@ class _Where:
             char = re.fullmatch(r"\[(\d+)\]", path[len(probe) :])
             if probe in self.columns and char:
                 at += f":{self.columns[probe] + int(char.group(1))}"
-        return LayoutError(f"{at}: {problem}")
+        return at
 
 
 def _unknown(mapping: Mapping[Any, Any], allowed: Collection[str]) -> list[str]:
@@ -166,11 +171,14 @@ def _cell(where: _Where, path: str, value: Any, shape: tuple[int, int]) -> Cell:
     return col, row
 
 
+Corners = list[tuple[Cell, Cell]]
+"""The inclusive corner cells of a zone's items (a cell is an item with equal corners)."""
+
+
 def _zone(
     where: _Where, zone: ZoneName, value: Any, shape: tuple[int, int]
-) -> tuple[tuple[Cell, ...], np.ndarray]:
-    """An explicit zone's cells, and the ``(rows, cols)`` index of the first item holding each
-    cell (-1: none), so that errors name the item."""
+) -> tuple[tuple[Cell, ...], Corners]:
+    """An explicit zone's cells, and the corners of its items, so that errors name the item."""
     shape_hint = "cells [col, row] or rectangles {from: [c0, r0], to: [c1, r1]}"
     if not isinstance(value, list):
         raise where.fail(zone, f"field '{zone}' must be a list of {shape_hint}, got {value!r}")
@@ -178,7 +186,13 @@ def _zone(
         raise where.fail(
             zone, f"field '{zone}' is empty; list {shape_hint}, or leave it out (every free cell)"
         )
-    corners: list[tuple[Cell, Cell]] = []
+    if len(value) > MAX_ZONE_ITEMS:
+        raise where.fail(
+            zone,
+            f"field '{zone}' lists {len(value):,} items, more than the {MAX_ZONE_ITEMS:,} "
+            "allowed; give blocks of cells as rectangles {from, to}",
+        )
+    corners: Corners = []
     for i, item in enumerate(value):
         path = f"{zone}[{i}]"
         if isinstance(item, Mapping):
@@ -199,11 +213,23 @@ def _zone(
         else:
             cell = _cell(where, path, item, shape)
             corners.append((cell, cell))
-    item_of = np.full(shape, -1, dtype=np.int64)
-    for i in reversed(range(len(corners))):  # filled last-first, so the first item wins
-        (c0, r0), (c1, r1) = corners[i]
-        item_of[min(r0, r1) : max(r0, r1) + 1, min(c0, c1) : max(c0, c1) + 1] = i
-    return zone_cells(item_of >= 0), item_of
+    return zone_cells(_covered(corners, shape)), corners
+
+
+def _covered(corners: Corners, shape: tuple[int, int]) -> np.ndarray:
+    """``(rows, cols)`` bool: the cells inside any item, in one pass over the world."""
+    ends = np.asarray(corners, dtype=np.int64).reshape(-1, 2, 2)
+    return range_mask(shape, ends.min(axis=1), ends.max(axis=1))
+
+
+def _first_item(corners: Corners, cell: Cell) -> int:
+    """The index of the first item holding ``cell``."""
+    col, row = cell
+    return next(
+        i
+        for i, ((c0, r0), (c1, r1)) in enumerate(corners)
+        if min(c0, c1) <= col <= max(c0, c1) and min(r0, r1) <= row <= max(r0, r1)
+    )
 
 
 def _grid(where: _Where, value: Any) -> GridCells:
@@ -213,7 +239,17 @@ def _grid(where: _Where, value: Any) -> GridCells:
             "field 'grid' must be a multi-line string (one row per line, north row first; "
             f"use 'grid: |'), got {type(value).__name__}",
         )
-    return parse_grid(value, lambda line, col, problem: where.fail(f"grid[{line}][{col}]", problem))
+    cells = parse_grid(
+        value, lambda line, col, problem: where.fail(f"grid[{line}][{col}]", problem)
+    )
+    if "@" in value and "#" not in value:
+        warnings.warn(
+            f"{where.at('grid')}: field 'grid' has '@' cells but no '#': in a grid block "
+            "'@' is a start-zone cell, not an obstacle as in a MovingAI .map body pasted "
+            "here; write obstacles as '#' (or load the .map file itself)",
+            stacklevel=2,
+        )
+    return cells
 
 
 def _grid_size(where: _Where, data: Mapping[str, Any], cells: GridCells, cs: float) -> Point:
@@ -252,7 +288,7 @@ def _zones(
             "cargo_zone": (cells.marked_cargo, cells.cargo),
         }
     zones: dict[str, tuple[Cell, ...] | None] = {}
-    items: dict[str, np.ndarray] = {}
+    items: dict[str, Corners] = {}
     for zone in ALL_ZONES:
         if zone in data:
             zones[zone], items[zone] = _zone(where, zone, data[zone], base.shape)
@@ -267,10 +303,37 @@ def _zones(
             return _grid_blame(zone, cell, cells)
         if cell is None:
             return zone, zone
-        path = f"{zone}[{items[zone][cell[1], cell[0]]}]"
+        path = f"{zone}[{_first_item(items[zone], cell)}]"
         return path, f"item {path}"
 
     return zones, blame
+
+
+def _agents(
+    where: _Where, data: Mapping[str, Any], cells: GridCells | None, cs: float
+) -> tuple[tuple[Point, ...], tuple[Point, ...]]:
+    """The fixed vehicles and cargo: the ``vehicles``/``cargo`` keys, or a grid's POGEMA
+    letters (agent ``i``'s target is cargo ``i``, the goal of ``task="mapf"``)."""
+    if cells is None or not cells.agents:
+        return (_points(where, "vehicles", data.get("vehicles", [])),
+                _points(where, "cargo", data.get("cargo", [])))
+    for key in ("vehicles", "cargo"):
+        if key in data:
+            raise where.fail(
+                key,
+                f"the grid's letters (agents a-z, targets A-Z) and the key '{key}' both place "
+                "agents; keep one of them",
+            )
+    for kind, placed in (("vehicles", cells.agents), ("cargo", cells.targets)):
+        for i, (_, row) in enumerate(placed):  # messages about a vehicle name its letter's line
+            line = where.lines.get(f"grid[{cells.first_line + row}]")
+            if line is not None:
+                where.lines[f"{kind}[{i}]"] = line
+
+    def centres(placed: tuple[Cell, ...]) -> tuple[Point, ...]:
+        return tuple(((c + 0.5) * cs, (r + 0.5) * cs) for c, r in placed)
+
+    return centres(cells.agents), centres(cells.targets)
 
 
 def parse_layout(
@@ -321,6 +384,11 @@ def parse_layout(
             f"vehicle_radius {radius} must be below half the cell size ({cs / 2}) with a "
             "grid, so that the grid's free cells stay free",
         )
+    grid_boxes = run_boxes(cells.blocked, cs) if cells is not None else ()
+    too_many = boxes_count_problem("the grid and 'obstacles'", len(grid_boxes) + len(obstacles))
+    if too_many is not None:
+        raise where.fail("obstacles", too_many)
+    vehicles, cargo = _agents(where, data, cells, cs)
     base = Layout(
         name=name,
         size=(
@@ -331,10 +399,10 @@ def parse_layout(
         cell_size=cs,
         vehicle_radius=radius,
         wall_thickness=_length(where, "wall_thickness", data.get("wall_thickness", 0.5)),
-        obstacles=(run_boxes(cells.blocked, cs) if cells is not None else ())
+        obstacles=grid_boxes
         + tuple(_obstacle(where, f"obstacles[{i}]", o) for i, o in enumerate(obstacles)),
-        cargo=_points(where, "cargo", data.get("cargo", [])),
-        vehicles=_points(where, "vehicles", data.get("vehicles", [])),
+        cargo=cargo,
+        vehicles=vehicles,
         source=source,
     )
     drop = ", or leave it out to draw them from the zones" if zoned else ""
@@ -358,7 +426,7 @@ def _load_structured(path: Path) -> Layout:
 def load_layout(path: str | Path) -> Layout:
     """Load a layout file: ``.yaml``/``.yml``/``.json`` in the layout schema, or a ``.map``."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():  # anything else there (a FIFO, a device) is refused by its reader
         raise LayoutError(f"{path}: no such layout file")
     suffix = path.suffix.lower()
     if suffix == ".map":

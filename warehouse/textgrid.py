@@ -2,9 +2,12 @@
 the cell masks behind them.
 
 A ``grid:`` block holds one row per line, north row (row 0) first; its characters are
-``GRID_CHARS``. Benchmark maps in POGEMA's ``.``/``#`` notation paste in unchanged, and
-their zones are None (every free cell), as for MovingAI maps. Blocked cells become one box
-per horizontal run (:func:`run_boxes`), as in :func:`load_movingai_map`.
+``GRID_CHARS`` and POGEMA's agent letters: ``a``..``z`` a vehicle's start, the same letter
+in upper case its target (each letter at most once, every agent with its target). Benchmark
+maps in POGEMA's ``.``/``#`` notation paste in unchanged, and their zones are None (every
+free cell), as for MovingAI maps. Blocked cells become one box per horizontal run
+(:func:`run_boxes`), as in :func:`load_movingai_map`; a grid or map with more runs than
+``geometry.MAX_BOXES`` is refused before any box is built.
 
 The writer's side, :func:`grid_text` and :func:`rectangles`, turns masks back into a block
 and into zone rectangles.
@@ -12,16 +15,18 @@ and into zone rectangles.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
+from itertools import islice
 from pathlib import Path
+from string import ascii_letters
 
 import numpy as np
 
 from warehouse.errors import LayoutError
-from warehouse.geometry import cells_problem, length_problem
+from warehouse.geometry import boxes_count_problem, cells_problem, length_problem
 from warehouse.layout import Box, Cell, Layout
-from warehouse.readers import not_text
+from warehouse.readers import read_text
 
 GRID_CHARS = {
     ".": (False, True, True),
@@ -32,6 +37,10 @@ GRID_CHARS = {
 }
 """Character to ``(blocked, in start zone, in cargo zone)``: ``.`` free (either), ``#``
 blocked, ``@`` start zone only, ``$`` cargo zone only, ``!`` free but in neither."""
+AGENT_CHARS = dict.fromkeys(ascii_letters, GRID_CHARS["."])
+"""POGEMA's agent letters: ``a``..``z`` start a vehicle, ``A``..``Z`` are their targets; both
+are free cells in either zone, as POGEMA counts them among the possible starts and targets."""
+_CHARS = {**GRID_CHARS, **AGENT_CHARS}
 
 MAP_BLOCKED = frozenset("@TOW")
 """Blocked terrain of MovingAI ``.map`` files."""
@@ -59,6 +68,10 @@ class GridCells:
     """Whether any ``$`` or ``!`` narrows the start zone below every free cell."""
     marked_cargo: bool
     """Whether any ``@`` or ``!`` narrows the cargo zone below every free cell."""
+    agents: tuple[Cell, ...] = ()
+    """The ``(col, row)`` cells of the agent letters, in letter order (``a`` first)."""
+    targets: tuple[Cell, ...] = ()
+    """The cells of their targets, in the same order (``A`` first)."""
 
 
 def parse_grid(text: str, fail: GridFail) -> GridCells:
@@ -66,12 +79,13 @@ def parse_grid(text: str, fail: GridFail) -> GridCells:
 
     Raises:
         LayoutError: from ``fail`` on an empty grid, an unknown character, a row whose
-            length differs from row 0's, or more cells than ``geometry.MAX_CELLS``.
+            length differs from row 0's, more cells than ``geometry.MAX_CELLS``, an agent
+            letter given twice or without its pair.
     """
     lines = [line.rstrip() for line in text.split("\n")]
     filled = [i for i, line in enumerate(lines) if line]
     if not filled:
-        raise fail(0, 0, "field 'grid' has no rows; give one line of . # @ $ ! per row")
+        raise fail(0, 0, "field 'grid' has no rows; give one line of . # @ $ ! a-z A-Z per row")
     first = filled[0]
     rows = lines[first : filled[-1] + 1]
     width = len(rows[0])
@@ -79,14 +93,15 @@ def parse_grid(text: str, fail: GridFail) -> GridCells:
     if too_many is not None:
         raise fail(first, 0, f"field 'grid': {too_many}")
     for r, row in enumerate(rows):
-        unknown = set(row) - GRID_CHARS.keys()
+        unknown = set(row) - _CHARS.keys()
         if unknown:
             c = min(row.index(char) for char in unknown)
             raise fail(
                 first + r,
                 c,
                 f"unknown grid character {row[c]!r} at row {r}, column {c}; use "
-                "'.' free, '#' blocked, '@' start zone, '$' cargo zone, '!' neither",
+                "'.' free, '#' blocked, '@' start zone, '$' cargo zone, '!' neither, a-z an "
+                "agent and A-Z its target",
             )
         if len(row) != width:
             raise fail(
@@ -97,9 +112,13 @@ def parse_grid(text: str, fail: GridFail) -> GridCells:
             )
     codes = np.frombuffer("".join(rows).encode("ascii"), dtype=np.uint8).reshape(-1, width)
     masks = np.zeros((3, *codes.shape), dtype=bool)
-    for char, classes in GRID_CHARS.items():
-        masks[np.array(classes)] |= codes == ord(char)
     used = set().union(*rows)
+    for char in used:
+        masks[np.array(_CHARS[char])] |= codes == ord(char)
+    runs = boxes_count_problem("field 'grid'", len(_runs(masks[0])[0]))
+    if runs is not None:
+        raise fail(first, 0, runs)
+    agents, targets = _letters(rows, first, used, fail)
     return GridCells(
         blocked=masks[0],
         start=masks[1],
@@ -107,7 +126,48 @@ def parse_grid(text: str, fail: GridFail) -> GridCells:
         first_line=first,
         marked_start=bool(used & set("$!")),
         marked_cargo=bool(used & set("@!")),
+        agents=agents,
+        targets=targets,
     )
+
+
+def _places(rows: list[str], letter: str) -> Iterator[Cell]:
+    """Every ``(col, row)`` where ``letter`` stands, row-major."""
+    for r, row in enumerate(rows):
+        c = row.find(letter)
+        while c >= 0:
+            yield c, r
+            c = row.find(letter, c + 1)
+
+
+def _letters(
+    rows: list[str], first: int, used: set[str], fail: GridFail
+) -> tuple[tuple[Cell, ...], tuple[Cell, ...]]:
+    """The cells of the agent letters and of their targets, in letter order."""
+    found: dict[str, Cell] = {}
+    for letter in sorted(used & AGENT_CHARS.keys()):
+        places = list(islice(_places(rows, letter), 2))
+        if len(places) == 2:
+            (c0, r0), (c, r) = places
+            raise fail(
+                first + r,
+                c,
+                f"letter {letter!r} appears twice (row {r0}, column {c0} and row {r}, column "
+                f"{c}); each agent and each target has one cell",
+            )
+        found[letter] = places[0]
+    for letter, (c, r) in found.items():
+        pair = letter.swapcase()
+        if pair not in found:
+            role, other = ("agent", "target") if letter.islower() else ("target", "agent")
+            raise fail(
+                first + r,
+                c,
+                f"{role} {letter!r} has no {other} {pair!r} (grid row {r}, column {c}); "
+                "POGEMA letters come in pairs (a vehicle's start a-z, its target A-Z)",
+            )
+    starts = sorted(k for k in found if k.islower())
+    return tuple(found[k] for k in starts), tuple(found[k.upper()] for k in starts)
 
 
 def zone_cells(mask: np.ndarray) -> tuple[Cell, ...]:
@@ -178,9 +238,10 @@ def load_movingai_map(
     collision objects). The layout has no vehicles or cargo: scenario files supply them.
 
     Raises:
-        LayoutError: on a file that is not UTF-8 text, a malformed header, more cells than
-            ``geometry.MAX_CELLS``, a wrong row count or width, or an unknown terrain
-            character, naming the line; on a cell size or radius out of bounds.
+        LayoutError: on a file :func:`~warehouse.readers.read_text` refuses, a malformed
+            header, more cells than ``geometry.MAX_CELLS``, more rows than the header's
+            height or fewer, a wrong width or an unknown terrain character, naming the line;
+            on more boxes than ``geometry.MAX_BOXES``; on a cell size or radius out of bounds.
     """
     path = Path(path)
     for name, value in (("cell_size", cell_size), ("vehicle_radius", vehicle_radius)):
@@ -192,12 +253,7 @@ def load_movingai_map(
             f"{path}: vehicle_radius {vehicle_radius} must be in (0, cell_size / 2) so that a "
             "map's free cells stay free"
         )
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except OSError as exc:
-        raise LayoutError(f"{path}: cannot read map: {exc.strerror}") from None
-    except UnicodeDecodeError as exc:
-        raise LayoutError(f"{path}: {not_text(exc)}") from None
+    lines = read_text(path, "map").splitlines()
     header: dict[str, str] = {}
     expected = ("type", "height", "width", "map")
     for i, key in enumerate(expected):
@@ -221,10 +277,20 @@ def load_movingai_map(
     too_many = cells_problem(height, width)
     if too_many is not None:
         raise LayoutError(f"{path}:2: {too_many}")
-    rows = lines[4 : 4 + height]
-    if len(rows) != height:
-        raise LayoutError(f"{path}: header says height {height} but the map has {len(rows)} rows")
-    for r, row in enumerate(rows):
+    body = lines[4:]
+    while body and not body[-1].strip():  # blank lines at the end are no rows
+        body.pop()
+    if len(body) > height:
+        raise LayoutError(
+            f"{path}:{5 + height}: the map has more rows than the header's height {height}; "
+            "fix the height line or remove the extra rows"
+        )
+    if len(body) < height:
+        raise LayoutError(
+            f"{path}:{5 + len(body)}: the map ends here, after {len(body)} of {height} rows "
+            f"(header says height {height}); fix the height line or add the missing rows"
+        )
+    for r, row in enumerate(body):
         if len(row) != width:
             raise LayoutError(
                 f"{path}:{r + 5}: row has {len(row)} cells, header says width {width}"
@@ -232,8 +298,11 @@ def load_movingai_map(
         bad = set(row) - MAP_BLOCKED - MAP_FREE
         if bad:
             raise LayoutError(f"{path}:{r + 5}: unknown terrain character {sorted(bad)[0]!r}")
-    codes = np.frombuffer("".join(rows).encode("ascii"), dtype=np.uint8).reshape(height, width)
+    codes = np.frombuffer("".join(body).encode("ascii"), dtype=np.uint8).reshape(height, width)
     blocked = np.isin(codes, np.frombuffer("".join(MAP_BLOCKED).encode("ascii"), dtype=np.uint8))
+    runs = boxes_count_problem("the map", len(_runs(blocked)[0]))
+    if runs is not None:
+        raise LayoutError(f"{path}: {runs}")
     return Layout(
         name=path.stem,
         size=(width * cell_size, height * cell_size),

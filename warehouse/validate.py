@@ -10,8 +10,8 @@ from typing import cast
 import numpy as np
 
 from warehouse.errors import ConfigError, LayoutError
-from warehouse.geometry import FREE, bounds_problem, occupancy_grid
-from warehouse.layout import Cell, Layout
+from warehouse.geometry import FREE, bounds_problem, box_corners, occupancy_grid
+from warehouse.layout import Box, Cell, Layout
 from warehouse.zones import ALL_ZONES, ZONES, ZoneName, drawing_component, zone_mask
 
 Fail = Callable[[str, str], LayoutError]
@@ -85,16 +85,21 @@ def validate_world(layout: Layout, fail: Fail | None = None) -> None:
             "a footprint must fit in its cell",
         )
     width, height = layout.size
-    for i, box in enumerate(layout.obstacles):
-        corners = box.corners()
-        if (
-            (corners < -_EPS).any()
-            or (corners[:, 0] > width + _EPS).any()
-            or (corners[:, 1] > height + _EPS).any()
-        ):
-            raise fail(
-                f"obstacles[{i}]", f"obstacles[{i}] extends outside the {width} x {height} m world"
-            )
+    outside = _outside(layout.obstacles, width, height)
+    if outside.any():
+        i = int(np.argmax(outside))
+        raise fail(
+            f"obstacles[{i}]", f"obstacles[{i}] extends outside the {width} x {height} m world"
+        )
+
+
+def _outside(boxes: tuple[Box, ...], width: float, height: float) -> np.ndarray:
+    """``(N,)`` bool: which boxes reach beyond ``[0, width] x [0, height]`` (all at once:
+    a map has up to ``geometry.MAX_BOXES``)."""
+    corners = box_corners(boxes)
+    x, y = corners[..., 0], corners[..., 1]
+    out = (x < -_EPS) | (y < -_EPS) | (x > width + _EPS) | (y > height + _EPS)
+    return np.asarray(out.any(axis=1), dtype=bool)
 
 
 def validate_layout(layout: Layout, fail: Fail | None = None, blame: Blame | None = None) -> None:

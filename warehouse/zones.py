@@ -28,6 +28,9 @@ ZONES: tuple[ZoneName, ...] = ("start_zone", "cargo_zone")
 """The zones episodes draw from, starts first."""
 ALL_ZONES: tuple[ZoneName, ...] = (*ZONES, "drop_zone")
 """Every zone field: the drawn ones and the lifelong tasks' drop zone (None: the starts)."""
+MAX_ZONE_ITEMS = 100_000
+"""Most items (cells and rectangles) a zone of a layout file may list: each is read and
+checked in Python, and a rectangle holds any number of cells."""
 
 
 def zone_mask(layout: Layout, zone: ZoneName, free: np.ndarray) -> np.ndarray:

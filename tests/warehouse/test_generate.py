@@ -101,6 +101,7 @@ random_params = st.builds(RandomParams, width=st.integers(12, 40), height=st.int
 seeds = st.integers(0, 2**32)
 
 
+@pytest.mark.filterwarnings("ignore:RackParams.pillars")  # pillars that do not fit warn
 @settings(max_examples=120, deadline=None)
 @given(seeds, rack_params())
 def test_rack_layouts_are_valid_connected_and_zoned(seed, params):

@@ -279,6 +279,7 @@ grid_rows = st.integers(2, 6).flatmap(
 )
 
 
+@pytest.mark.filterwarnings("ignore:.*has '@' cells but no '#'")  # tested in test_pogema.py
 @settings(max_examples=40, deadline=None)
 @given(rows=grid_rows)
 def test_any_grid_loads_to_its_characters_and_round_trips(tmp_path_factory, rows):
@@ -308,7 +309,7 @@ def test_explicit_zones_replace_the_grids_and_need_no_agents(tmp_path):
 
 GRID = "name: g\ngrid: |\n  ..#\n  ...\n"
 BAD_GRIDS = {
-    "unknown grid character": (GRID.replace("  ...", "  .x."), ":4:4:", "character 'x'"),
+    "unknown grid character": (GRID.replace("  ...", "  .%."), ":4:4:", "character '%'"),
     "ragged row": (GRID.replace("  ...", "  ...."), ":4:6:", "row 1 has 4 cells"),
     "short row after blank lines": (
         GRID.replace("|\n", "|\n\n\n").replace("  ...", "  .."),
@@ -317,7 +318,7 @@ BAD_GRIDS = {
     ),
     "empty grid": ("grid: |\n\n\n", ":2:1:", "has no rows"),
     "grid not a string": ("grid: [1, 2]\n", ":1:", "must be a multi-line string"),
-    "grid in a quoted string": ('grid: "..#\\n.x."\n', ":1:", "character 'x' at row 1"),
+    "grid in a quoted string": ('grid: "..#\\n.%."\n', ":1:", "character '%' at row 1"),
     "size disagrees": (GRID + "size: [3, 3]\n", ":5:", "disagrees with the grid"),
     "radius too wide for a grid": (GRID + "vehicle_radius: 0.5\n", ":5:", "below half"),
     "grid zone cell blocked": (

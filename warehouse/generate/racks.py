@@ -10,6 +10,7 @@ it can go round it.
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -62,7 +63,8 @@ class RackParams:
     missing_racks: float = 0.1
     """Fraction of the racks left out (rounded down), chosen per seed; in [0, 0.9]."""
     pillars: int = 0
-    """1-cell pillars on open floor, each ringed by free cells so none cuts a path; best effort."""
+    """1-cell pillars on open floor, each ringed by free cells so none cuts a path; best effort:
+    when fewer fit, the layout has those and a warning says how many."""
     rack_axis: Literal["x", "y"] = "x"
     """Direction of the racks' long axis and of the aisles (x: along rows)."""
 
@@ -224,4 +226,11 @@ def _pillars(
         placed += 1
         if placed == count:
             break
+    if placed < count:
+        warnings.warn(
+            f"RackParams.pillars is {count} but only {placed} fit on this layout's open floor "
+            "(each needs its eight neighbours free, off racks and the loading area); ask for "
+            f"at most {placed} or enlarge the world",
+            stacklevel=2,
+        )
     return pillars
