@@ -74,19 +74,21 @@ class GenExpertsArgs:
     """OMPL planner of ``--planner ompl`` (rrtstar, prmstar, bitstar, rrtconnect,
     informed_rrtstar)."""
     episodes: int = 200
-    """Verified episodes to keep."""
+    """Verified episodes to keep (1..300,000)."""
     seed: int = 0
-    """Base seed of the episode resets (attempt i resets with seed * 1,000,000 + i)."""
+    """Base seed of the episode resets (attempt i resets with seed * 1,000,000 + i, which must
+    fit in 64 bits)."""
     time_limit: float = 10.0
-    """Planning seconds per episode."""
+    """Planning seconds per episode (0..10^6)."""
     workers: int = 1
-    """Planning processes (local backend)."""
+    """Planning processes (local backend; 1..4 per CPU)."""
     backend: BackendName = "local"
     """Local processes, or Ray tasks (``pip install '.[ray]'``)."""
     ray_address: str | None = None
-    """Ray cluster: ``auto``, ``ray://HOST:10001``; default: a local instance."""
+    """Ray cluster: ``auto``, ``ray://HOST:10001``; default: a local instance listening on
+    127.0.0.1 only."""
     batch_size: int = 8
-    """Attempts per Ray task (``--backend ray``)."""
+    """Attempts per Ray task (``--backend ray``; 1..10,000)."""
     overwrite: bool = False
     """Replace an existing dataset (or an unfinished run with other settings)."""
     quiet: bool = False

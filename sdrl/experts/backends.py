@@ -5,16 +5,19 @@ results only the driver writes. ``--backend ray`` turns each job (a batch of exp
 one training run) into a Ray task with its CPU need declared; Ray retries a task whose worker
 dies (``max_retries``), and :func:`ordered` hands the results back in submission order, so
 the driver writes exactly what the local backend would. Ray is an optional extra
-(``pip install '.[ray]'``); nothing here imports it unless asked to.
+(``pip install 'sdrl-warehouse[ray]'``); nothing here imports it unless asked to.
 
 ``--ray-address``: ``None`` starts a private local Ray instance for the command (stopped at
-the end); ``auto`` joins the cluster this machine belongs to; ``ray://HOST:10001`` connects a
-Ray client to a remote head node. Every node needs the project installed
-(``pip install '.[ray]'``) so that tasks can import it.
+the end), whose servers listen on the loopback interface only (127.0.0.1: nothing on the
+network can reach it); ``auto`` joins the cluster this machine belongs to;
+``ray://HOST:10001`` connects a Ray client to a remote head node. Every node needs the
+project installed (``pip install 'sdrl-warehouse[ray]'``) so that tasks can import it.
 """
 
 from __future__ import annotations
 
+import importlib
+import os
 import warnings
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
@@ -22,23 +25,24 @@ from contextlib import contextmanager
 from typing import Any, Literal, get_args
 
 from sdrl.errors import SdrlError
+from warehouse.extras import missing_extra
 
 BackendName = Literal["local", "ray"]
 """Where jobs run: local processes or Ray tasks."""
 BACKENDS: tuple[BackendName, ...] = get_args(BackendName)
 RETRIES = 3
 """Times Ray re-runs a task whose worker process died."""
+SINGLE_MACHINE_VAR = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+"""Ray's switch (``ray._private.ray_constants.ENABLE_RAY_CLUSTER``) that, when off, makes a
+node take 127.0.0.1 as its address instead of the one its route out uses."""
 
 
 def import_ray() -> Any:
-    """The ``ray`` module, or a :class:`SdrlError` that says how to install it."""
+    """The ``ray`` module, or a :class:`MissingExtraError` that says how to install it."""
     try:
         import ray
-    except ImportError:
-        raise SdrlError(
-            "--backend ray needs Ray, an optional extra: pip install '.[ray]' "
-            "(or pip install 'ray[client]>=2.40')"
-        ) from None
+    except ModuleNotFoundError:
+        raise missing_extra("ray", "--backend ray") from None
     return ray
 
 
@@ -59,8 +63,11 @@ def ray_session(address: str | None) -> Iterator[Any]:
         try:
             with warnings.catch_warnings():  # the error below says it once
                 warnings.simplefilter("ignore")
-                ray.init(address=address or "local", include_dashboard=False,
-                         log_to_driver=False, configure_logging=False)
+                if address is None:
+                    _init_loopback(ray)
+                else:
+                    ray.init(address=address, include_dashboard=False, log_to_driver=False,
+                             configure_logging=False)
         except (ConnectionError, RuntimeError, ValueError) as exc:
             where = f"the Ray cluster at {address!r}" if address else "a local Ray instance"
             raise SdrlError(f"cannot start or reach {where}: {_first_line(exc)}") from None
@@ -69,6 +76,30 @@ def ray_session(address: str | None) -> Iterator[Any]:
     finally:
         if started:
             ray.shutdown()
+
+
+def _init_loopback(ray: Any) -> None:
+    """Start a private local Ray instance listening on 127.0.0.1 only.
+
+    Ray binds its servers to the node's address, and on Linux it takes the address of the
+    route out (reachable from the network). With its cluster switch off it takes 127.0.0.1
+    instead; the driver reads the switch when it starts the node and the processes it
+    starts read it from the environment, so both are set for the start and put back after,
+    leaving a later ``--ray-address`` session of this process as Ray would run it.
+    """
+    constants: Any = importlib.import_module("ray._private.ray_constants")
+    saved_env, saved = os.environ.get(SINGLE_MACHINE_VAR), constants.ENABLE_RAY_CLUSTER
+    os.environ[SINGLE_MACHINE_VAR] = "0"
+    constants.ENABLE_RAY_CLUSTER = False
+    try:
+        ray.init(address="local", include_dashboard=False, log_to_driver=False,
+                 configure_logging=False)
+    finally:
+        constants.ENABLE_RAY_CLUSTER = saved
+        if saved_env is None:
+            os.environ.pop(SINGLE_MACHINE_VAR, None)
+        else:
+            os.environ[SINGLE_MACHINE_VAR] = saved_env
 
 
 def _first_line(exc: BaseException) -> str:

@@ -9,7 +9,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from sdrl.errors import PartialLocked
+from sdrl.errors import GenerationError, PartialLocked
 from sdrl.experts.episode import plan_and_replay
 from sdrl.experts.generate import generate
 from sdrl.experts.spec import ExpertSpec, default_planner
@@ -17,6 +17,12 @@ from warehouse.spec import EnvSpec
 
 PlannerSteps = Callable[[int], "int | None"]
 """Env reset seed to the planner's verified episode length (None where it failed)."""
+WAIT_S = 3600.0
+"""How long :func:`ensure_expert_dataset` waits, by default, for another process that is
+generating the same dataset before it gives up with a one-line error (an hour: the default
+200 episodes take seconds to two minutes; large fleets take longer)."""
+WAIT_REPORT_S = 10.0
+"""Seconds between the waiting trainer's progress lines."""
 
 
 def default_cache_dir() -> Path:
@@ -33,28 +39,44 @@ def ensure_expert_dataset(
     cache_dir: Path | None = None,
     workers: int = 1,
     show_progress: bool = True,
+    wait_s: float = WAIT_S,
 ) -> Path:
     """The path of the expert dataset of ``env``, generated on first use.
 
     Datasets are cached under ``cache_dir / <key>`` where the key hashes the settings and
     the layout's content, so a changed layout never reuses stale experts. The planner is
-    ``auto`` on the lattice and ``ompl`` for the continuous model. When another process is
-    generating the same dataset (two trainers of ``sdrl.compare``), this one waits for it.
+    ``auto`` on the lattice and ``ompl`` for the continuous model. When another live process
+    is generating the same dataset (two trainers of ``sdrl.compare``), this one waits for it,
+    printing how many attempts it has written every :data:`WAIT_REPORT_S` seconds, for at
+    most ``wait_s`` seconds (:data:`WAIT_S`).
+
+    Raises:
+        GenerationError: the other process still holds the dataset after ``wait_s``.
     """
     spec = ExpertSpec(env=env, planner=default_planner(env.motion), episodes=episodes,
                       seed=seed)
     out_dir = (cache_dir or default_cache_dir()) / spec.cache_key()
     target = out_dir / spec.dataset_id
-    waiting = False
+    attempts = out_dir / ".partial" / spec.dataset_id.replace("/", "__")
+    began = time.monotonic()
+    reported = -WAIT_REPORT_S
     while not (target / "summary.json").exists():
         try:
             generate(spec, out_dir, workers=workers, overwrite=target.exists(),
                      show_progress=show_progress)
         except PartialLocked as exc:
-            if not waiting:
-                print(f"waiting: {exc}", file=sys.stderr)
-            waiting = True
-            time.sleep(1.0)
+            waited = time.monotonic() - began
+            if waited >= wait_s:
+                raise GenerationError(
+                    f"gave up after waiting {waited:.0f} s: {exc}, or generate the experts "
+                    f"yourself (tools/gen_experts.py) and pass --experts"
+                ) from None
+            if waited - reported >= WAIT_REPORT_S:
+                written = len(list(attempts.glob("attempt-*.npz")))
+                print(f"waiting ({waited:.0f} of at most {wait_s:.0f} s, {written} attempts "
+                      f"written so far): {exc}", file=sys.stderr)
+                reported = waited
+            time.sleep(min(1.0, max(wait_s - waited, 0.0)))
     return target
 
 

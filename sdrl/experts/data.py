@@ -4,7 +4,11 @@ Every episode is checked as it is read (the layout is :mod:`sdrl.experts.minari_
 observations ``(T + 1, n, d)`` and finite, the same ``d`` in every episode, actions ``(T, n)``
 integers in ``0..4``, the per-vehicle rewards (when stored) ``(T + 1, n)``, finite and
 averaging to the episode's ``rewards``. A dataset that fails is a :class:`DataError` naming
-the episode, never NaN or out-of-range actions handed to a learner.
+the episode, never NaN or out-of-range actions handed to a learner. Before Minari opens a
+dataset, its ``total_episodes`` and ``total_steps`` (which Minari allocates by) must be
+counts that fit the data file: a forged count is refused, not allocated. The loader never
+calls Minari's ``recover_environment``, which would import and run whatever
+``entry_point`` a dataset names.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import h5py
 import minari
 import numpy as np
 
@@ -130,6 +135,33 @@ def _locate(dataset: str | Path, data_dir: str | Path | None) -> tuple[Path, str
     return root, dataset_id
 
 
+MAX_TOTAL_STEPS = 10**10
+"""Most steps a dataset may claim (``total_steps``); the loader holds them all in memory."""
+
+
+def _check_counts(root: Path, dataset_id: str) -> None:
+    """Refuse a dataset whose ``total_episodes`` or ``total_steps`` is not a count that fits
+    its data (Minari allocates an index of ``total_episodes`` when it opens a dataset)."""
+    data = root / dataset_id / "data"
+    where = f"expert dataset {dataset_id!r} under {root}"
+    try:
+        meta = json.loads((data / "metadata.json").read_text())
+        episodes, steps = meta["total_episodes"], meta["total_steps"]
+        if meta.get("data_format", "hdf5") == "hdf5":
+            with h5py.File(data / "main_data.hdf5", "r") as file:
+                stored = sum(1 for key in file if key.startswith("episode_"))
+        else:  # arrow: one folder per episode, named by its id
+            stored = sum(1 for path in data.iterdir() if path.name.isdigit())
+    except (OSError, ValueError, KeyError, TypeError, AttributeError) as exc:
+        raise DataError(f"cannot read {where}: {exc}") from None
+    if not (type(episodes) is int and episodes == stored and type(steps) is int
+            and 0 <= steps <= MAX_TOTAL_STEPS):
+        raise DataError(f"{where} claims {episodes!r} episodes and {steps!r} steps in "
+                        f"data/metadata.json, but holds {stored} episodes (and at most "
+                        f"{MAX_TOTAL_STEPS:,} steps are read); the dataset is damaged, "
+                        "regenerate it")
+
+
 def _checked(episode: Any, dataset_id: str,
              obs_dim: int | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
     """An episode's observations ``(T + 1, n, d)``, actions ``(T, n)`` and per-vehicle rewards
@@ -172,6 +204,7 @@ def load_expert_transitions(
             non-finite observations or rewards, or actions outside ``0..4``.
     """
     root, dataset_id = _locate(dataset, data_dir)
+    _check_counts(root, dataset_id)
     try:
         with minari_root(root):
             data = minari.load_dataset(dataset_id)

@@ -21,6 +21,7 @@ from planners.grid.tours import plan_cargo_tours
 from sdrl.experts.lifelong_play import Rollout, episode_facts, lifelong_planners, roll_out
 from sdrl.experts.spec import OMPL, ExpertSpec, Planner, planner_for_task
 from warehouse.env import WarehouseEnv
+from warehouse.errors import WarehouseError
 
 
 @dataclass(frozen=True)
@@ -203,6 +204,54 @@ def plan_and_replay(
     if not record:
         return Attempt(index, meta)
     return Attempt(index, meta, replay.arrays(planned.actions, env.n_vehicles))
+
+
+ARRAY_KEYS = ("observations", "actions", "rewards", "vehicle_rewards", "terminations",
+              "truncations")
+"""The recorded arrays of a kept :class:`Attempt`."""
+
+
+def verify_attempt(spec: ExpertSpec, attempt: Attempt, state: dict[str, Any]) -> str | None:
+    """Why a kept attempt read back from disk must not go into a dataset, or None.
+
+    Whatever wrote it, its seed must be its index's, its arrays exactly the known keys with
+    finite values, and a fresh replay of its actions from that seed must record the same
+    arrays bit for bit and pass the keep rule of :func:`plan_and_replay` with the same
+    step count (lifelong: the same deliveries and throughput).
+    """
+    meta, arrays = attempt.meta, attempt.arrays
+    if meta.get("kept") is not True or meta.get("seed") != spec.attempt_seed(attempt.index):
+        return f"its metadata is not a kept attempt of seed {spec.attempt_seed(attempt.index)}"
+    if sorted(arrays) != sorted(ARRAY_KEYS):
+        return f"it holds arrays {sorted(arrays)}, not {sorted(ARRAY_KEYS)}"
+    if any(a.dtype.kind not in "biuf" or not np.isfinite(a).all() for a in arrays.values()):
+        return "it holds values that are not finite numbers"
+    actions = arrays["actions"]
+    env = _env(spec, state)
+    obs, _ = env.reset(seed=int(meta["seed"]))
+    if actions.ndim != 2 or actions.shape[1:] != (env.n_vehicles,) or len(actions) == 0:
+        return f"its actions {actions.shape} are not (T, {env.n_vehicles}) with T >= 1"
+    try:
+        replay = _replay(env, obs, actions, True, None, None)
+    except WarehouseError as exc:
+        return f"its actions do not step the env ({exc})"
+    recorded = replay.arrays(actions, env.n_vehicles)
+    for key in ARRAY_KEYS:
+        if recorded[key].shape != arrays[key].shape or not np.array_equal(recorded[key],
+                                                                           arrays[key]):
+            return f"its {key} differ from a replay of its actions"
+    episode = replay.metrics
+    if episode is None or int(episode["steps"]) != meta.get("steps"):
+        return "its replay does not end the episode where it says"
+    if episode["collisions"] > 0:
+        return "its replay collides"
+    if spec.lifelong:
+        facts = episode_facts(episode)
+        if episode["deliveries"] < 1 or any(meta.get(k) != v for k, v in facts.items()):
+            return "its replay does not deliver what it says"
+    elif episode["completion_rate"] < 1.0:
+        return "its replay leaves cargo"
+    return None
 
 
 @dataclass

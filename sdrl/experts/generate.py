@@ -18,14 +18,20 @@ deliveries and throughput (:class:`LifelongSummary`).
 Safe writes: every finished attempt is written atomically (temp file + rename) under
 ``DATA_DIR/.partial/``; a rerun of the same command skips them, so an interrupted run
 resumes and ends with the same dataset as an uninterrupted one; a damaged attempt file is
-planned again. One generator at a time writes a dataset (the lock of
-:class:`~sdrl.experts.partial.PartialRun`). The Minari dataset is built in a temporary folder
-beside its destination and renamed into place, so a reader never sees half a dataset.
+planned again. Before the dataset is written every attempt it takes is read back and
+verified again, whatever wrote it (:func:`~sdrl.experts.episode.verify_attempt`: the seed,
+finite arrays, and a replay of its actions that records the same arrays and passes the keep
+rule); one that fails is deleted and planned again, with a warning. One generator at a time
+writes a dataset (the lock of :class:`~sdrl.experts.partial.PartialRun`). The Minari dataset
+is built in a temporary folder beside its destination and swapped into place, so a reader
+never sees half a dataset, nor a moment without one.
 """
 
 from __future__ import annotations
 
 import json
+import os
+import sys
 import time
 from collections import Counter
 from collections.abc import Iterator
@@ -40,10 +46,11 @@ from tqdm import tqdm
 from sdrl.common.progress import bar_disabled
 from sdrl.errors import GenerationError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
-from sdrl.experts.episode import Attempt, plan_and_replay
+from sdrl.experts.episode import Attempt, plan_and_replay, verify_attempt
 from sdrl.experts.lifelong_play import planner_config
 from sdrl.experts.minari_io import ENV_SPEC_KEY, check_dataset_id, write_dataset
 from sdrl.experts.partial import PartialRun, check_writable
+from sdrl.experts.scores import reference_scores
 from sdrl.experts.spec import GENERATOR_VERSION, OMPL, ExpertSpec
 
 
@@ -76,6 +83,14 @@ class LifelongSummary(GenerationSummary):
 
 
 _WORKER_STATE: dict[str, Any] = {}
+MAX_BATCH = 10_000
+"""Largest ``--batch-size``: a Ray task holds its batch's episodes in memory."""
+
+
+def max_workers() -> int:
+    """Largest ``--workers``: four planning processes per CPU of this machine (each imports
+    the project, about 200 MB, before it plans anything)."""
+    return 4 * (os.cpu_count() or 1)
 
 
 def _worker_attempt(job: tuple[ExpertSpec, int]) -> Attempt:
@@ -111,8 +126,11 @@ class Backend:
 
     def __post_init__(self) -> None:
         check_backend(self.name, self.ray_address)
-        if self.workers < 1 or self.batch < 1:
-            raise GenerationError("--workers and --batch-size must be >= 1")
+        if not 1 <= self.workers <= max_workers():
+            raise GenerationError(f"--workers must be in 1..{max_workers()} (4 per CPU), "
+                                  f"got {self.workers}")
+        if not 1 <= self.batch <= MAX_BATCH:
+            raise GenerationError(f"--batch-size must be in 1..{MAX_BATCH:,}, got {self.batch}")
 
 
 def _attempts(spec: ExpertSpec, pending: Iterator[int], backend: Backend) -> Iterator[Attempt]:
@@ -162,10 +180,39 @@ def generate(
     check_dataset_id(spec.dataset_id)
     check_writable(out_dir)
     with PartialRun(out_dir, spec, overwrite) as partial:
-        metas = _plan(spec, partial, backend or Backend(workers=workers), show_progress)
-        summary = _write(spec, partial, metas, began)
+        redone: set[int] = set()
+        while True:  # each round deletes a file, or stops
+            metas = _plan(spec, partial, backend or Backend(workers=workers), show_progress)
+            episodes, failed = _verified(spec, partial, _kept(spec, metas))
+            if not failed:
+                break
+            if redone & set(failed):  # planned afresh by this run: not a forged file
+                raise GenerationError(f"attempts {sorted(redone & set(failed))} fail their "
+                                      f"verification even when planned afresh in "
+                                      f"{partial.root}; report this as a bug")
+            redone.update(failed)
+        summary = _write(spec, partial, metas, episodes, began)
         partial.remove()
     return summary
+
+
+def _verified(spec: ExpertSpec, partial: PartialRun,
+              indices: list[int]) -> tuple[list[Attempt], list[int]]:
+    """The attempts of ``indices`` read back, and the indices of those that fail
+    :func:`~sdrl.experts.episode.verify_attempt` (their files deleted, with a warning)."""
+    state: dict[str, Any] = {}
+    episodes, failed = [], []
+    for index in indices:
+        attempt = partial.load(index)
+        why = verify_attempt(spec, attempt, state)
+        if why is None:
+            episodes.append(attempt)
+            continue
+        print(f"warning: {partial.path(index)} fails verification ({why}); attempt {index} "
+              "is redone", file=sys.stderr)
+        partial.path(index).unlink()
+        failed.append(index)
+    return episodes, failed
 
 
 def _plan(spec: ExpertSpec, partial: PartialRun, backend: Backend,
@@ -191,21 +238,31 @@ def _plan(spec: ExpertSpec, partial: PartialRun, backend: Backend,
     return metas
 
 
-def _write(spec: ExpertSpec, partial: PartialRun, metas: dict[int, dict[str, Any]],
-           began: float) -> GenerationSummary:
-    """Write the first ``spec.episodes`` kept attempts as the dataset ``partial.target``."""
-    target = partial.target
-    kept_indices = sorted(i for i, m in metas.items() if m["kept"])[: spec.episodes]
-    failures = Counter(
-        m["reason"] for i, m in metas.items()
-        if not m["kept"] and (not kept_indices or i < kept_indices[-1])
-    )
-    if len(kept_indices) < spec.episodes:
+def _failures(metas: dict[int, dict[str, Any]], kept: list[int]) -> Counter[str]:
+    """The reasons of the failed attempts before the last kept one."""
+    return Counter(m["reason"] for i, m in metas.items()
+                   if not m["kept"] and (not kept or i < kept[-1]))
+
+
+def _kept(spec: ExpertSpec, metas: dict[int, dict[str, Any]]) -> list[int]:
+    """The indices of the first ``spec.episodes`` kept attempts, or a
+    :class:`GenerationError` when there are fewer."""
+    kept = sorted(i for i, m in metas.items() if m["kept"])[: spec.episodes]
+    if len(kept) < spec.episodes:
         raise GenerationError(
-            f"only {len(kept_indices)} of {spec.episodes} episodes verified after "
-            f"{spec.max_attempts} attempts; failures: {dict(failures)}"
+            f"only {len(kept)} of {spec.episodes} episodes verified after "
+            f"{spec.max_attempts} attempts; failures: {dict(_failures(metas, kept))}"
         )
-    episodes = [partial.load(i) for i in kept_indices]
+    return kept
+
+
+def _write(spec: ExpertSpec, partial: PartialRun, metas: dict[int, dict[str, Any]],
+           episodes: list[Attempt], began: float) -> GenerationSummary:
+    """Write ``episodes``, the first ``spec.episodes`` kept attempts (verified), as the
+    dataset ``partial.target``."""
+    target = partial.target
+    kept_indices = [e.index for e in episodes]
+    failures = _failures(metas, kept_indices)
     planning = [e.meta["planning_time_s"] for e in episodes]
     ratios = _ratios(episodes, "cost", "lower_bound")
     makespans = _ratios(episodes, "makespan", "makespan_lower_bound")
@@ -240,7 +297,8 @@ def _write(spec: ExpertSpec, partial: PartialRun, metas: dict[int, dict[str, Any
     if spec.lifelong:
         summary, extra = _lifelong_facts(spec, episodes, summary)
         metadata.update(extra)
-    write_dataset(spec, episodes, target, metadata=metadata, summary=asdict(summary))
+    write_dataset(spec, episodes, target, metadata=metadata, summary=asdict(summary),
+                  scores=reference_scores(spec, episodes))
     return summary
 
 

@@ -8,7 +8,11 @@ is step ``t``'s, row 0 (the reset, as Minari's infos have one row more than step
 its metadata has ``seed`` (the env reset seed) and :data:`EPISODE_META_KEYS`. The dataset's
 metadata holds :data:`ENV_SPEC_KEY`, the JSON of the :class:`~warehouse.spec.EnvSpec` the
 episodes were recorded in (the trainer rebuilds and checks the env from it), the planner and
-its seeds; Minari's own ``env_spec`` lets ``recover_environment()`` make the same env.
+its seeds, and Minari's reference scores ``ref_max_score`` and ``ref_min_score``
+(:mod:`sdrl.experts.scores`), so ``minari.get_normalized_score`` works. Minari's own
+``env_spec`` lets ``recover_environment()`` make the same env; that call imports and runs
+whatever ``entry_point`` a dataset names, so use it only on datasets this project wrote (the
+project's loader, :mod:`sdrl.experts.data`, never calls it).
 """
 
 from __future__ import annotations
@@ -32,7 +36,9 @@ from minari.dataset.minari_dataset import parse_dataset_id
 import warehouse  # noqa: F401 - registers the env ids the dataset records
 from sdrl.errors import GenerationError
 from sdrl.experts.episode import Attempt
+from sdrl.experts.scores import RANDOM_EPISODES, ReferenceScores
 from sdrl.experts.spec import OMPL, ExpertSpec
+from warehouse.atomic import replace_dir, write_atomic
 
 ENV_SPEC_KEY = "warehouse_env_spec"
 """The dataset metadata key of the recording env's spec (JSON)."""
@@ -88,13 +94,17 @@ def write_dataset(
     *,
     metadata: dict[str, Any],
     summary: dict[str, Any],
+    scores: ReferenceScores,
 ) -> None:
     """Write ``episodes`` as the Minari dataset at ``target`` (``<root>/<namespace>/<name>``).
 
-    ``metadata`` joins the dataset's metadata; ``summary`` is saved as ``summary.json``.
+    ``metadata`` joins the dataset's metadata; ``summary`` is saved as ``summary.json``;
+    ``scores`` become Minari's ``ref_max_score`` and ``ref_min_score``.
 
-    The dataset is built in a temporary folder under ``<root>/.partial`` and renamed into
-    place; an existing dataset at ``target`` is replaced only once the new one is complete.
+    The dataset is built in a temporary folder under ``<root>/.partial`` and put in place
+    with :func:`~warehouse.atomic.replace_dir`: an existing dataset at ``target`` is swapped
+    for the new one only once that is complete, in one step, so a reader finds one of them
+    at every moment.
     """
     root = target.parents[1]
     build = root / ".partial" / f"build-{os.getpid()}-{time.time_ns()}"
@@ -125,6 +135,9 @@ def write_dataset(
                 algorithm_name=planner_name(spec),
                 description="Planner-synthesised, replay-verified expert episodes of "
                             f"{spec.env.name}",
+                ref_max_score=scores.expert,
+                ref_min_score=scores.random,
+                num_episodes_average_score=RANDOM_EPISODES,
             )
             dataset.storage.update_episode_metadata(
                 [
@@ -136,11 +149,8 @@ def write_dataset(
             )
             dataset.storage.update_metadata(metadata)
         built = build / spec.dataset_id
-        (built / "summary.json").write_text(json.dumps(summary, indent=2))
-        target.parent.mkdir(parents=True, exist_ok=True)
-        if target.exists():
-            os.replace(target, build / "replaced")
-        os.replace(built, target)
+        write_atomic(built / "summary.json", json.dumps(summary, indent=2))
+        replace_dir(built, target)
     finally:
         env.close()
         shutil.rmtree(build, ignore_errors=True)

@@ -6,10 +6,11 @@ same command skips them and an interrupted run resumes to the same dataset. An a
 that does not read back whole (a bad CRC, a truncated zip) is redone, with a warning.
 
 One generator at a time: :class:`PartialRun` holds ``DATA_DIR/.partial/<dataset>.lock``, a
-file created with ``O_EXCL`` that names the holder's pid and host, from before it looks at
-the folder until it is closed. A second generator on the same dataset gets a
-:class:`PartialLocked` error naming the holder; a lock left by a dead process of this host
-is taken over.
+:class:`~sdrl.common.locks.FolderLock` (an ``flock`` the kernel drops when its holder exits,
+``kill -9`` included), from before it looks at the folder until it is closed. A second
+generator on the same dataset gets a :class:`PartialLocked` error at once, naming the
+holder; a lock whose holder died is simply taken, and so is an empty lock file or one that
+names a pid since reused: only a live holder of the ``flock`` blocks.
 """
 
 from __future__ import annotations
@@ -17,19 +18,18 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import socket
 import sys
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from sdrl.common.runfiles import write_atomic
+from sdrl.common.locks import FolderLock, FolderLocked
 from sdrl.errors import GenerationError, PartialLocked
 from sdrl.experts.episode import Attempt
 from sdrl.experts.spec import ExpertSpec
+from warehouse.atomic import atomic_path, write_atomic
 
 
 def check_writable(out_dir: Path) -> None:
@@ -51,75 +51,6 @@ def _read_json(path: Path) -> Any:
         return None
 
 
-def _alive_here(holder: dict[str, Any]) -> bool:
-    """Whether a lock's holder may still run: on another host we cannot tell, so yes."""
-    if holder.get("host") != socket.gethostname():
-        return True
-    try:
-        os.kill(int(holder["pid"]), 0)
-    except ProcessLookupError:
-        return False
-    except (PermissionError, KeyError, TypeError, ValueError):
-        return True  # another user's process, or a lock being written
-    return True
-
-
-class Lock:
-    """An ``O_EXCL`` lock file holding ``{"pid", "host"}``; see the module doc."""
-
-    def __init__(self, path: Path):
-        self.path = path
-        self.text = json.dumps({"pid": os.getpid(), "host": socket.gethostname()})
-
-    def acquire(self) -> None:
-        """Take the lock, taking over a stale one once.
-
-        Raises:
-            PartialLocked: a live process holds it (the message names it and the lock file).
-        """
-        for _ in range(2):
-            try:
-                handle = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-            except FileExistsError:
-                held = self._read()
-                if held is None or _alive_here(held) or not self._take_over(held):
-                    break
-                continue
-            with os.fdopen(handle, "w") as file:
-                file.write(self.text)
-            return
-        held = self._read() or {}
-        raise PartialLocked(
-            f"another generator (pid {held.get('pid', '?')} on {held.get('host', '?')}) is "
-            f"writing this dataset (lock {self.path}); wait for it to finish, or delete the "
-            "lock if that process is gone"
-        )
-
-    def _read(self) -> dict[str, Any] | None:
-        held = _read_json(self.path)
-        return held if isinstance(held, dict) else None
-
-    def _take_over(self, stale: dict[str, Any]) -> bool:
-        """Move a dead holder's lock aside; False if another process took it over first."""
-        aside = self.path.with_name(f"{self.path.name}.stale-{os.getpid()}")
-        try:
-            os.replace(self.path, aside)
-        except FileNotFoundError:
-            return True  # someone else moved it: try to create ours
-        if _read_json(aside) != stale:
-            # A live lock was created between our read and the move: put it back.
-            os.replace(aside, self.path)
-            return False
-        aside.unlink()
-        print(f"warning: took over the lock {self.path} of pid {stale.get('pid')}, which is no "
-              "longer running", file=sys.stderr)
-        return True
-
-    def release(self) -> None:
-        if self._read() == json.loads(self.text):
-            self.path.unlink()
-
-
 class PartialRun:
     """The finished attempts of one (spec, out_dir), under the folder's lock.
 
@@ -135,10 +66,17 @@ class PartialRun:
         self.stamp = {**spec.to_dict(), "key": spec.cache_key()}
         self.overwrite = overwrite
         (out_dir / ".partial").mkdir(parents=True, exist_ok=True)
-        self.lock = Lock(out_dir / ".partial" / f"{name}.lock")
+        self.lock = FolderLock(out_dir / ".partial" / f"{name}.lock", "another generator")
 
     def __enter__(self) -> PartialRun:
-        self.lock.acquire()
+        left = self.lock.holder()  # the note of a holder that died without releasing
+        try:
+            self.lock.acquire()
+        except FolderLocked as exc:
+            raise PartialLocked(str(exc)) from None
+        if left.get("pid") not in (None, os.getpid()):
+            print(f"warning: took over the lock {self.lock.path} left by pid {left['pid']} on "
+                  f"{left.get('host', '?')}, which no longer holds it", file=sys.stderr)
         try:
             self._open()
         except BaseException:
@@ -188,12 +126,9 @@ class PartialRun:
         return metas
 
     def save(self, attempt: Attempt) -> None:
-        target = self.path(attempt.index)
-        handle, temp = tempfile.mkstemp(dir=self.root, prefix=f"{target.stem}.", suffix=".tmp")
         arrays: dict[str, Any] = {"meta": np.array(json.dumps(attempt.meta)), **attempt.arrays}
-        with os.fdopen(handle, "wb") as file:
+        with atomic_path(self.path(attempt.index)) as temp, temp.open("wb") as file:
             np.savez(file, **arrays)
-        os.replace(temp, target)
 
     def meta(self, index: int) -> dict[str, Any]:
         with np.load(self.path(index)) as data:

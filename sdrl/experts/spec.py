@@ -28,6 +28,13 @@ OMPL = "ompl"
 """The continuous planner (either motion): sampling planners per leg, tracked into actions,
 prioritized in space-time."""
 SEED_STRIDE = 1_000_000
+MAX_EPISODES = 300_000
+"""Most ``--episodes``: their attempts (:attr:`ExpertSpec.max_attempts`) then stay within one
+seed's :data:`SEED_STRIDE` reset seeds."""
+MAX_TIME_LIMIT = 1e6
+"""Most ``--time-limit`` seconds (the planners' own bound)."""
+MAX_RESET_SEED = 2**64 - 1
+"""The largest env reset seed an attempt may have: numpy and HDF5 keep seeds in 64 bits."""
 
 
 def lattice_planners() -> tuple[str, ...]:
@@ -171,12 +178,17 @@ class ExpertSpec:
                 f"unknown OMPL planner {self.sampler!r}; choose one of "
                 f"{', '.join(SAMPLING_PLANNERS)}"
             )
-        if self.episodes < 1:
-            raise GenerationError(f"--episodes must be >= 1, got {self.episodes}")
-        if not (math.isfinite(self.time_limit) and self.time_limit >= 0):
-            raise GenerationError(f"--time-limit must be a number >= 0, got {self.time_limit}")
-        if self.seed < 0:
-            raise GenerationError(f"--seed must be >= 0 (env reset seeds are), got {self.seed}")
+        if not 1 <= self.episodes <= MAX_EPISODES:
+            raise GenerationError(f"--episodes must be in 1..{MAX_EPISODES:,}, got "
+                                  f"{self.episodes}")
+        if not (math.isfinite(self.time_limit) and 0 <= self.time_limit <= MAX_TIME_LIMIT):
+            raise GenerationError(f"--time-limit must be a number in [0, {MAX_TIME_LIMIT:g}] "
+                                  f"s, got {self.time_limit}")
+        largest = (MAX_RESET_SEED - self.max_attempts + 1) // SEED_STRIDE
+        if not 0 <= self.seed <= largest:
+            raise GenerationError(
+                f"--seed must be in 0..{largest} so that every attempt's env reset seed (seed "
+                f"* {SEED_STRIDE:,} + attempt) fits in 64 bits, got {self.seed}")
 
     @property
     def lifelong(self) -> bool:

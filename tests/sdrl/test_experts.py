@@ -4,7 +4,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -14,6 +16,7 @@ import minari
 import numpy as np
 import pytest
 
+from sdrl.errors import PartialLocked
 from sdrl.experts.cache import planner_steps_for
 from sdrl.experts.data import load_expert_transitions
 from sdrl.experts.generate import generate
@@ -99,6 +102,8 @@ def test_planner_steps_match_the_dataset(datasets):
 
 
 def test_killed_run_resumes_to_the_same_dataset(tmp_path):
+    """A second generator is refused at once while the first runs, naming it; after a
+    ``kill -9`` of the first, the rerun takes its lock over and resumes."""
     args = ["--scenario", "dynamic", "--episodes", "40", "--quiet"]
     reference = run_gen(*args, "--out", str(tmp_path / "ref"))
     assert reference.returncode == 0, reference.stderr
@@ -108,11 +113,17 @@ def test_killed_run_resumes_to_the_same_dataset(tmp_path):
     deadline = time.time() + 120
     while len(list(partial.glob("attempt-*.npz"))) < 10 and time.time() < deadline:
         time.sleep(0.05)
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
+    holder = re.escape(f"another generator (pid {proc.pid} on {socket.gethostname()})")
+    try:
+        with pytest.raises(PartialLocked, match=holder):
+            generate(ExpertSpec(env=EnvSpec("dynamic"), episodes=40), out, show_progress=False)
+    finally:
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait()
     assert not (out / "warehouse" / "dynamic-cbs-v0").exists(), "a partial dataset was published"
     resumed = run_gen(*args, "--out", str(out))
     assert resumed.returncode == 0, resumed.stderr
+    assert f"took over the lock {partial}.lock left by pid {proc.pid}" in resumed.stderr
     a = load_expert_transitions(tmp_path / "ref" / "warehouse" / "dynamic-cbs-v0")
     b = load_expert_transitions(out / "warehouse" / "dynamic-cbs-v0")
     assert np.array_equal(a.observations, b.observations)

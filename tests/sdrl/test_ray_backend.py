@@ -15,8 +15,9 @@ import numpy as np
 import psutil
 import pytest
 
+from sdrl.experts.backends import ordered, ray_session
 from sdrl.experts.data import load_expert_transitions
-from sdrl.experts.generate import Backend, generate
+from sdrl.experts.generate import Backend, generate, plan_batch
 from sdrl.experts.spec import ExpertSpec
 from warehouse.spec import EnvSpec
 
@@ -51,6 +52,27 @@ def kill_a_running_task(title: str, timeout: float) -> bool:
                 return True
         time.sleep(0.02)
     return False
+
+
+def listening_addresses() -> set[str]:
+    """The addresses this process and its descendants (Ray's servers) listen on."""
+    me = psutil.Process()
+    pids = {me.pid} | {child.pid for child in me.children(recursive=True)}
+    return {c.laddr.ip for c in psutil.net_connections("inet")
+            if c.status == psutil.CONN_LISTEN and c.pid in pids}
+
+
+def test_the_local_ray_instance_listens_on_loopback_only():
+    with ray_session(None) as ray:
+        spec = ExpertSpec(env=EnvSpec("simple-fixed"), episodes=1)
+        [attempts] = list(ordered(ray, plan_batch, [(spec, [0])]))
+        addresses = listening_addresses()
+        node_ip = ray.util.get_node_ip_address()
+        gcs = ray.get_runtime_context().gcs_address
+        nodes = {node["NodeManagerAddress"] for node in ray.nodes()}
+    assert attempts[0].meta["kept"]
+    assert node_ip == "127.0.0.1" and gcs.startswith("127.0.0.1:") and nodes == {"127.0.0.1"}
+    assert addresses and addresses <= {"127.0.0.1", "::ffff:127.0.0.1", "::1"}, addresses
 
 
 def test_ray_backend_writes_the_local_dataset(tmp_path, reference):
@@ -98,7 +120,7 @@ def test_without_ray_the_backend_says_how_to_install_it(tmp_path):
     result = subprocess.run([sys.executable, "-c", hide_ray], capture_output=True, text=True,
                             timeout=120)
     assert result.returncode == 2
-    assert "pip install '.[ray]'" in result.stderr
+    assert "pip install 'sdrl-warehouse[ray]'" in result.stderr
     assert len(result.stderr.strip().splitlines()) == 1
 
 
