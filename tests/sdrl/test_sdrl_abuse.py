@@ -4,7 +4,6 @@ leaves the user's files as they were."""
 
 from __future__ import annotations
 
-import json
 import os
 import re
 import shutil
@@ -116,10 +115,13 @@ def test_a_fresh_run_refuses_a_directory_of_other_files(tmp_path, capsys):
 
 def test_a_live_lock_stops_a_second_generator_and_a_dead_ones_is_taken_over(tmp_path, capsys):
     lock = tmp_path / ".partial" / "warehouse__simple-fixed-cbs-v0.lock"
-    lock.parent.mkdir()
-    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    hold = ("import sys, time; from sdrl.common.locks import FolderLock; "
+            "lock = FolderLock(sys.argv[1], 'another generator'); lock.acquire(); "
+            "print('held', flush=True); time.sleep(60)")
+    holder = subprocess.Popen([sys.executable, "-c", hold, str(lock)], stdout=subprocess.PIPE,
+                              text=True)
     try:
-        lock.write_text(json.dumps({"pid": holder.pid, "host": socket.gethostname()}))
+        assert holder.stdout is not None and holder.stdout.readline() == "held\n"
         holder_name = re.escape(f"pid {holder.pid} on {socket.gethostname()}")
         with pytest.raises(PartialLocked, match=holder_name):
             generate(SIMPLE, tmp_path, show_progress=False)
@@ -127,11 +129,11 @@ def test_a_live_lock_stops_a_second_generator_and_a_dead_ones_is_taken_over(tmp_
                          str(tmp_path), "--quiet"]) == 2
         assert f"another generator (pid {holder.pid}" in one_line_error(capsys)
     finally:
-        holder.kill()
+        holder.kill()  # kill -9: the kernel drops its lock, its note stays behind
         holder.wait()
-    generate(SIMPLE, tmp_path, show_progress=False)  # the holder is dead now
-    assert "took over the lock" in capsys.readouterr().err
-    assert (tmp_path / SIMPLE.dataset_id / "summary.json").is_file() and not lock.exists()
+    generate(SIMPLE, tmp_path, show_progress=False)
+    assert f"took over the lock {lock} left by pid {holder.pid}" in capsys.readouterr().err
+    assert (tmp_path / SIMPLE.dataset_id / "summary.json").is_file()
 
 
 def test_a_damaged_attempt_file_is_planned_again(tmp_path, capsys):
