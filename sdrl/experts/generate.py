@@ -18,13 +18,14 @@ deliveries and throughput (:class:`LifelongSummary`).
 Safe writes: every finished attempt is written atomically (temp file + rename) under
 ``DATA_DIR/.partial/``; a rerun of the same command skips them, so an interrupted run
 resumes and ends with the same dataset as an uninterrupted one; a damaged attempt file is
-planned again. Before the dataset is written every attempt it takes is read back and
-verified again, whatever wrote it (:func:`~sdrl.experts.episode.verify_attempt`: the seed,
-finite arrays, and a replay of its actions that records the same arrays and passes the keep
-rule); one that fails is deleted and planned again, with a warning. One generator at a time
-writes a dataset (the lock of :class:`~sdrl.experts.partial.PartialRun`). The Minari dataset
-is built in a temporary folder beside its destination and swapped into place, so a reader
-never sees half a dataset, nor a moment without one.
+planned again. Before the dataset is written every attempt it takes is read back; one this
+run did not plan and replay itself, or whose file changed since (a SHA-256 of what it
+wrote), is verified again, whatever wrote it (:func:`~sdrl.experts.episode.verify_attempt`:
+the seed, finite arrays, and a replay of its actions that records the same arrays and
+passes the keep rule); one that fails is deleted and planned again, with a warning. One
+generator at a time writes a dataset (the lock of :class:`~sdrl.experts.partial.PartialRun`).
+The Minari dataset is built in a temporary folder beside its destination and swapped into
+place, so a reader never sees half a dataset, nor a moment without one.
 """
 
 from __future__ import annotations
@@ -199,12 +200,13 @@ def generate(
 def _verified(spec: ExpertSpec, partial: PartialRun,
               indices: list[int]) -> tuple[list[Attempt], list[int]]:
     """The attempts of ``indices`` read back, and the indices of those that fail
-    :func:`~sdrl.experts.episode.verify_attempt` (their files deleted, with a warning)."""
+    :func:`~sdrl.experts.episode.verify_attempt` (their files deleted, with a warning); an
+    attempt whose file still holds what this run planned and replayed is not replayed again."""
     state: dict[str, Any] = {}
     episodes, failed = [], []
     for index in indices:
         attempt = partial.load(index)
-        why = verify_attempt(spec, attempt, state)
+        why = None if partial.replayed_here(index) else verify_attempt(spec, attempt, state)
         if why is None:
             episodes.append(attempt)
             continue

@@ -15,6 +15,8 @@ names a pid since reused: only a live holder of the ``flock`` blocks.
 
 from __future__ import annotations
 
+import hashlib
+import io
 import json
 import os
 import shutil
@@ -29,7 +31,7 @@ from sdrl.common.locks import FolderLock, FolderLocked
 from sdrl.errors import GenerationError, PartialLocked
 from sdrl.experts.episode import Attempt
 from sdrl.experts.spec import ExpertSpec
-from warehouse.atomic import atomic_path, write_atomic
+from warehouse.atomic import write_atomic
 
 
 def check_writable(out_dir: Path) -> None:
@@ -67,6 +69,7 @@ class PartialRun:
         self.overwrite = overwrite
         (out_dir / ".partial").mkdir(parents=True, exist_ok=True)
         self.lock = FolderLock(out_dir / ".partial" / f"{name}.lock", "another generator")
+        self._replayed: dict[int, str] = {}
 
     def __enter__(self) -> PartialRun:
         left = self.lock.holder()  # the note of a holder that died without releasing
@@ -126,9 +129,21 @@ class PartialRun:
         return metas
 
     def save(self, attempt: Attempt) -> None:
+        """Write an attempt this process planned and replayed, and remember its digest."""
         arrays: dict[str, Any] = {"meta": np.array(json.dumps(attempt.meta)), **attempt.arrays}
-        with atomic_path(self.path(attempt.index)) as temp, temp.open("wb") as file:
-            np.savez(file, **arrays)
+        buffer = io.BytesIO()
+        np.savez(buffer, **arrays)
+        data = buffer.getvalue()
+        write_atomic(self.path(attempt.index), data)
+        self._replayed[attempt.index] = hashlib.sha256(data).hexdigest()
+
+    def replayed_here(self, index: int) -> bool:
+        """Whether attempt ``index``'s file holds exactly what this process planned and
+        replayed (so reading it back needs no second replay); files of an earlier run, or
+        changed since, do not."""
+        digest = self._replayed.get(index)
+        return digest is not None and hashlib.sha256(
+            self.path(index).read_bytes()).hexdigest() == digest
 
     def meta(self, index: int) -> dict[str, Any]:
         with np.load(self.path(index)) as data:

@@ -236,3 +236,16 @@ def test_a_planted_entry_point_is_never_run_by_the_loader(tmp_path, clean):
     with h5py.File(out / SIMPLE.dataset_id / "data" / "main_data.hdf5") as file:
         assert len(file) == 2  # the data itself was read, only the entry point ignored
     assert os.listdir(tmp_path) == ["out"]
+
+
+def test_only_attempts_this_run_wrote_unchanged_skip_the_second_replay(tmp_path):
+    attempt = plan_and_replay(SIMPLE, 0, SIMPLE.attempt_seed(0), {})
+    with PartialRun(tmp_path, SIMPLE, overwrite=False) as partial:
+        partial.save(attempt)
+        assert partial.replayed_here(0)
+        data = partial.path(0).read_bytes()
+        partial.path(0).write_bytes(data + b"\0")  # changed after this run wrote it
+        assert not partial.replayed_here(0)
+        partial.path(0).write_bytes(data)
+    with PartialRun(tmp_path, SIMPLE, overwrite=False) as later:  # a resumed run
+        assert later.finished().keys() == {0} and not later.replayed_here(0)
