@@ -11,7 +11,7 @@ cells beside it must be free. :func:`free_space_graph` exports the same lattice 
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from functools import cached_property
 
 import networkx as nx
@@ -57,46 +57,45 @@ class GridMap:
         self.index = np.full(self.free.shape, -1, dtype=np.int64)
         self.index[rr, cc] = np.arange(len(rr))
         self.n = len(rr)
+        self._ortho = self._neighbour_ids(_ORTHO)
         self.nbrs4: tuple[tuple[int, ...], ...] = tuple(
-            tuple(self._neighbours(int(c), int(r), _ORTHO)) for c, r in self.cells
-        )
+            tuple(row[:k]) for row, k in _compacted(self._ortho))
 
     @classmethod
     def from_layout(cls, layout: Layout) -> GridMap:
         """The free cells of a layout's occupancy grid (FCL-rasterised footprint)."""
         return cls(occupancy_grid(layout) == FREE)
 
-    def _neighbours(self, c: int, r: int, moves: Iterable[Cell]) -> list[int]:
-        out = []
-        for dc, dr in moves:
-            nc, nr = c + dc, r + dr
-            if 0 <= nc < self.cols and 0 <= nr < self.rows and self.free[nr, nc]:
-                out.append(int(self.index[nr, nc]))
-        return out
+    def _neighbour_ids(self, moves: Iterable[Cell]) -> np.ndarray:
+        """``(N, len(moves))`` int64: the id each move from each cell reaches, ``-1`` where
+        it leaves the grid or hits a blocked cell (one padded lookup per move, no loop over
+        cells: a 1000 x 1000 map's tables build in about a second)."""
+        padded = np.full((self.rows + 2, self.cols + 2), -1, dtype=np.int64)
+        padded[1:-1, 1:-1] = self.index
+        cols, rows = self.cells[:, 0] + 1, self.cells[:, 1] + 1
+        return np.stack([padded[rows + dr, cols + dc] for dc, dr in moves], axis=1).reshape(
+            self.n, -1)
 
     @cached_property
     def nbrs8(self) -> tuple[tuple[tuple[int, float], ...], ...]:
         """For each id, ``(neighbour id, move cost)`` over 8-connected moves, no corner cutting."""
-        table = []
-        for c, r in self.cells.tolist():
-            moves = [(v, 1.0) for v in self._neighbours(c, r, _ORTHO)]
-            for dc, dr in _DIAG:
-                nc, nr = c + dc, r + dr
-                if (
-                    0 <= nc < self.cols and 0 <= nr < self.rows and self.free[nr, nc]
-                    and self.free[r, nc] and self.free[nr, c]
-                ):
-                    moves.append((int(self.index[nr, nc]), SQRT2))
-            table.append(tuple(moves))
-        return tuple(table)
+        diagonal = self._neighbour_ids(_DIAG)
+        beside = (self._neighbour_ids([(dc, 0) for dc, _ in _DIAG]) >= 0) & (
+            self._neighbour_ids([(0, dr) for _, dr in _DIAG]) >= 0)
+        diagonal[~beside] = -1
+        costs = {(k4, k8): (1.0,) * k4 + (SQRT2,) * k8 for k4 in range(5) for k8 in range(5)}
+        return tuple(
+            tuple(zip(ortho[:k4] + diag[:k8], costs[k4, k8], strict=True))
+            for (ortho, k4), (diag, k8) in zip(_compacted(self._ortho), _compacted(diagonal),
+                                               strict=True)
+        )
 
     @cached_property
     def nbr_array(self) -> np.ndarray:
         """``(N + 1, 4)`` int64 4-neighbour ids padded with ``N`` (a sink row of itself)."""
-        arr = np.full((self.n + 1, 4), self.n, dtype=np.int64)
-        for v, nb in enumerate(self.nbrs4):
-            arr[v, : len(nb)] = nb
-        return arr
+        ids = _left_packed(self._ortho)
+        ids[ids < 0] = self.n
+        return np.concatenate([ids, np.full((1, 4), self.n, dtype=np.int64)])
 
     def id_of(self, cell: Sequence[int] | np.ndarray, what: str = "cell") -> int:
         """The id of a free ``(col, row)`` cell.
@@ -136,6 +135,16 @@ class GridMap:
     def cells_of(self, ids: Sequence[int]) -> np.ndarray:
         """``(T, 2)`` int64 ``(col, row)`` cells of a sequence of ids."""
         return self.cells[np.asarray(ids, dtype=np.int64)]
+
+
+def _left_packed(ids: np.ndarray) -> np.ndarray:
+    """Each row's ids ``>= 0`` moved to its front in their order, the ``-1`` after them."""
+    return np.take_along_axis(ids, np.argsort(ids < 0, axis=1, kind="stable"), axis=1)
+
+
+def _compacted(ids: np.ndarray) -> Iterator[tuple[list[int], int]]:
+    """Each row of :func:`_left_packed` as a list, with how many of its ids are real."""
+    return zip(_left_packed(ids).tolist(), (ids >= 0).sum(axis=1).tolist(), strict=True)
 
 
 def free_space_graph(layout: Layout | GridMap, connectivity: int = 4) -> nx.Graph:
