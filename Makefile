@@ -1,6 +1,7 @@
-# `make demo` and `make test` each create .venv when missing, install the project into it
-# (re-installing when pyproject.toml or constraints.txt changes), then run the main job / the
-# test suite. constraints.txt pins this machine's CPU torch wheel without forcing it on users.
+# `make demo` and `make test` each create .venv when missing, install the project into it with
+# every extra (re-installing when pyproject.toml or constraints.txt changes), then run the main
+# job / the test suite. constraints.txt pins this machine's CPU torch wheel without forcing it
+# on users.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
@@ -11,7 +12,7 @@ STAMP := $(VENV)/.installed
 $(STAMP): pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -c constraints.txt -e '.[dev,ray]'
+	$(PY) -m pip install --quiet -c constraints.txt -e '.[all,dev]'
 	touch $(STAMP)
 
 # tests/sdrl/test_browser.py drives Debian's Chromium; as root it is installed here, otherwise

@@ -29,9 +29,9 @@ from tqdm import tqdm
 
 from sdrl.benchmark.report import SEED_SUFFIX, label_values, method_table, redraw, table_note
 from sdrl.common.commands import run_cli
-from sdrl.common.runfiles import write_atomic
 from sdrl.errors import SdrlError
 from sdrl.reporting.results import spread
+from warehouse.atomic import write_atomic
 
 SUITES = ("procedural-32", "procedural-64", "movingai", "fleet")
 """The suites every method is scored on (``sdrl.benchmark.suites``)."""

@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from sdrl.benchmark.cli import main as benchmark_main
-from sdrl.common.runfiles import write_atomic
+from warehouse.atomic import write_atomic
 
 SUITES = ("procedural-32", "procedural-64", "movingai")
 SCALE_SUITES = ("scale-64", "scale-128", "scale-movingai")

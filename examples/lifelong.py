@@ -26,9 +26,10 @@ from typing import Any
 import numpy as np
 
 from sdrl.benchmark.cli import main as benchmark_main
-from sdrl.common.runfiles import read_metrics, write_atomic
+from sdrl.common.runfiles import read_metrics
 from sdrl.reporting.claims import TIE, standing
 from sdrl.reporting.figures import steps_to_completion
+from warehouse.atomic import write_atomic
 
 ALGOS = ("sdrl", "ppo", "gail", "bc")
 COLUMNS = (("throughput", "throughput", 3), ("throughput_per_vehicle", "per vehicle", 4),

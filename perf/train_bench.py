@@ -40,10 +40,10 @@ import numpy as np
 import tyro
 from tqdm import tqdm
 
-from sdrl.common.runfiles import write_atomic
 from sdrl.deploy.sb3 import WarehouseSB3VecEnv
 from sdrl.learners.variants import check_labels, parse_config
 from sdrl.training.config import to_dict
+from warehouse.atomic import write_atomic
 from warehouse.vector import WarehouseVectorEnv
 
 TARGETS = {

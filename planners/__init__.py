@@ -29,6 +29,9 @@ from planners.grid import (
 from planners.registry import PlannerEntry, planner, planner_names, register, tour_planners
 from planners.result import PlanResult, PlanStatus
 from planners.solvers import solve
+from warehouse.extras import VERSION
+
+__version__ = VERSION
 
 __all__ = [
     "CBSConfig",

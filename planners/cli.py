@@ -18,10 +18,10 @@ import tyro
 
 from planners.registry import planner_names
 from planners.sampling import SamplingPlannerName, StateSpace
-from warehouse.cli import UsageError, parse
+from warehouse.cli import UsageError, parse, program
 from warehouse.scenarios import PaperScenario
 
-PROG = "python -m planners"
+PROG = program("python -m planners")
 
 
 def solver_choices() -> Any:

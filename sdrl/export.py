@@ -18,17 +18,16 @@ names). With ONNX Runtime::
 
 The exporter is torch's default, ``torch.export``-based one (``dynamo=True``), which needs
 the ``onnxscript`` package; the TorchScript exporter it replaces is deprecated in torch 2.13.
-The file is written atomically (temporary file, fsync, rename): an interrupted export
-leaves any previous model in place.
+The file is written atomically (:mod:`warehouse.atomic`): an interrupted export leaves any
+previous model in place. ``--onnx`` is checked before the checkpoint is read (a folder, a
+path under a file or a read-only place is refused); a full disk is one line, exit 2.
 """
 
 from __future__ import annotations
 
 import contextlib
-import importlib.util
 import json
 import logging
-import os
 import sys
 import warnings
 from collections.abc import Iterator
@@ -39,10 +38,12 @@ from typing import Annotated
 import torch
 import tyro
 
-from sdrl.common.commands import run_cli
+from sdrl.common.commands import check_output_file, run_cli
+from sdrl.common.runfiles import disk_errors
 from sdrl.deploy.policy import Policy, load_policy
-from sdrl.errors import SdrlError
 from warehouse.actions import ACTION_NAMES, CONTINUOUS_ACTION_NAMES, NUM_ACTIONS
+from warehouse.atomic import atomic_path
+from warehouse.extras import require
 
 INPUT_NAME = "obs"
 """The model's input: ``(batch, obs_dim)`` float32 observations."""
@@ -69,10 +70,10 @@ def export_onnx(policy: Policy, path: str | Path) -> Path:
     """Write ``policy``'s actor to ``path`` as ONNX (see the module doc); the path written.
 
     Raises:
-        SdrlError: the ``onnxscript`` package the exporter needs is missing.
+        MissingExtraError: the ``onnx`` extra (onnx, onnxscript) is not installed.
+        SdrlError: the disk is full or unwritable.
     """
-    if importlib.util.find_spec("onnxscript") is None:
-        raise SdrlError("ONNX export needs the onnxscript package: pip install onnxscript")
+    require("onnx", "ONNX export")
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     example = torch.zeros(2, policy.obs_dim)  # a batch of 2: torch.export specialises 0 and 1
@@ -89,11 +90,8 @@ def export_onnx(policy: Policy, path: str | Path) -> Path:
         "sdrl.obs_dim": str(policy.obs_dim),
         "sdrl.actions": ",".join(names),
     })
-    temp = path.with_name(path.name + ".tmp")
-    program.save(temp, external_data=False)
-    with temp.open("rb") as handle:
-        os.fsync(handle.fileno())
-    os.replace(temp, path)
+    with disk_errors(path), atomic_path(path) as temp:
+        program.save(temp, external_data=False)
     return path
 
 
@@ -113,6 +111,7 @@ class ExportArgs:
 
 def export(args: ExportArgs) -> int:
     """Export, and say what was written."""
+    check_output_file(args.onnx, "--onnx")  # before the checkpoint is read and traced
     policy = load_policy(args.checkpoint)
     path = export_onnx(policy, args.onnx)
     print(f"wrote {path}: {INPUT_NAME} (batch, {policy.obs_dim}) float32 -> {OUTPUT_NAME} "

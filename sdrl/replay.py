@@ -26,6 +26,7 @@ from sdrl.reporting.webview import (
     viewer_url,
     wait_until_serving,
 )
+from sdrl.training.rundir import locked_if_run
 
 
 @dataclass(frozen=True)
@@ -64,7 +65,8 @@ def replay(args: ReplayArgs) -> int:
     check_output_file(args.rrd, "--rrd")
     if args.web:  # before the recording, which takes a while
         check_ports(args.web_port, args.grpc_port)
-    pairs = record_replay(args.checkpoint, args.rrd, args.episodes, args.seed)
+    with locked_if_run(args.rrd):  # into a run's folder: never beside its trainer
+        pairs = record_replay(args.checkpoint, args.rrd, args.episodes, args.seed)
     for k, (expert, policy) in enumerate(pairs):
         planned = "no plan" if expert is None else f"{expert.steps} steps"
         print(f"episode {k}: policy {policy.steps} steps, completion "

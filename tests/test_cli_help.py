@@ -24,7 +24,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 BENCHMARKS = ("env", "worlds", "planners", "sampling", "experts", "train", "ablation", "shield",
-              "lifelong", "distances", "fleet")
+              "lifelong", "distances", "fleet", "install-sizes")
 
 COMMANDS = [
     (["-m", "warehouse"], "python -m warehouse"),

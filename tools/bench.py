@@ -1,5 +1,5 @@
 """Benchmarks: ``python tools/bench.py NAME [options]``, NAME one of env, worlds, planners,
-sampling, experts, train, ablation, shield, lifelong, distances, fleet.
+sampling, experts, train, ablation, shield, lifelong, distances, fleet, install-sizes.
 
 Each benchmark takes ``--help``; ``python tools/bench.py --help`` lists them.
 
@@ -29,6 +29,7 @@ BENCHMARKS = {
     "lifelong": "perf.lifelong_bench",
     "distances": "perf.distances_bench",
     "fleet": "perf.fleet_bench",
+    "install-sizes": "perf.install_sizes",
 }
 USAGE = f"usage: python tools/bench.py {{{','.join(BENCHMARKS)}}} [options]"
 
@@ -49,7 +50,7 @@ def print_help() -> None:
     print(f"{USAGE}\n\nRun one benchmark; `python tools/bench.py NAME --help` lists its "
           "options.\n\nbenchmarks:")
     for name in BENCHMARKS:
-        print(f"  {name:<10}{summary(name)}")
+        print(f"  {name:<15}{summary(name)}")
 
 
 def main(argv: list[str]) -> int:

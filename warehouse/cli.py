@@ -4,19 +4,28 @@ Every command (``python -m planners``, ``python -m sdrl.train``, ``tools/gen_exp
 ``tools/bench.py``, ...) generates its flags and ``--help`` from a dataclass whose field
 docstrings are the help texts. A bad flag or value is one line on stderr,
 ``PROG: error: ...``, and exit status 2, as a script calling the command expects; tyro's
-boxed message is reduced to its sentence.
+boxed message is reduced to its sentence. tyro has no public API for the message (its
+``console_outputs=False`` drops it, and its error hook is private and unstable), so the box
+is read as rendered by the tyro versions ``pyproject.toml`` allows (1.0.x, tested on 1.0.0
+and 1.0.17 by ``tests/test_packaging.py``). PROG is the console script's name when the
+command runs as one (``sdrl-train``), else the module form (``python -m sdrl.train``).
 """
 
 from __future__ import annotations
 
 import contextlib
+import functools
+import importlib.metadata
 import io
 import re
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import tyro
+
+from warehouse.extras import DISTRIBUTION
 
 _VALUE_FLAGS = ("--train-args",)
 """Flags whose value is itself a list of flags: ``--train-args "--num-envs 4"`` is joined
@@ -42,7 +51,7 @@ def parse(cls: Any, argv: Sequence[str], prog: str, default: Any = None,
     kwargs: dict[str, Any] = {} if default is None else {"default": default}
     try:
         with contextlib.redirect_stderr(captured):
-            args = tyro.cli(cls, args=_join_value_flags(list(argv)), prog=prog,
+            args = tyro.cli(cls, args=_join_value_flags(list(argv)), prog=program(prog),
                             description=description, **kwargs)
     except SystemExit as exc:
         if exc.code in (0, None):
@@ -50,6 +59,36 @@ def parse(cls: Any, argv: Sequence[str], prog: str, default: Any = None,
         raise UsageError(_one_line(captured.getvalue())) from None
     sys.stderr.write(captured.getvalue())  # a parse that succeeded may still have warned
     return args
+
+
+def program(prog: str) -> str:
+    """``prog`` as the user typed the command: the console script's name in place of
+    ``python -m MODULE`` (or ``SCRIPT.py``) when this process is the console script whose
+    entry point lives in that module or package; ``prog`` itself otherwise.
+
+    ``program("python -m planners solve")`` run as ``sdrl-planners`` is ``sdrl-planners
+    solve``; run as ``python -m planners``, or in-process under another command, it is kept.
+    """
+    script = Path(sys.argv[0]).name if sys.argv and sys.argv[0] else ""
+    entry = _console_scripts().get(script)
+    words = prog.split()
+    head = 3 if words[:2] == ["python", "-m"] else 1
+    module = words[head - 1].removesuffix(".py") if len(words) >= head else ""
+    if entry is None or not module:
+        return prog
+    if not (entry == module or entry.startswith(module + ".") or entry.endswith("." + module)):
+        return prog
+    return " ".join([script, *words[head:]])
+
+
+@functools.cache
+def _console_scripts() -> dict[str, str]:
+    """Console script name to the module of its entry point, from the installed metadata."""
+    try:
+        points = importlib.metadata.distribution(DISTRIBUTION).entry_points
+    except importlib.metadata.PackageNotFoundError:  # the sources on sys.path, never installed
+        return {}
+    return {p.name: p.value.split(":")[0] for p in points if p.group == "console_scripts"}
 
 
 def _join_value_flags(argv: list[str]) -> list[str]:

@@ -7,13 +7,18 @@ alone).
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
-import matplotlib.image
 import numpy as np
 
+from warehouse.atomic import atomic_path
+from warehouse.extras import absent_module
 from warehouse.geometry import FREE
+
+try:
+    import matplotlib.image
+except ModuleNotFoundError:  # the 'viewer' extra: layouts generate without it, previews refuse
+    matplotlib = absent_module("viewer", "a layout preview")
 
 COLOURS = {
     "blocked": (51, 51, 51),
@@ -48,15 +53,6 @@ def zone_image(
 
 
 def save_png(image: np.ndarray, path: str | Path) -> None:
-    """Write an RGB image as PNG atomically (a hidden temporary file beside ``path``, renamed)."""
-    path = Path(path)
-    temp = path.with_name(f".{path.name}.tmp")
-    try:
-        with temp.open("wb") as out:
-            matplotlib.image.imsave(out, image, format="png")
-            out.flush()
-            os.fsync(out.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        temp.unlink(missing_ok=True)
-        raise
+    """Write an RGB image as PNG atomically (:func:`warehouse.atomic.atomic_path`)."""
+    with atomic_path(path) as temp:
+        matplotlib.image.imsave(temp, image, format="png")

@@ -10,14 +10,13 @@ merged differently).
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import yaml
 
+from warehouse.atomic import write_atomic
 from warehouse.errors import LayoutError
 from warehouse.geometry import FREE, occupancy_grid
 from warehouse.layout import Box, Cell, Layout, Point
@@ -136,8 +135,8 @@ _Dumper.add_representer(str, _represent_str)
 def save_layout(layout: Layout, path: str | Path) -> Path:
     """Validate a layout and write it as a YAML layout file, atomically.
 
-    The text goes to a temporary file beside ``path`` that then replaces it
-    (:func:`os.replace`), so a reader never sees half a file.
+    The text replaces ``path`` in one step (:func:`warehouse.atomic.write_atomic`), so a
+    reader never sees half a file.
 
     Returns:
         The path written.
@@ -153,19 +152,4 @@ def save_layout(layout: Layout, path: str | Path) -> Path:
     text = yaml.dump(
         layout_to_dict(layout), Dumper=_Dumper, sort_keys=False, default_flow_style=None
     )
-    handle, temporary = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w", encoding="utf-8") as file:
-            file.write(text)
-        os.chmod(temporary, 0o666 & ~_umask())  # mkstemp's 0600 is not a layout file's mode
-        os.replace(temporary, path)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def _umask() -> int:
-    current = os.umask(0)
-    os.umask(current)
-    return current
+    return write_atomic(path, text)

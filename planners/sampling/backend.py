@@ -31,12 +31,19 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
-from ompl import base as ob
-from ompl import geometric as og
-from ompl import util as ou
 
 from planners.sampling.validity import FootprintChecker
+from warehouse.extras import absent_module
 from warehouse.layout import Layout
+
+OMPL_FEATURE = "planners.sampling"
+"""What the ``ompl`` extra adds, for the error when it is missing."""
+try:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+except ModuleNotFoundError:  # the 'ompl' extra: planners.sampling imports, planning refuses
+    ob = og = ou = absent_module("ompl", OMPL_FEATURE)
 
 PLANNER_CLASSES: dict[str, Callable[[Any], Any]] = {
     "rrtstar": og.RRTstar,

@@ -23,6 +23,7 @@ from planners.result import PlanStatus
 from planners.sampling import backend
 from planners.sampling.path import SampledPath
 from planners.sampling.validity import FootprintChecker, provably_disconnected
+from warehouse.extras import require
 from warehouse.geometry import MAX_LENGTH
 from warehouse.layout import Layout
 
@@ -83,7 +84,10 @@ def plan_path(
             ``informed_rrtstar`` with ``dubins``), a time limit, seed or turning radius out of
             range (:mod:`planners.checks`; at most ``geometry.MAX_LENGTH`` metres), or a
             malformed start, goal or disc.
+        MissingExtraError: without the ``ompl`` extra (before any check that could answer
+            without OMPL, so the answer never depends on the instance).
     """
+    require("ompl", backend.OMPL_FEATURE)
     began = time.perf_counter()
     _check_options(planner, motion, time_limit, seed, turning_radius)
     start_pose = _pose("start", start, motion)

@@ -15,14 +15,25 @@ from collections.abc import Sequence
 
 import networkx as nx
 import numpy as np
-from ompl import base as ob
-from ompl import geometric as og
-from ompl import util as ou
 
 from planners.errors import InstanceError
-from planners.sampling.backend import SegmentValidator, make_space, ompl_log, seed_ompl
+from planners.sampling.backend import (
+    OMPL_FEATURE,
+    SegmentValidator,
+    make_space,
+    ompl_log,
+    seed_ompl,
+)
 from planners.sampling.validity import FootprintChecker
+from warehouse.extras import absent_module
 from warehouse.layout import Layout
+
+try:
+    from ompl import base as ob
+    from ompl import geometric as og
+    from ompl import util as ou
+except ModuleNotFoundError:  # the 'ompl' extra, as in planners.sampling.backend
+    ob = og = ou = absent_module("ompl", OMPL_FEATURE)
 
 
 def prm_roadmap(

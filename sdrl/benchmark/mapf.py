@@ -32,8 +32,8 @@ from sdrl.benchmark.metrics import mean_ci
 from sdrl.benchmark.report import markdown_table
 from sdrl.benchmark.suites import observation_options
 from sdrl.common.envs import check_obs_dim
-from sdrl.common.runfiles import write_atomic
 from sdrl.errors import TrainConfigError
+from warehouse.atomic import write_atomic
 from warehouse.textgrid import load_movingai_map
 from warehouse.vector import WarehouseVectorEnv
 

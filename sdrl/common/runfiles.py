@@ -1,26 +1,40 @@
 """Reading a run directory's CSV files back (for figures, comparisons and recordings), and
-writing small text files (summaries, markers) atomically."""
+one error for a write that fails for want of disk (files are written with
+:mod:`warehouse.atomic`)."""
 
 from __future__ import annotations
 
 import csv
-import os
+import errno
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
+from sdrl.errors import SdrlError
 
-def write_atomic(path: Path, content: str | bytes) -> None:
-    """Write ``content`` (text or bytes) to ``path`` through a hidden temporary file beside
-    it and a rename, so a reader (``sdrl.compare`` takes a run with ``summary.json`` as
-    finished) never sees half a file."""
-    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+DISK_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EROFS, errno.EIO})
+"""A write failing with one of these (no space, over quota, a read-only or failing disk) is
+the disk's fault, not the command's: it is reported on one line, not as a traceback."""
+
+
+def disk_full_error(path: Path | str | None, exc: OSError) -> SdrlError:
+    """The one-line error for ``exc``, a write of ``path`` refused by the disk."""
+    where = f"cannot write {path}" if path is not None else "a write failed"
+    return SdrlError(f"{where}: disk full or unwritable ({exc.strerror or exc}); free some "
+                     "space or give another path")
+
+
+@contextmanager
+def disk_errors(path: Path) -> Iterator[None]:
+    """Turn an :class:`OSError` of :data:`DISK_ERRNOS` raised inside into
+    :func:`disk_full_error` naming ``path`` (a writer given a file object, such as
+    ``torch.save``, raises one without a file name)."""
     try:
-        if isinstance(content, bytes):
-            temp.write_bytes(content)
-        else:
-            temp.write_text(content)
-        os.replace(temp, path)
-    finally:
-        temp.unlink(missing_ok=True)
+        yield
+    except OSError as exc:
+        if exc.errno not in DISK_ERRNOS:
+            raise
+        raise disk_full_error(path, exc) from None
 
 
 def _read_rows(path: Path) -> tuple[tuple[str, ...], list[dict[str, float]]]:

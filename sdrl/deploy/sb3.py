@@ -40,19 +40,25 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 import torch
-from stable_baselines3.common.base_class import BaseAlgorithm
-from stable_baselines3.common.monitor import Monitor
-from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.torch_layers import FlattenExtractor
-from stable_baselines3.common.vec_env import VecEnv
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
 from torch import nn
 
 from sdrl.common.envs import finished_episodes, obs_dim_of, per_agent
 from sdrl.errors import SdrlError
 from sdrl.nn.networks import Actor
 from warehouse.actions import NUM_ACTIONS
+from warehouse.extras import require
 from warehouse.vector import WarehouseVectorEnv
+
+try:
+    from stable_baselines3.common.base_class import BaseAlgorithm
+    from stable_baselines3.common.monitor import Monitor
+    from stable_baselines3.common.policies import ActorCriticPolicy
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+    from stable_baselines3.common.vec_env import VecEnv
+    from stable_baselines3.common.vec_env.base_vec_env import VecEnvIndices, VecEnvStepReturn
+except ModuleNotFoundError:
+    require("sb3", "sdrl.deploy.sb3")  # names the extra when it is the one missing
+    raise
 
 
 class WarehouseSB3VecEnv(VecEnv):
@@ -108,7 +114,7 @@ class WarehouseSB3VecEnv(VecEnv):
             for i, metrics in zip(np.flatnonzero(done), finished_episodes(info), strict=True):
                 for v in range(self.n_vehicles):
                     infos[i * self.n_vehicles + v] = {
-                        "terminal_observation": info["final_obs"][i, v],
+                        "terminal_observation": info["final_obs"][i][v],
                         "TimeLimit.truncated": bool(truncated[i] and not terminated[i]),
                         "episode": {"r": float(self._returns[i, v]),
                                     "l": int(metrics["steps"]), "t": seconds},

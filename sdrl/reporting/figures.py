@@ -9,7 +9,6 @@ Agg backend: no display is needed.
 
 from __future__ import annotations
 
-import os
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +20,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402  (after choosing the backend)
 import numpy as np  # noqa: E402
 
+from sdrl.common.runfiles import disk_errors  # noqa: E402
 from sdrl.reporting.viz import CURVE_METRICS, algo_colour  # noqa: E402
+from warehouse.atomic import atomic_path  # noqa: E402
 
 TITLES = {
     "return": "Average reward",
@@ -33,15 +34,18 @@ TITLES = {
 Rows = Sequence[Mapping[str, float]]
 
 
-def save_figure(fig: Any, path: Path) -> None:
-    """Write ``fig`` to ``path`` (PNG) through a temporary file and a rename, then close it."""
-    temp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
+def save_figure(fig: Any, path: Path, tight: bool = True) -> None:
+    """Write ``fig`` to ``path`` as PNG atomically (:func:`warehouse.atomic.atomic_path`),
+    cropped to its contents when ``tight``, then close it.
+
+    Raises:
+        SdrlError: the disk is full or unwritable (:func:`sdrl.common.runfiles.disk_errors`).
+    """
     try:
-        fig.savefig(temp, bbox_inches="tight")
-        os.replace(temp, path)
+        with disk_errors(path), atomic_path(path) as temp:
+            fig.savefig(temp, format="png", bbox_inches="tight" if tight else None)
     finally:
         plt.close(fig)
-        temp.unlink(missing_ok=True)
 
 
 def bin_curve(rows: Rows, metric: str, edges: np.ndarray) -> np.ndarray:
@@ -132,16 +136,14 @@ def write_figures(
         ax.set_title(f"{TITLES[metric]} ({scenario})")
         fig.tight_layout()
         written[metric] = out_dir / f"{metric}.png"
-        fig.savefig(written[metric])
-        plt.close(fig)
+        save_figure(fig, written[metric], tight=False)
     fig, axes = plt.subplots(2, 2, figsize=(11, 8), dpi=100)
     for ax, metric in zip(axes.flat, CURVE_METRICS, strict=True):
         plot_metric(ax, curves, metric, edges)
     fig.suptitle(scenario)
     fig.tight_layout()
     written["all"] = out_dir / "all.png"
-    fig.savefig(written["all"])
-    plt.close(fig)
+    save_figure(fig, written["all"], tight=False)
     return written
 
 

@@ -31,12 +31,17 @@ from pathlib import Path
 from typing import Literal
 
 import numpy as np
-import rerun as rr
-import rerun.blueprint as rrb
 
 from sdrl.training.registry import label_colour
+from warehouse.extras import absent_module
 from warehouse.geometry import FREE, occupancy_grid, wall_boxes
 from warehouse.layout import Layout
+
+try:
+    import rerun as rr
+    import rerun.blueprint as rrb
+except ModuleNotFoundError:  # the 'viewer' extra: sdrl runs without it, recordings refuse
+    rr = rrb = absent_module("viewer", "a Rerun recording")
 
 CURVE_METRICS = ("return", "steps", "completion_rate", "collisions")
 """The paper's four metrics, logged for every run."""

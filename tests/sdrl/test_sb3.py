@@ -61,7 +61,7 @@ def test_steps_are_the_vector_envs_per_vehicle() -> None:
             if not dones[k]:
                 assert report == {}
                 continue
-            np.testing.assert_array_equal(report["terminal_observation"], info["final_obs"][i, v])
+            np.testing.assert_array_equal(report["terminal_observation"], info["final_obs"][i][v])
             assert report["TimeLimit.truncated"] == bool(truncated[i] and not terminated[i])
             assert report["episode"]["r"] == pytest.approx(returns[i, v])
             assert report["episode"]["l"] == info["metrics"]["steps"][i]
