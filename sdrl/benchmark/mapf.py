@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import json
 import re
+import sys
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -193,13 +194,18 @@ def write_mapf_out(out_dir: Path, result: Mapping[str, Any]) -> Path:
     stem = _UNSAFE.sub("-", f"{result['method']}-{result['instance']}").strip("-")
     (out_dir / "results").mkdir(parents=True, exist_ok=True)
     write_atomic(out_dir / "results" / f"{stem}.json", json.dumps(result, indent=1))
-    same = []
+    tables = []
     for path in sorted((out_dir / "results").glob("*.json")):
-        saved = json.loads(path.read_text())
-        if saved.get("task") == "mapf" and saved.get("instance") == result["instance"] and (
-                saved.get("map") == result["map"]):
-            same.append(saved)
-    tables = [format_mapf_table(r) for r in same]
+        try:
+            saved = json.loads(path.read_text(encoding="utf-8"))
+            if not (isinstance(saved, dict) and saved.get("task") == "mapf"
+                    and saved.get("instance") == result["instance"]
+                    and saved.get("map") == result["map"]):
+                continue  # another task's result, or another instance's
+            tables.append(format_mapf_table(saved))
+        except (OSError, ValueError, KeyError, TypeError) as error:  # ValueError: bad JSON
+            print(f"warning: {path} is not a MAPF result ({error}); left out of "
+                  "the table", file=sys.stderr)
     rows = [t.split("\n")[-1] for t in tables]
     table = "\n".join([*tables[0].split("\n")[:-1], *rows])
     path = out_dir / f"mapf-{result['instance']}.md"

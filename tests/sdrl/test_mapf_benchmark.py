@@ -55,3 +55,17 @@ def test_bad_mapf_flags_get_one_line(args, message, capsys):
     assert benchmark_main(args) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and message in err
+
+
+def test_stray_files_in_the_results_folder_do_not_stop_the_mapf_table(tmp_path, capsys):
+    results = tmp_path / "results"
+    results.mkdir()
+    (results / "notes.json").write_text("[1, 2]")
+    (results / "broken.json").write_text("{not json")
+    (results / "forged.json").write_text(json.dumps({"task": "mapf", "instance": "x"}))
+    assert benchmark_main(["--task", "mapf", *INSTANCE, "--planner", "pp",
+                           "--out", str(tmp_path)]) == 0
+    err = capsys.readouterr().err
+    assert f"warning: {results / 'broken.json'} is not a MAPF result" in err
+    (table,) = tmp_path.glob("mapf-*.md")
+    assert table.read_text().splitlines()[-1].startswith("| pp | 1 | 1 | 1 |")
