@@ -7,10 +7,15 @@ is written to ``DIR/configs/LABEL-seedk.json`` and trained by ``python -m sdrl.t
 --config FILE`` in its own subprocess, started in ``DIR`` (``--workers`` at a time; its
 output goes to ``DIR/logs/LABEL-seedk.log``), so its records name ``runs/LABEL-seedk``.
 A run that already has ``summary.json`` is finished and reused; one with a checkpoint but no
-summary is resumed (``--resume``); any other leftover is started afresh. With ``--backend
+summary is resumed (``--resume``); a leftover without a checkpoint is started afresh. An
+unfinished folder is touched only when it is empty or holds this grid's own run (a
+``config.json`` with the label, seed and ``out`` that compare gives it,
+:func:`check_own_run`); anything else is refused before any training. With ``--backend
 ray`` every run is a Ray task (one CPU) that trains in a scratch directory on its node and
-returns the run's files; the driver writes them into ``DIR/runs/A-seedk`` atomically (a
-leftover unfinished run is trained afresh there). Then::
+returns the run's files; the driver builds them beside ``DIR/runs/A-seedk`` and swaps them
+in (:func:`warehouse.atomic.replace_dir`). One driver per ``DIR``: it holds
+``DIR/.compare.lock`` (its trainers lock their own run folders), so a second
+``sdrl.compare`` on the same ``--out`` is refused at once. Then::
 
     DIR/summary.md        per run label (as the runs record it), mean +- std over seeds
                           of the final evaluation (return, steps, completion, collisions
@@ -18,6 +23,10 @@ leftover unfinished run is trained afresh there). Then::
                           completion
     DIR/figures/*.png     the paper's four metrics against env steps (sdrl.reporting.figures)
     DIR/compare.rrd       every run's curves under curves/<scenario>/<label>/seed<k>/...
+
+``DIR/.compare-outputs.json`` records the SHA-256 of each of these files as compare wrote
+it: compare rewrites only a file that is still what it wrote, and refuses any other (a
+foreign summary.md, figures of the user's, a summary.md edited since) before any training.
 
 Example::
 
@@ -27,6 +36,7 @@ Example::
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import shlex
@@ -34,7 +44,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -44,16 +54,36 @@ import numpy as np
 from tqdm import tqdm
 
 from sdrl.common.commands import run_cli
+from sdrl.common.locks import FolderLock
 from sdrl.common.progress import bar_disabled
-from sdrl.common.runfiles import read_losses, read_metrics, write_atomic
-from sdrl.errors import SdrlError, TrainConfigError
+from sdrl.common.runfiles import read_losses, read_metrics
+from sdrl.errors import CheckpointError, SdrlError, TrainConfigError
 from sdrl.experts.backends import BackendName, check_backend, ordered, ray_session
 from sdrl.learners.variants import check_labels, parse_config
 from sdrl.reporting import viz
+from sdrl.reporting.aggregates import interval_cell, iqm_interval
 from sdrl.reporting.figures import steps_to_completion, write_figures
 from sdrl.training.config import TrainConfig, to_dict
+from sdrl.training.rundir import LOCK_FILES, read_config
+from warehouse.atomic import replace_dir, write_atomic
 from warehouse.errors import ConfigError
 from warehouse.worlds import ScenarioName, world
+
+MAX_SEEDS = 1000
+"""Most ``--seeds`` per algorithm."""
+OUTPUTS = ".compare-outputs.json"
+"""In ``OUT``: each summary, figure and recording compare wrote (relative path) to its SHA-256,
+so it rewrites only what is still its own."""
+WRITING = "writing"
+"""An :data:`OUTPUTS` value: compare began to write the file (a driver killed while recording
+leaves it half written, still its own)."""
+COMPARE_LOCK = ".compare.lock"
+"""The driver's lock file in ``OUT`` (not the runs' own ``.lock``: its trainers take those)."""
+
+
+def max_workers() -> int:
+    """Most ``--workers``: four trainers per core this process may use."""
+    return 4 * len(os.sched_getaffinity(0))
 
 
 @dataclass(frozen=True)
@@ -94,6 +124,11 @@ class CompareConfig:
         for name in ("seeds", "workers", "window"):
             if getattr(self, name) < 1:
                 raise TrainConfigError(f"--{name} must be >= 1, got {getattr(self, name)}")
+        if self.seeds > MAX_SEEDS:
+            raise TrainConfigError(f"--seeds must be <= {MAX_SEEDS}, got {self.seeds}")
+        if self.workers > max_workers():
+            raise TrainConfigError(f"--workers must be <= {max_workers()} (four trainers per "
+                                   f"core), got {self.workers}")
         if self.total_steps is not None and self.total_steps < 1:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
         try:
@@ -127,6 +162,70 @@ def ran_as(config: CompareConfig, algo: str) -> str:
 def is_finished(run_dir: Path) -> bool:
     """A run is finished once its evaluation ``summary.json`` is written."""
     return (run_dir / "summary.json").is_file()
+
+
+def check_own_run(config: CompareConfig, label: str, seed: int) -> None:
+    """Refuse a folder at ``OUT/runs/LABEL-seedk`` that is not this grid's run, before compare
+    resumes, restarts or replaces it: it must be empty (lock files aside) or hold the
+    ``config.json`` of this run (its label, seed and ``out``).
+
+    Raises:
+        SdrlError: naming the folder; nothing is deleted.
+    """
+    run_dir = config.run_dir(label, seed)
+    if not run_dir.exists() or (
+            run_dir.is_dir() and all(p.name in LOCK_FILES for p in run_dir.iterdir())):
+        return
+    try:
+        saved = read_config(run_dir)
+    except CheckpointError:
+        raise SdrlError(f"{run_dir} holds files sdrl.compare did not write (no config.json of "
+                        "its runs); move them away or choose another --out") from None
+    expected = run_config(config, label, seed)
+    if (saved.label, saved.seed, saved.out) != (expected.label, expected.seed, expected.out):
+        raise SdrlError(f"{run_dir} holds another run ({saved.label} seed {saved.seed}, --out "
+                        f"{saved.out}), not {label}-seed{seed} of this grid; move it away or "
+                        "choose another --out")
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _written(config: CompareConfig) -> dict[str, str]:
+    """The :data:`OUTPUTS` record (empty when missing or unreadable: nothing is ours)."""
+    try:
+        record = json.loads((config.out / OUTPUTS).read_text())
+    except (OSError, ValueError):
+        return {}
+    return record if isinstance(record, dict) else {}
+
+
+def check_own_outputs(config: CompareConfig) -> None:
+    """Refuse, before any training, a ``summary.md``, ``compare.rrd`` or anything under
+    ``figures/`` that is not, byte for byte, what compare recorded writing (:data:`OUTPUTS`).
+
+    Raises:
+        SdrlError: naming the first such path; nothing is touched.
+    """
+    figures = config.out / "figures"
+    found = [config.out / "summary.md", config.out / "compare.rrd",
+             *(sorted(figures.rglob("*")) if figures.is_dir() else [figures])]
+    written = _written(config)
+    for path in found:
+        if path.is_dir() or not path.exists():
+            continue
+        if written.get(str(path.relative_to(config.out))) not in (WRITING, _digest(path)):
+            raise SdrlError(f"{path} was not written by sdrl.compare (or was changed since); "
+                            "move it away or choose another --out")
+
+
+def _record(config: CompareConfig, paths: Iterable[Path], writing: bool = False) -> None:
+    """Add ``paths`` to the :data:`OUTPUTS` record: their digests, just written, or
+    :data:`WRITING` before a write that is not atomic."""
+    written = {**_written(config), **{str(p.relative_to(config.out)): WRITING if writing
+                                      else _digest(p) for p in paths}}
+    write_atomic(config.out / OUTPUTS, json.dumps(written, indent=2, sort_keys=True))
 
 
 PATH_FLAGS = ("layout", "experts", "rrd", "tensorboard")
@@ -184,30 +283,30 @@ def train_elsewhere(values: dict[str, Any]) -> dict[str, Any]:
 
 
 def _store_run(config: CompareConfig, label: str, seed: int, result: dict[str, Any]) -> int:
-    """Write a returned run into ``OUT/runs`` atomically (built beside it, then renamed)."""
+    """Write a returned run into ``OUT/runs``: built in a hidden folder beside it (compare's
+    own, one driver per ``OUT``), then swapped in for a folder :func:`check_own_run` proves
+    this grid's."""
     run_dir = config.run_dir(label, seed)
     log = config.out / "logs" / f"{label}-seed{seed}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
-    log.write_text(result["log"])
+    write_atomic(log, result["log"])
     if result["code"] != 0:
         return int(result["code"])
+    check_own_run(config, label, seed)
     staging = run_dir.with_name(f".{run_dir.name}.incoming")
-    shutil.rmtree(staging, ignore_errors=True)
+    shutil.rmtree(staging, ignore_errors=True)  # a crashed driver's
     for name, data in result["files"].items():
         target = staging / name
         target.parent.mkdir(parents=True, exist_ok=True)
         target.write_bytes(data)
-    if run_dir.exists():
-        shutil.rmtree(run_dir)
-    os.replace(staging, run_dir)
+    replace_dir(staging, run_dir)
     return 0
 
 
 def _train(config: CompareConfig, label: str, seed: int,
            command: list[str]) -> tuple[str, int, int]:
-    run_dir = config.run_dir(label, seed)
-    if "--resume" not in command and run_dir.exists():
-        shutil.rmtree(run_dir)
+    # A leftover without a checkpoint (checked to be this grid's) is started over by the
+    # trainer itself: nothing is deleted here.
     log = config.out / "logs" / f"{label}-seed{seed}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
     with log.open("w") as handle:
@@ -242,6 +341,8 @@ def run_grid(config: CompareConfig) -> list[tuple[str, int]]:
         SdrlError: a run failed (the message names its log).
     """
     todo = [(a, s) for a, s in config.grid() if not is_finished(config.run_dir(a, s))]
+    for algo, seed in todo:  # all of them before the first is trained
+        check_own_run(config, algo, seed)
     failed: list[str] = []
     with tqdm(total=len(todo), desc=f"compare {config.scenario}", unit="run",
               disable=bar_disabled(config.show_progress) or not todo) as bar:
@@ -281,6 +382,8 @@ def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
                ("return", "steps", "completion_rate", "collisions_per_episode")},
             "optimality_gap": mean_std(gaps, len(runs)),
             "steps_to_0.9": mean_std(reached, len(runs)) if reached else "not reached",
+            "completion_iqm": interval_cell(iqm_interval(
+                [[float(s["completion_rate"]) for s in summaries]]), 2),
         })
     return table
 
@@ -288,12 +391,14 @@ def summary_rows(config: CompareConfig) -> list[dict[str, Any]]:
 def write_summary(config: CompareConfig) -> Path:
     """Write ``OUT/summary.md`` (see the module doc)."""
     header = ["run", "return", "steps", "completion rate", "collisions / episode",
-              "optimality gap", "env steps to 0.9 completion"]
+              "optimality gap", "env steps to 0.9 completion", "completion IQM [95% CI]"]
     lines = [f"# {config.scenario}: {len(config.algos)} algorithms x {config.seeds} seeds",
              "", f"Final evaluation of each run's final policy (mean ± sample std over seeds; "
              f"k/n seeds where only k have a value); budget "
              f"{config.total_steps or 'trainer default'} env steps; 0.9 completion is the "
-             f"rolling mean of the last {config.window} training episodes.", "",
+             f"rolling mean of the last {config.window} training episodes; completion IQM: "
+             "the interquartile mean over seeds with its 95% bootstrap interval "
+             "(sdrl.reporting.aggregates).", "",
              "| " + " | ".join(header) + " |", "|" + " --- |" * len(header)]
     for row in summary_rows(config):
         lines.append("| " + " | ".join(str(v) for v in row.values()) + " |")
@@ -303,24 +408,49 @@ def write_summary(config: CompareConfig) -> Path:
 
 
 def compare(config: CompareConfig) -> dict[str, Path]:
-    """Train the grid (reusing finished runs), then write the summary, figures and .rrd."""
+    """Train the grid (reusing finished runs), then write the summary, figures and .rrd,
+    holding ``OUT``'s :data:`COMPARE_LOCK` throughout.
+
+    Raises:
+        FolderLocked: another ``sdrl.compare`` is using ``OUT``.
+        SdrlError: a folder or output compare did not write is in the way, or a run failed.
+    """
     try:
         config.out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:  # a file there or on the way, no permission
         raise TrainConfigError(f"--out {config.out}: cannot create the directory "
                                f"({exc.strerror}); give another --out") from None
-    run_grid(config)
+    lock = FolderLock(config.out / COMPARE_LOCK, "another sdrl.compare")
+    try:
+        lock.acquire()
+    except OSError as exc:  # a read-only folder
+        raise TrainConfigError(f"--out {config.out}: cannot write there ({exc.strerror}); give "
+                               "another --out") from None
+    try:
+        check_own_outputs(config)
+        run_grid(config)
+        return write_reports(config)
+    finally:
+        lock.release()
+
+
+def write_reports(config: CompareConfig) -> dict[str, Path]:
+    """The summary, figures and .rrd of a trained grid."""
     label = {algo: ran_as(config, algo) for algo in config.algos}
     curves: dict[str, list[list[dict[str, float]]]] = {
         label[algo]: [read_metrics(config.run_dir(algo, s)) for s in range(1, config.seeds + 1)]
         for algo in config.algos}
     written = {"summary": write_summary(config)}
+    _record(config, [written["summary"]])
     figures = write_figures(curves, config.out / "figures", config.scenario)
+    _record(config, figures.values())
     written.update({f"figure_{k}": v for k, v in figures.items()})
     losses = {(label[algo], seed): read_losses(config.run_dir(algo, seed))
               for algo, seed in config.grid()}
     loss_keys = tuple(dict.fromkeys(key for keys, _ in losses.values() for key in keys))
-    recording = viz.open_recording(config.out / "compare.rrd", [
+    written["rrd"] = config.out / "compare.rrd"
+    _record(config, [written["rrd"]], writing=True)  # the recording streams into place
+    recording = viz.open_recording(written["rrd"], [
         (config.scenario, name, seed) for name, seed in losses], timeline="global_step",
         loss_keys=loss_keys)
     for name, runs in curves.items():
@@ -329,7 +459,7 @@ def compare(config: CompareConfig) -> dict[str, Path]:
             keys, loss_rows = losses[name, seed]
             viz.log_curves(recording, config.scenario, name, seed, loss_rows, keys)
     viz.close_recording(recording)
-    written["rrd"] = config.out / "compare.rrd"
+    _record(config, [written["rrd"]])
     return written
 
 

@@ -13,12 +13,14 @@ from typing import Annotated, Any
 import tyro
 
 from sdrl.common.commands import check_output_file, run_cli
-from sdrl.common.runfiles import write_atomic
+from sdrl.common.runfiles import disk_errors
 from sdrl.errors import TrainConfigError
 from sdrl.experts.cache import planner_steps_for
 from sdrl.training.checkpoint import load_checkpoint
 from sdrl.training.config import EvalConfig
 from sdrl.training.evaluation import evaluate_policy, format_summary
+from sdrl.training.rundir import locked_if_run
+from warehouse.atomic import write_atomic
 from warehouse.scenarios import ScenarioName
 from warehouse.spec import EnvSpec
 
@@ -73,13 +75,16 @@ def main(argv: list[str] | None = None) -> int:
         return EvaluateArgs(checkpoint=path, eval=load_checkpoint(path).config.eval)
 
     def body(args: EvaluateArgs) -> int:
-        if args.summary is not None:
-            check_output_file(args.summary, "--summary")
-        summary = evaluate_checkpoint(args)
-        print(format_summary(summary))
-        if args.summary is not None:
+        if args.summary is None:
+            print(format_summary(evaluate_checkpoint(args)))
+            return 0
+        check_output_file(args.summary, "--summary")
+        with locked_if_run(args.summary):  # into a run's folder: never beside its trainer
+            summary = evaluate_checkpoint(args)
+            print(format_summary(summary))
             args.summary.parent.mkdir(parents=True, exist_ok=True)
-            write_atomic(args.summary, json.dumps(summary, indent=2))
+            with disk_errors(args.summary):
+                write_atomic(args.summary, json.dumps(summary, indent=2))
         return 0
 
     return run_cli(EvaluateArgs, argv, "python -m sdrl.evaluate", body, defaults)

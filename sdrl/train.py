@@ -18,13 +18,14 @@ from __future__ import annotations
 import json
 import sys
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import torch
 
-from sdrl.common.commands import check_output_file, run_cli
+from sdrl.common.commands import check_output_dir, check_output_file, run_cli
 from sdrl.common.envs import obs_dim_of
-from sdrl.common.runfiles import write_atomic
+from sdrl.common.runfiles import disk_errors
 from sdrl.errors import CheckpointError, DataError, TrainConfigError
 from sdrl.experts.cache import ensure_expert_dataset, planner_steps_for
 from sdrl.experts.data import ExpertTransitions, load_expert_transitions, resolve_dataset
@@ -37,9 +38,10 @@ from sdrl.training.commandline import RESUME_FREE, command_line_class, config_of
 from sdrl.training.config import TrainConfig, to_dict
 from sdrl.training.evaluation import evaluate_policy, format_summary
 from sdrl.training.loop import Callback, Learner, loss_columns, train_loop
-from sdrl.training.rundir import Run, check_new_run_dir, default_out, read_config
+from sdrl.training.rundir import Run, check_new_run_dir, default_out, read_config, run_locked
 from sdrl.training.session import Session
-from warehouse.cli import UsageError
+from warehouse.atomic import write_atomic
+from warehouse.cli import UsageError, program
 from warehouse.vector import WarehouseVectorEnv
 
 
@@ -146,14 +148,38 @@ def check_device(name: str) -> None:
 
 
 def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
-    """Run (or resume) training and the final evaluation; returns the summary."""
+    """Run (or resume) training and the final evaluation; returns the summary.
+
+    The run directory is locked (:func:`sdrl.training.rundir.run_locked`) before it is
+    checked and until the run ends, so a second trainer or ``--resume`` on it is refused at
+    once; a fresh run refuses an existing ``--rrd``.
+    """
     check_device(config.device)
     if config.rrd is not None:
         check_output_file(config.rrd, "--rrd")
+        if config.rrd.exists() and not config.resume:  # a resumed run rewrites its own
+            raise TrainConfigError(f"--rrd {config.rrd} exists; give a new file, or move it "
+                                   "away")
     out = config.out or default_out(config)
     config = replace(config, out=out)
-    if not config.resume:  # before the experts, which may take a while to generate
+    check_output_dir(out, "--out")
+    if config.tensorboard is not None:
+        check_output_dir(config.tensorboard, "--tensorboard")
+    _check_start(config, out)  # read-only: a folder of someone else's gets no lock file
+    with run_locked(out):  # held until the summary and the recording are written
+        return _train_locked(config, out, show_progress)
+
+
+def _check_start(config: TrainConfig, out: Path) -> None:
+    """A fresh run, or a resume with no checkpoint yet (it starts over), needs a folder it may
+    start in (:func:`check_new_run_dir`)."""
+    if not config.resume or not (out / "checkpoints" / "latest.pt").is_file():
         check_new_run_dir(out)
+
+
+def _train_locked(config: TrainConfig, out: Path, show_progress: bool) -> dict[str, Any]:
+    """The body of :func:`train` while it holds the run directory's lock."""
+    _check_start(config, out)  # again: the last holder of the lock may have started a run
     envs = config.env.make_vec(config.num_envs)
     experts, experts_path = load_experts(config, obs_dim_of(envs))
     actor, run = fit(config, envs, experts, show_progress)
@@ -163,7 +189,8 @@ def train(config: TrainConfig, show_progress: bool = True) -> dict[str, Any]:
     summary = {"algo": config.algo, "label": config.label, "run": str(run.directory),
                "global_step": run.global_step, "train_wall_time": round(run.wall_time, 3),
                "experts": experts_path, **summary}
-    write_atomic(run.directory / "summary.json", json.dumps(summary, indent=2))
+    with disk_errors(run.directory / "summary.json"):
+        write_atomic(run.directory / "summary.json", json.dumps(summary, indent=2))
     if config.rrd is not None:
         summary["rrd"] = str(record_training_run(run.directory, config.rrd))
     return summary
@@ -187,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         command = command_line_class(argv)
     except UsageError as exc:
-        print(f"python -m sdrl.train: error: {exc}", file=sys.stderr)
+        print(f"{program('python -m sdrl.train')}: error: {exc}", file=sys.stderr)
         return 2
     return run_cli(command, argv, "python -m sdrl.train", body)
 

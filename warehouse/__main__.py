@@ -6,7 +6,8 @@ racks`` is the same), one per registered family, and its parameters are the flag
 (``--width``, ``--rack-length``, ...), and ``--seed``, ``--out`` and ``--preview`` may stand
 before or after it. The layout is
 written as YAML (atomically); ``--preview PNG`` also draws it (:mod:`warehouse.preview`).
-Each file written is reported on one line.
+Each file written is reported on one line. A file that exists is refused unless ``--force``
+is given, and the preview may never be the layout file itself.
 
 Exit status: 0 written, 2 bad flags or values (one line on stderr).
 """
@@ -23,13 +24,14 @@ from typing import Annotated, Any, Generic, TypeVar
 
 import tyro
 
-from warehouse.cli import UsageError, parse
+from warehouse.cli import UsageError, parse, program
+from warehouse.config import MAX_CELL_PIXELS
 from warehouse.errors import ConfigError, WarehouseError
 from warehouse.generate import GeneratorParams, families, generate_world
 from warehouse.preview import save_png, zone_image
 from warehouse.writers import save_layout
 
-PROG = "python -m warehouse"
+PROG = program("python -m warehouse")
 P = TypeVar("P")
 
 
@@ -46,11 +48,14 @@ class GenerateArgs(Generic[P]):
     preview: Path | None = None
     """Also draw the layout to this PNG (blocked dark, start blue, cargo orange, both green)."""
     cell_pixels: int = 8
-    """Pixels per cell edge in the preview."""
+    """Pixels per cell edge in the preview (1 to 32)."""
+    force: bool = False
+    """Overwrite ``--out`` and ``--preview`` when they exist (without it an existing file is
+    refused and left as it is)."""
 
     def __post_init__(self) -> None:
-        if self.cell_pixels < 1:
-            raise ConfigError(f"--cell-pixels is {self.cell_pixels}; use at least 1")
+        if not 1 <= self.cell_pixels <= MAX_CELL_PIXELS:
+            raise ConfigError(f"--cell-pixels is {self.cell_pixels}; use 1 to {MAX_CELL_PIXELS}")
 
 
 def command() -> Any:
@@ -64,6 +69,7 @@ def command() -> Any:
 
 
 def _generate(args: GenerateArgs[GeneratorParams]) -> int:
+    _check_outputs(args)
     world = generate_world(args.seed, args.params)
     layout = world.layout
     _write("--out", args.out, lambda: save_layout(layout, args.out))
@@ -77,6 +83,18 @@ def _generate(args: GenerateArgs[GeneratorParams]) -> int:
         _write("--preview", preview, lambda: save_png(image, preview))
         print(f"wrote {preview}: {image.shape[1]} x {image.shape[0]} pixels")
     return 0
+
+
+def _check_outputs(args: GenerateArgs[GeneratorParams]) -> None:
+    """Refuse, before any work, a preview that would land on the layout and (without
+    ``--force``) a file that exists."""
+    if args.preview is not None and args.preview.resolve() == args.out.resolve():
+        raise UsageError(f"--preview {args.preview} is the --out layout file; give the preview "
+                         "its own .png path")
+    for flag, path in (("--out", args.out), ("--preview", args.preview)):
+        if path is not None and path.exists() and not args.force:
+            raise UsageError(f"{flag} {path} exists; pass --force to overwrite it, or give "
+                             "another path")
 
 
 def _write(flag: str, path: Path, write: Callable[[], object]) -> None:

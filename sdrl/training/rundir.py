@@ -13,15 +13,21 @@ With ``--tensorboard DIR`` the same scalars also go to TensorBoard
 (:mod:`sdrl.training.tensorboard`).
 
 Crash safety: a checkpoint is written to a temporary file and renamed into place
-(``os.replace`` is atomic), after the CSV files have been flushed and synced; it records
+(:mod:`warehouse.atomic`), after the CSV files have been flushed and synced; it records
 how many rows each CSV had. ``--resume`` truncates both CSVs back to those counts, so a run
 killed at any moment (``kill -9``) continues with no duplicated and no lost rows. It checks
 everything first (the checkpoint's keys, the caller's check of what the run restores, both
 CSVs' row counts), so a checkpoint that does not fit leaves every file as it was. What a
 checkpoint holds is :mod:`sdrl.training.checkpoint`.
 
-A fresh run refuses a directory that holds a run with a checkpoint, or files that are not a
-run's (no ``config.json`` of ours): it never writes over someone's own files.
+A fresh run refuses a directory that holds a run with a checkpoint, a finished run (its
+``summary.json``) whose checkpoints were removed, or files that are not a run's (no
+``config.json`` of ours): it never writes over someone's own files.
+
+One writer at a time: :func:`run_locked` holds ``DIR/.lock`` (:class:`sdrl.common.locks.
+FolderLock`) for as long as a command writes into the run, so a second trainer, a
+``--resume`` of a running run, or an evaluation writing its summary there is refused at once;
+the kernel releases the lock when its holder exits, ``kill -9`` included.
 """
 
 from __future__ import annotations
@@ -32,18 +38,21 @@ import math
 import os
 import time
 from collections import deque
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import AbstractContextManager, contextmanager, nullcontext, suppress
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
 from sdrl.common.envs import EPISODE_KEYS, episode_keys
+from sdrl.common.locks import FolderLock
 from sdrl.common.progress import bar_disabled
 from sdrl.errors import CheckpointError
 from sdrl.training.checkpoint import Checkpoint, RunProgress, load_checkpoint, save_checkpoint
 from sdrl.training.config import TrainConfig, from_dict, to_dict
 from sdrl.training.tensorboard import TensorBoardLog
+from warehouse.atomic import write_atomic
 
 METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
 """The columns of a collect-task run's metrics.csv (:func:`metric_columns`)."""
@@ -82,9 +91,60 @@ def read_config_file(path: Path) -> TrainConfig:
                               "the run's own directory, or another --out") from None
 
 
+RUN_LOCK = ".lock"
+"""A run directory's lock file (:func:`run_locked`)."""
+LOCK_FILES = frozenset({RUN_LOCK, f"{RUN_LOCK}.holder"})
+"""The lock file and its holder note: what a locked, still empty run directory holds."""
+WRITERS = "a trainer or another writer of this run"
+"""Who holds a run's lock, in the words of the error a second writer gets."""
+
+
+@contextmanager
+def run_locked(directory: Path) -> Iterator[None]:
+    """Hold the lock of run directory ``directory`` while writing into it. A directory the
+    lock had to create is removed again when nothing but the lock was written there (a run
+    refused after its lock, by bad experts say, leaves no folder behind).
+
+    Raises:
+        FolderLocked: another process holds it (one line naming its pid and host).
+        CheckpointError: ``directory`` cannot be created or written (a file, read-only).
+    """
+    created = not directory.exists()
+    lock = FolderLock(directory / RUN_LOCK, WRITERS)
+    try:
+        lock.acquire()
+    except OSError as exc:  # a read-only place, a file on the way
+        raise CheckpointError(f"cannot lock the run directory {directory} ({exc.strerror}); "
+                              "choose a writable --out") from None
+    try:
+        yield
+    finally:
+        if created and all(p.name in LOCK_FILES for p in directory.iterdir()):
+            # Unlinked while still held: a writer that opened it meanwhile finds the folder
+            # gone when it writes its holder note, and is refused.
+            for name in LOCK_FILES:
+                (directory / name).unlink(missing_ok=True)
+            with suppress(OSError):  # another writer's file arrived meanwhile: keep it all
+                directory.rmdir()
+        lock.release()
+
+
+def locked_if_run(path: Path) -> AbstractContextManager[None]:
+    """The lock of the run directory ``path`` would be written into (:func:`run_locked`),
+    or nothing when ``path``'s folder is not a run of ours."""
+    folder = path.parent
+    if not (folder / RUN_LOCK).is_file():
+        try:
+            read_config(folder)
+        except CheckpointError:
+            return nullcontext()
+    return run_locked(folder)
+
+
 def check_new_run_dir(directory: Path) -> None:
-    """Refuse to start a run in ``directory`` when it holds a run with a checkpoint, or files
-    that are not a run's (a run killed before its first checkpoint starts over).
+    """Refuse to start a run in ``directory`` when it holds a run with a checkpoint, a
+    finished run (``summary.json``) or files that are not a run's (a run killed before its
+    first checkpoint starts over). The lock files of :func:`run_locked` do not count.
 
     Raises:
         CheckpointError: naming the fix (``--resume``, or another ``--out``).
@@ -94,13 +154,17 @@ def check_new_run_dir(directory: Path) -> None:
                               "or choose another --out")
     if directory.exists() and not directory.is_dir():
         raise CheckpointError(f"--out {directory} is a file; choose a directory")
-    if directory.is_dir() and any(directory.iterdir()):
+    if directory.is_dir() and any(p.name not in LOCK_FILES for p in directory.iterdir()):
         try:
             read_config(directory)
         except CheckpointError:
             raise CheckpointError(f"--out {directory} holds files that are not an sdrl run (no "
                                   "config.json of ours); choose an empty or new directory"
                                   ) from None
+        if (directory / "summary.json").exists():
+            raise CheckpointError(f"{directory} holds a finished run (summary.json) without "
+                                  "its checkpoints; choose another --out, or move the run "
+                                  "away to train it again")
 
 
 def _kept_lines(path: Path, rows: int) -> bytes:
@@ -179,7 +243,7 @@ class Run:
     def _start(self) -> None:
         check_new_run_dir(self.directory)
         self.checkpoint_dir.mkdir(parents=True, exist_ok=True)
-        (self.directory / "config.json").write_text(json.dumps(to_dict(self.config), indent=2))
+        write_atomic(self.directory / "config.json", json.dumps(to_dict(self.config), indent=2))
         with self.metrics_path.open("w", newline="") as handle:
             csv.writer(handle).writerow(self.columns)
         with self.losses_path.open("w", newline="") as handle:
@@ -197,9 +261,7 @@ class Run:
         kept = {path: _kept_lines(path, rows) for path, rows in (
             (self.metrics_path, progress.metrics_rows), (self.losses_path, progress.losses_rows))}
         for path, data in kept.items():  # only now that everything fits
-            temp = path.with_name(path.name + ".tmp")
-            temp.write_bytes(data)
-            os.replace(temp, path)
+            write_atomic(path, data)
         self.resumed = checkpoint
         self.metrics_rows, self.losses_rows = progress.metrics_rows, progress.losses_rows
         self.elapsed_before = progress.elapsed

@@ -52,7 +52,7 @@ def test_summary_has_a_row_per_algorithm(compared: Path) -> None:
     assert len(rows) == 2
     for row in rows:
         cells = [c.strip() for c in row.strip("|").split("|")]
-        assert len(cells) == 7 and cells[6] == "not reached"
+        assert len(cells) == 8 and cells[6] == "not reached"
         float(cells[1])  # one seed: the mean alone, no spread to show
     assert "sample std" in (compared / "summary.md").read_text()
 
