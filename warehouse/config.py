@@ -6,6 +6,7 @@ them. The limits keep every option where the engine stays fast and its counters 
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field, fields, replace
 from typing import Any, Literal, get_args
 
@@ -46,6 +47,38 @@ MAX_OBS_RADIUS = 32
 grid is padded by the radius."""
 MAX_NEAREST_CARGO = 256
 """Largest ``nearest_cargo`` (4 observation values each)."""
+MAX_CELL_PIXELS = 32
+"""Largest edge of a cell in a picture (``--cell-pixels``): a 256 x 256 layout is then
+8192 x 8192 pixels, 200 MB of RGB."""
+
+
+def physical_memory() -> int:
+    """Bytes of memory this machine has (``os.sysconf``)."""
+    return os.sysconf("SC_PHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def gib(nbytes: float) -> str:
+    """A byte count for a message, in GiB or TiB."""
+    size = nbytes / 2**30
+    return f"{size / 1024:,.1f} TiB" if size >= 1024 else f"{size:,.1f} GiB"
+
+
+def check_memory(need: int, what: str, fix: str,
+                 error: type[ValueError] = ConfigError) -> None:
+    """Refuse arrays estimated at ``need`` bytes that this machine's memory cannot hold, before
+    any is allocated (numpy would fail deep inside with a MemoryError, or the kernel kill
+    the process halfway).
+
+    Args:
+        need: the estimate, bytes.
+        what: what needs it, named by its flags (``"--num-envs 4096 x ..."``).
+        fix: which flags to lower.
+        error: the error class to raise (each package its own).
+    """
+    have = physical_memory()
+    if need > have:
+        raise error(f"{what} need about {gib(need)} of memory, more than this machine's "
+                    f"{gib(have)}; {fix}")
 
 
 @dataclass(frozen=True)

@@ -22,7 +22,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from warehouse.config import EnvConfig
+from warehouse.config import EnvConfig, check_memory
 from warehouse.core import WarehouseCore
 from warehouse.distances import FAR
 from warehouse.draws import draw_cells
@@ -128,6 +128,7 @@ class ProceduralCore(WarehouseCore):
         self.n_vehicles, self.n_cargo = config.n_vehicles, config.n_cargo
         self.rows, self.cols = source.max_shape
         self._frame(self.rows, self.cols)
+        self._check_sizes()
         self.static = np.full((num_envs, self.cells_per_env), WALL, dtype=np.int8)
         self.shapes = np.ones((num_envs, 2), dtype=np.int64)
         self.max_steps: np.ndarray = np.full(num_envs, config.max_steps, dtype=np.int64)
@@ -142,6 +143,23 @@ class ProceduralCore(WarehouseCore):
             self.table = np.full(num_envs * self.n_cargo * self.cells_per_env, FAR,
                                  dtype=np.int16)
         self._allocate()
+
+    def _check_sizes(self) -> None:
+        """Refuse counts no layout of the source can hold, and engines this machine's memory
+        cannot hold, before anything is allocated."""
+        cells = self.rows * self.cols
+        for name, count in (("n_vehicles", self.n_vehicles), ("n_cargo", self.n_cargo)):
+            if count > cells:
+                raise ConfigError(f"{name}={count} does not fit procedural worlds of at most "
+                                  f"{self.rows} x {self.cols} = {cells} cells; lower it (or "
+                                  "raise max_size)")
+        # The distance fields (B x k x cells int16) dominate; the per-cell state arrays add
+        # 5 bytes a cell, the vehicle-pair mask n^2.
+        fields = 2 * self.n_cargo if self.config.rewards.distance == "geodesic" else 0
+        need = self.num_envs * self.cells_per_env * (5 + fields) + self.n_vehicles ** 2
+        check_memory(need, f"{self.num_envs} procedural envs of {self.rows} x {self.cols} "
+                     f"cells with {self.n_cargo} cargoes", "use fewer envs (or episodes), "
+                     "cargoes or a smaller max_size")
 
     @property
     def layout(self) -> Layout:  # type: ignore[override]

@@ -43,11 +43,12 @@ from sdrl.benchmark.suites import (
     with_lifelong_options,
     with_options,
 )
-from sdrl.common.commands import run_cli
+from sdrl.common.commands import check_output_dir, run_cli
 from sdrl.deploy.policy import Policy
 from sdrl.errors import TrainConfigError
 from sdrl.experts.spec import lattice_planners
 from sdrl.training.checkpoint import load_checkpoint
+from sdrl.training.config import MAX_EPISODES, check_seed
 from warehouse.config import Assignment
 
 PROG = "python -m sdrl.benchmark"
@@ -229,16 +230,14 @@ def check_flags(args: BenchmarkArgs) -> None:
     Raises:
         TrainConfigError: naming the flag and the fix.
     """
-    if args.episodes is not None and args.episodes < 1:
-        raise TrainConfigError(f"--episodes must be >= 1, got {args.episodes}")
-    if args.seed < 0:
-        raise TrainConfigError(f"--seed must be >= 0 (env reset seeds are), got {args.seed}")
+    if args.episodes is not None and not 1 <= args.episodes <= MAX_EPISODES:
+        raise TrainConfigError(f"--episodes must be in 1..{MAX_EPISODES:,} (a group's episodes "
+                               f"run as one vector env), got {args.episodes:,}")
+    check_seed(args.seed, "--seed")
     if args.time_limit is not None and not 0 < args.time_limit <= 1e6:
         raise TrainConfigError(f"--time-limit must be in (0, 1e6] seconds, got {args.time_limit}")
     if args.record < 0:
         raise TrainConfigError(f"--record must be >= 0, got {args.record}")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise TrainConfigError(f"--out {args.out} is a file; give a directory")
     if args.task == "mapf":
         check_mapf_flags(args)
         return
@@ -438,6 +437,8 @@ def run_lifelong(args: BenchmarkArgs) -> int:
 
 def run(args: BenchmarkArgs) -> int:
     """The command: benchmark, then print the JSON or the table, and write ``--out``."""
+    if args.out is not None:  # before any instance is played
+        check_output_dir(args.out, "--out")
     torch.set_num_threads(args.torch_threads)
     if args.task == "lifelong":
         return run_lifelong(args)

@@ -22,14 +22,20 @@ from sdrl.errors import DataError
 from sdrl.experts.data import ExpertTransitions
 from sdrl.nn.networks import Actor, sample_actions
 from sdrl.training.config import (
+    MAX_BATCH,
+    MAX_LEARNING_RATE,
     LearnerConfig,
     TrainConfig,
     check_above_zero,
+    check_at_most,
     check_finite,
+    check_memory,
     check_positive,
     check_widths,
+    network_bytes,
 )
 from sdrl.training.session import Session
+from warehouse.actions import NUM_ACTIONS
 from warehouse.vector import WarehouseVectorEnv
 
 
@@ -49,6 +55,8 @@ class BCConfig:
     def __post_init__(self) -> None:
         check_finite(self, prefix="bc.")
         check_positive(self, "epochs", "batch_size", "warm_start_updates", prefix="bc.")
+        check_at_most(self, MAX_BATCH, "batch_size", prefix="bc.")
+        check_at_most(self, MAX_LEARNING_RATE, "learning_rate", prefix="bc.")
         check_above_zero(self, "learning_rate", prefix="bc.")
 
 
@@ -140,7 +148,11 @@ class BehaviourCloning:
         if not isinstance(options, BCBaselineConfig):
             raise TypeError(f"BehaviourCloning runs bc, not {config.algo}")
         self.bc, self.experts, self.generator, self.device = options.bc, experts, generator, device
-        self._actor = Actor(obs_dim_of(envs), options.hidden_sizes, generator).to(device)
+        obs_dim, sizes = obs_dim_of(envs), options.hidden_sizes
+        check_memory(network_bytes(obs_dim, sizes, NUM_ACTIONS),
+                     f"--hidden-sizes {' '.join(map(str, sizes))} over {obs_dim} observation "
+                     "values", "use fewer or narrower layers")
+        self._actor = Actor(obs_dim, sizes, generator).to(device)
         self.optimizer = torch.optim.Adam(self._actor.parameters(), lr=self.bc.learning_rate)
         self.log_keys: tuple[str, ...] = BC_LOG_KEYS
         self.num_iterations = self.bc.epochs

@@ -42,8 +42,10 @@ from sdrl.experts.spec import lattice_planners
 from sdrl.nn.buffers import RolloutBuffer
 from sdrl.nn.networks import Actor
 from sdrl.training.config import (
+    MAX_BUFFER,
     check_above_zero,
     check_at_least_zero,
+    check_at_most,
     check_finite,
     check_positive,
     check_unit,
@@ -97,6 +99,7 @@ class OracleConfig:
         check_above_zero(self, "budget", prefix="oracle.")
         check_at_least_zero(self, "bc_coef", prefix="oracle.")
         check_positive(self, "buffer_size", prefix="oracle.")
+        check_at_most(self, MAX_BUFFER, "buffer_size", prefix="oracle.")
         if self.kind == "none":
             changed = [f.name for f in dataclasses.fields(self)
                        if f.name != "kind" and getattr(self, f.name) != f.default]

@@ -48,8 +48,11 @@ from sdrl.experts.data import ExpertTransitions
 from sdrl.nn.buffers import RunningMeanStd
 from sdrl.nn.networks import Discriminator, draw_uniform
 from sdrl.training.config import (
+    MAX_BATCH,
+    MAX_LEARNING_RATE,
     check_above_zero,
     check_at_least_zero,
+    check_at_most,
     check_finite,
     check_positive,
     check_widths,
@@ -97,6 +100,8 @@ class GAILConfig:
     def __post_init__(self) -> None:
         check_finite(self, prefix="gail.")
         check_positive(self, "epochs", "minibatch_size", prefix="gail.")
+        check_at_most(self, MAX_BATCH, "minibatch_size", prefix="gail.")
+        check_at_most(self, MAX_LEARNING_RATE, "learning_rate", prefix="gail.")
         check_at_least_zero(self, "warmup_epochs", "grad_penalty", prefix="gail.")
         check_above_zero(self, "learning_rate", "reward_clip", prefix="gail.")
         check_widths(self.hidden_sizes, "gail.")

@@ -39,8 +39,16 @@ from sdrl.learners.gail import GAIL, GAIL_LOG_KEYS, GAILConfig
 from sdrl.learners.ppo import PPO, PPO_LOG_KEYS, PPOConfig, compute_gae, next_values
 from sdrl.nn.buffers import RolloutBuffer
 from sdrl.nn.networks import Actor
-from sdrl.training.config import LearnerConfig, TrainConfig, check_finite, flag_name
+from sdrl.training.config import (
+    LearnerConfig,
+    TrainConfig,
+    check_finite,
+    check_memory,
+    flag_name,
+    network_bytes,
+)
 from sdrl.training.session import Session
+from warehouse.actions import NUM_ACTIONS
 from warehouse.vector import WarehouseVectorEnv
 
 PARALLEL_MINIBATCH = 2048
@@ -175,6 +183,28 @@ class GAILBaselineConfig(OnPolicyConfig):
         return self.gail
 
 
+def check_storage(options: OnPolicyConfig, envs: WarehouseVectorEnv, obs_dim: int) -> None:
+    """Refuse networks, rollouts or oracle buffers this machine's memory cannot hold, before
+    any is allocated."""
+    ppo, sizes = options.ppo, options.ppo.hidden_sizes
+    disc = options.discriminator
+    nets = 2 * network_bytes(obs_dim, sizes, NUM_ACTIONS) + (
+        network_bytes(obs_dim + 1 + NUM_ACTIONS, disc.hidden_sizes, 1) if disc else 0)
+    check_memory(nets, f"--ppo.hidden-sizes {' '.join(map(str, sizes))} over {obs_dim} "
+                 "observation values", "use fewer or narrower layers")
+    # Per sample: the observation and final observation kept, the update's shuffled copy and
+    # the discriminator's inputs, the critic's activations over the whole rollout at once.
+    per_sample = 4 * (4 * obs_dim + 2 * sum(sizes)) + 64
+    check_memory(ppo.num_steps * envs.num_envs * envs.n_vehicles * per_sample,
+                 f"--ppo.num-steps {ppo.num_steps:,} x --num-envs {envs.num_envs:,} x "
+                 f"{envs.n_vehicles} vehicle(s) of {obs_dim} observation values",
+                 "lower --ppo.num-steps or --num-envs")
+    if options.oracle.kind == "planner":
+        check_memory(options.oracle.buffer_size * (4 * obs_dim + 8),
+                     f"--oracle.buffer-size {options.oracle.buffer_size:,} labels of {obs_dim} "
+                     "observation values", "lower --oracle.buffer-size")
+
+
 class OnPolicy:
     """SDRL, PPO or GAIL as their configs say (``eta`` of equation 4: 0.5, 0 or 1).
 
@@ -196,6 +226,7 @@ class OnPolicy:
         self.options, self.experts = options, experts
         if options.needs_experts and experts is None:
             raise DataError(f"--algo {config.algo} needs an expert dataset (--experts PATH)")
+        check_storage(options, envs, obs_dim)
         self.ppo = PPO(obs_dim, options.ppo, generator, device)
         self.gail = None
         discriminator = options.discriminator

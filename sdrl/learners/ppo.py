@@ -28,8 +28,11 @@ from sdrl.errors import TrainConfigError
 from sdrl.nn.buffers import RolloutBuffer, rollout_minibatches
 from sdrl.nn.networks import ActorCritic, sample_with_log_prob
 from sdrl.training.config import (
+    MAX_LEARNING_RATE,
+    MAX_ROLLOUT,
     check_above_zero,
     check_at_least_zero,
+    check_at_most,
     check_finite,
     check_positive,
     check_unit,
@@ -84,6 +87,8 @@ class PPOConfig:
     def __post_init__(self) -> None:
         check_finite(self, prefix="ppo.")
         check_positive(self, "num_steps", "num_minibatches", "update_epochs", prefix="ppo.")
+        check_at_most(self, MAX_ROLLOUT, "num_steps", prefix="ppo.")
+        check_at_most(self, MAX_LEARNING_RATE, "learning_rate", prefix="ppo.")
         check_unit(self, "gamma", "gae_lambda", prefix="ppo.")
         check_above_zero(self, "learning_rate", "clip_coef", "vf_coef", "max_grad_norm",
                          "reward_scale", prefix="ppo.")

@@ -29,14 +29,20 @@ from sdrl.experts.data import ExpertTransitions
 from sdrl.nn.buffers import ReplayBuffer, ReplaySamples
 from sdrl.nn.networks import Actor, QNetwork, sample_actions
 from sdrl.training.config import (
+    MAX_BATCH,
+    MAX_BUFFER,
+    MAX_LEARNING_RATE,
     LearnerConfig,
     TrainConfig,
     check_above_zero,
     check_at_least_zero,
+    check_at_most,
     check_finite,
+    check_memory,
     check_positive,
     check_unit,
     check_widths,
+    network_bytes,
 )
 from sdrl.training.session import Session
 from warehouse.actions import NUM_ACTIONS
@@ -73,6 +79,9 @@ class SACConfig:
     def __post_init__(self) -> None:
         check_finite(self, prefix="sac.")
         check_positive(self, "buffer_size", "batch_size", "update_every", prefix="sac.")
+        check_at_most(self, MAX_BUFFER, "buffer_size", prefix="sac.")
+        check_at_most(self, MAX_BATCH, "batch_size", prefix="sac.")
+        check_at_most(self, MAX_LEARNING_RATE, "policy_lr", "q_lr", prefix="sac.")
         check_at_least_zero(self, "learning_starts", prefix="sac.")
         check_unit(self, "gamma", "tau", "target_entropy_scale", prefix="sac.")
         check_above_zero(self, "policy_lr", "q_lr", "reward_scale", prefix="sac.")
@@ -200,6 +209,14 @@ class SACLearner:
             raise TypeError(f"SACLearner runs sac, not {config.algo}")
         self.options, self.device = options.sac, device
         obs_dim = obs_dim_of(envs)
+        sac = options.sac
+        # the actor and the twin critics train with Adam; the target critics are weights only
+        check_memory(network_bytes(obs_dim, sac.hidden_sizes, NUM_ACTIONS) * 7 // 2,
+                     f"--sac.hidden-sizes {' '.join(map(str, sac.hidden_sizes))} over "
+                     f"{obs_dim} observation values", "use fewer or narrower layers")
+        check_memory(sac.buffer_size * (8 * obs_dim + 13),
+                     f"--sac.buffer-size {sac.buffer_size:,} transitions of {obs_dim} "
+                     "observation values", "lower --sac.buffer-size")
         self.sac = SAC(obs_dim, options.sac, generator, device)
         self.replay = ReplayBuffer(options.sac.buffer_size, obs_dim)
         self.log_keys: tuple[str, ...] = SAC_LOG_KEYS

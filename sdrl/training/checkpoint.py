@@ -17,8 +17,9 @@ A checkpoint is a dict of tensors and JSON-able values, so it loads with
 ``best.pt`` is the policy for evaluation: no learner or env state. ``torch.load`` checks no
 CRC, so a flipped byte in a tensor would load as a silently wrong weight; the digest finds
 it. A loaded checkpoint is checked before anything uses it: the keys above
-(:func:`load_checkpoint`), the policy's shapes and finite weights (:meth:`Checkpoint.actor`)
-and, for a resume, everything the run restores (:func:`check_resumable`).
+(:func:`load_checkpoint`), the policy's sizes, shapes, dtypes and finite weights
+(:meth:`Checkpoint.actor`) and, for a resume, everything the run restores
+(:func:`check_resumable`).
 """
 
 from __future__ import annotations
@@ -26,7 +27,6 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-import os
 import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
@@ -36,9 +36,12 @@ from typing import Any
 import numpy as np
 import torch
 
+from sdrl.common.runfiles import disk_errors
 from sdrl.errors import CheckpointError
 from sdrl.nn.networks import Actor
 from sdrl.training.config import TrainConfig, from_dict, to_dict
+from warehouse.actions import NUM_ACTIONS
+from warehouse.atomic import atomic_path
 from warehouse.errors import WarehouseError
 from warehouse.vector import WarehouseVectorEnv
 
@@ -90,19 +93,40 @@ class Checkpoint:
         """The trained policy.
 
         Raises:
-            CheckpointError: the weights do not fit the network the payload describes, or
-                are not finite.
+            CheckpointError: the weights do not fit the network the payload describes (in
+                number, shape or dtype), or are not finite.
         """
         bad = non_finite(self.policy.get("state"))
         if bad is not None:
             raise CheckpointError(f"{self.where} has non-finite policy weights ({bad}): the run "
                                   "diverged or the file is damaged; use another checkpoint")
         try:
-            return Actor.from_payload(self.policy)
+            self._check_policy_size()
+            actor = Actor.from_payload(self.policy)
         except (KeyError, TypeError, ValueError, RuntimeError, AttributeError) as exc:
             raise CheckpointError(f"{self.where}: the policy does not fit its network "
                                   f"({one_line(exc)}); the file is damaged or not sdrl's"
                                   ) from None
+        # load_state_dict casts silently: a float64, float16 or integer tensor would load
+        for name, held in actor.state_dict().items():
+            dtype = self.policy["state"][name].dtype
+            if dtype != held.dtype:
+                raise CheckpointError(f"{self.where}: policy tensor {name} is {dtype}, the "
+                                      f"network holds {held.dtype}; the file is damaged or "
+                                      "not sdrl's")
+        return actor
+
+    def _check_policy_size(self) -> None:
+        """The network the payload's sizes describe has exactly as many weights as it holds,
+        so that building it allocates no more than the file already did."""
+        widths = [int(self.policy["obs_dim"]),
+                  *(int(size) for size in self.policy["hidden_sizes"]), NUM_ACTIONS]
+        described = sum((a + 1) * b for a, b in zip(widths, widths[1:], strict=False))
+        held = sum(t.numel() for t in self.policy["state"].values()
+                   if isinstance(t, torch.Tensor))
+        if min(widths) < 1 or described != held:
+            raise ValueError(f"obs_dim and hidden_sizes describe {described:,} weights, the "
+                             f"state holds {held:,}")
 
     def for_evaluation(self) -> Checkpoint:
         """The checkpoint without the learner and env state (``best.pt``)."""
@@ -139,13 +163,16 @@ class Checkpoint:
 
 
 def save_checkpoint(checkpoint: Checkpoint, path: Path) -> None:
-    """Write ``checkpoint`` to ``path`` atomically (temporary file, fsync, rename)."""
-    temp = path.with_name(path.name + ".tmp")
+    """Write ``checkpoint`` to ``path`` atomically (:func:`warehouse.atomic.atomic_path`).
+
+    Raises:
+        SdrlError: the disk is full or unwritable, naming ``path``.
+    """
     state = checkpoint.to_state()
-    torch.save({**state, "digest": state_digest(state)}, temp)
-    with temp.open("rb") as handle:
-        os.fsync(handle.fileno())
-    os.replace(temp, path)
+    # Into a file of ours: given a path, torch.save reports a full disk as an unexplained
+    # RuntimeError of its zip writer, given a file object as the OSError it is.
+    with disk_errors(path), atomic_path(path) as temp, temp.open("wb") as handle:
+        torch.save({**state, "digest": state_digest(state)}, handle)
 
 
 def _load_problem(exc: BaseException) -> str:

@@ -30,6 +30,7 @@ from planners.shield import ShieldName
 from sdrl.common.envflags import TrainAssignment, env_options
 from sdrl.errors import TrainConfigError
 from sdrl.training.registry import ADDITIONS, learner
+from warehouse.config import check_memory as check_env_memory
 from warehouse.scenarios import Motion, ScenarioName
 from warehouse.spec import EnvSpec
 
@@ -39,6 +40,30 @@ trajectories are the unshielded ones)."""
 
 DEFAULT_ALGO = "sdrl"
 """The learner of a run that names none."""
+
+MAX_NUM_ENVS = 4096
+"""Largest ``--num-envs``: parallel envs of one vector env (the paper used 10)."""
+MAX_EPISODES = 10_000
+"""Largest ``--eval.episodes`` (and the benchmark's ``--episodes``): every episode is one env
+of a single vector env."""
+MAX_SEED = 2**62
+"""Largest seed: env ``i`` is seeded ``seed + i``, and every seed derived so stays a 64-bit
+integer (torch takes at most 2**64 - 1, h5py's attributes 2**63 - 1)."""
+MAX_ROLLOUT = 100_000
+"""Largest ``--ppo.num-steps`` (CleanRL's largest is 2048)."""
+MAX_BUFFER = 100_000_000
+"""Largest replay or label buffer (``--sac.buffer-size``, ``--oracle.buffer-size``), in
+per-vehicle transitions."""
+MAX_BATCH = 1_000_000
+"""Largest minibatch of a learner (``--sac.batch-size``, ``--bc.batch-size``,
+``--gail.minibatch-size``)."""
+MAX_WIDTH = 8192
+"""Widest hidden layer (``--ppo.hidden-sizes`` and the others)."""
+MAX_LAYERS = 16
+"""Most hidden layers of a network."""
+MAX_LEARNING_RATE = 1e30
+"""Largest Adam step size: torch's float32 Adam divides it by ``1 - beta1`` and fails with an
+overflow near 3e37; far below that, a run diverges and :mod:`sdrl.training.loop` stops it."""
 
 
 @dataclass(frozen=True)
@@ -104,7 +129,9 @@ class EvalConfig:
 
     def __post_init__(self) -> None:
         check_positive(self, "episodes", prefix="eval.")
-        check_at_least_zero(self, "seed", "every", prefix="eval.")
+        check_at_least_zero(self, "every", prefix="eval.")
+        check_at_most(self, MAX_EPISODES, "episodes", prefix="eval.")
+        check_seed(self.seed, "--eval.seed")
 
 
 @dataclass(frozen=True)
@@ -214,7 +241,8 @@ class TrainConfig:
                 check_positive(self, name)
         env_options(self.scenario, min_size=self.min_size, max_size=self.max_size,
                     error=TrainConfigError)  # world sizes of another scenario fail here
-        check_at_least_zero(self, "seed")
+        check_at_most(self, MAX_NUM_ENVS, "num_envs")
+        check_seed(self.seed, "--seed")
         check_finite(self)
         if self.total_steps is not None and self.total_steps < 1:
             raise TrainConfigError(f"--total-steps must be >= 1, got {self.total_steps}")
@@ -306,6 +334,28 @@ def check_at_least_zero(config: object, *names: str, prefix: str = "") -> None:
             raise TrainConfigError(f"{flag_name(prefix, name)} must be >= 0, got {value}")
 
 
+def check_at_most(config: object, limit: float, *names: str, prefix: str = "") -> None:
+    """Sizes that go straight to allocation (and step sizes), bounded before any work."""
+    for name in names:
+        value = getattr(config, name)
+        if value > limit:
+            raise TrainConfigError(f"{flag_name(prefix, name)} must be <= {_shown(limit)}, "
+                                   f"got {_shown(value)}")
+
+
+def _shown(number: float) -> str:
+    return f"{number:,}" if isinstance(number, int) else f"{number:g}"
+
+
+def check_seed(seed: int, flag: str) -> None:
+    """A seed in ``[0, MAX_SEED]``."""
+    if seed < 0:
+        raise TrainConfigError(f"{flag} must be >= 0, got {seed}")
+    if seed > MAX_SEED:
+        raise TrainConfigError(f"{flag} must be <= 2**62 (env i is seeded {flag[2:]} + i), "
+                               f"got {seed}")
+
+
 def check_above_zero(config: object, *names: str, prefix: str = "") -> None:
     for name in names:
         value = getattr(config, name)
@@ -330,9 +380,41 @@ def check_unit(config: object, *names: str, prefix: str = "") -> None:
 
 
 def check_widths(sizes: tuple[int, ...], prefix: str) -> None:
-    """Hidden layer widths: at least one layer, every width positive."""
+    """Hidden layer widths: 1 to :data:`MAX_LAYERS` layers, each 1 to :data:`MAX_WIDTH` wide."""
     if not sizes or min(sizes) < 1:
         raise TrainConfigError(f"--{prefix}hidden-sizes needs positive widths, got {sizes}")
+    if len(sizes) > MAX_LAYERS or max(sizes) > MAX_WIDTH:
+        raise TrainConfigError(f"--{prefix}hidden-sizes takes at most {MAX_LAYERS} layers of "
+                               f"at most {MAX_WIDTH} units, got {sizes}")
+
+
+def network_bytes(in_dim: int, hidden_sizes: tuple[int, ...], out_dim: int) -> int:
+    """Training memory of one MLP: float32 weights, their gradients and Adam's two moments."""
+    widths = (in_dim, *hidden_sizes, out_dim)
+    return 16 * sum((a + 1) * b for a, b in zip(widths, widths[1:], strict=False))
+
+
+def check_memory(need: int, what: str, fix: str) -> None:
+    """Refuse storage of ``need`` bytes beyond this machine's memory, before allocating it
+    (:func:`warehouse.config.check_memory` with the trainer's error)."""
+    check_env_memory(need, what, fix, TrainConfigError)
+
+
+def learning_rate_flags(options: LearnerConfig) -> list[str]:
+    """The step-size flags of a learner's options (``--ppo.learning-rate``, ``--sac.q-lr``)."""
+    def is_rate(config: object, name: str) -> bool:
+        return isinstance(getattr(config, name), float) and (
+            name == "learning_rate" or name.endswith("_lr"))
+
+    flags = []
+    for f in dataclasses.fields(options):
+        value = getattr(options, f.name)
+        if dataclasses.is_dataclass(value):
+            flags += [flag_name(f"{f.name}.", g.name) for g in dataclasses.fields(value)
+                      if is_rate(value, g.name)]
+        elif is_rate(options, f.name):
+            flags.append(flag_name("", f.name))
+    return flags
 
 
 def to_dict(config: object) -> dict[str, Any]:

@@ -5,16 +5,22 @@ one :meth:`~Learner.iterate` (collect experience through the session and update 
 a PPO rollout and its update, a BC epoch and its monitoring episodes, a block of SAC steps
 with their gradient steps), its loss-log keys and its state for checkpoints. The loop owns
 everything around it, once: resume, the loss-log row, the progress bar, the callbacks
-(evaluation, early stopping; Stable-Baselines3's shape) and the checkpoints.
+(evaluation, early stopping; Stable-Baselines3's shape), the checkpoints, and the stop of a
+run whose update diverged (:func:`check_finite_update`), so no checkpoint holds NaN weights.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol
 
+import torch
+
+from sdrl.errors import TrainConfigError
 from sdrl.nn.networks import Actor
+from sdrl.training.config import learning_rate_flags
 from sdrl.training.session import Session
 
 CHART_KEYS = ("charts/SPS", "charts/episodic_return", "charts/completion_rate")
@@ -97,6 +103,7 @@ def train_loop(learner: Learner, session: Session, callbacks: Sequence[Callback]
     run.start_clock()
     for iteration in range(start, learner.num_iterations):
         stats = learner.iterate(session, iteration)
+        check_finite_update(stats, learner.actor, session)
         stats.update(session.charts())
         end = IterationEnd(iteration, session.global_step, stats, session, learner.actor)
         stop = not all([callback(end) for callback in callbacks])
@@ -109,3 +116,25 @@ def train_loop(learner: Learner, session: Session, callbacks: Sequence[Callback]
         if stop:
             break
     return learner.actor
+
+
+def check_finite_update(stats: dict[str, float], actor: Actor, session: Session) -> None:
+    """Stop a run whose update diverged, before its row is logged or its weights saved.
+
+    Checked once per iteration: the losses of the ``losses/`` and ``gail/`` columns (an
+    oracle's ``oracle/bc_loss`` is NaN when its term did not run) and every weight of the
+    policy.
+
+    Raises:
+        TrainConfigError: naming the env step, the loss or the weights, and the flags.
+    """
+    bad = [f"{key} = {value}" for key, value in stats.items()
+           if key.split("/")[0] in ("losses", "gail") and key.endswith("_loss")
+           and not math.isfinite(value)]
+    if not bad and all(bool(torch.isfinite(p).all()) for p in actor.parameters()):
+        return
+    what = bad[0] if bad else "the policy's weights are not finite"
+    flags = ", ".join(learning_rate_flags(session.config.options))
+    raise TrainConfigError(f"training diverged at env step {session.global_step} ({what}); "
+                           f"nothing of this update was saved: lower the learning rate "
+                           f"({flags}) and start a new run")
