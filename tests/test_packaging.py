@@ -118,7 +118,7 @@ def test_a_preview_without_the_viewer_extra_is_one_line_and_exit_2(tmp_path):
     assert out.stderr.strip().splitlines() == [
         "python -m warehouse: error: a layout preview needs the 'viewer' extra: "
         "pip install 'sdrl-warehouse[viewer]'"]
-    assert not (tmp_path / "a.png").exists()
+    assert not (tmp_path / "a.png").exists() and not (tmp_path / "a.yaml").exists()
 
 
 @pytest.mark.parametrize(("blocked", "code", "message"), [

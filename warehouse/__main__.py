@@ -27,6 +27,7 @@ import tyro
 from warehouse.cli import UsageError, parse, program
 from warehouse.config import MAX_CELL_PIXELS
 from warehouse.errors import ConfigError, WarehouseError
+from warehouse.extras import installed, missing_extra
 from warehouse.generate import GeneratorParams, families, generate_world
 from warehouse.preview import save_png, zone_image
 from warehouse.writers import save_layout
@@ -86,8 +87,10 @@ def _generate(args: GenerateArgs[GeneratorParams]) -> int:
 
 
 def _check_outputs(args: GenerateArgs[GeneratorParams]) -> None:
-    """Refuse, before any work, a preview that would land on the layout and (without
-    ``--force``) a file that exists."""
+    """Refuse, before any work, a preview without its extra, a preview that would land on
+    the layout and (without ``--force``) a file that exists."""
+    if args.preview is not None and not installed("matplotlib"):  # before the layout is made
+        raise missing_extra("viewer", "a layout preview")
     if args.preview is not None and args.preview.resolve() == args.out.resolve():
         raise UsageError(f"--preview {args.preview} is the --out layout file; give the preview "
                          "its own .png path")
