@@ -17,6 +17,7 @@ import contextlib
 import functools
 import importlib.metadata
 import io
+import os
 import re
 import sys
 from collections.abc import Sequence
@@ -57,6 +58,9 @@ def parse(cls: Any, argv: Sequence[str], prog: str, default: Any = None,
         if exc.code in (0, None):
             raise
         raise UsageError(_one_line(captured.getvalue())) from None
+    except BrokenPipeError:  # ``--help | head`` closed the pipe: the reader has what it wanted
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        raise SystemExit(0) from None
     sys.stderr.write(captured.getvalue())  # a parse that succeeded may still have warned
     return args
 

@@ -269,7 +269,7 @@ def test_replay_web_refuses_a_busy_port_and_its_server_dies_with_it(trained_run,
 
 
 @pytest.mark.parametrize(("command", "args", "message"), [
-    (gen_main, ["--seed", "-1", "--out", "{tmp}"], "--seed must be >= 0"),
+    (gen_main, ["--seed", "-1", "--out", "{tmp}"], "--seed must be in 0.."),
     (train_main, ["--seed", "-1"], "--seed must be >= 0"),
     (train_main, ["--ppo.learning-rate", "-1"], "--ppo.learning-rate must be > 0"),
     (train_main, ["--algo", "sac", "--sac.q-lr", "nan"], "--sac.q-lr must be a finite number"),
