@@ -53,6 +53,7 @@ from sdrl.training.checkpoint import Checkpoint, RunProgress, load_checkpoint, s
 from sdrl.training.config import TrainConfig, from_dict, to_dict
 from sdrl.training.tensorboard import TensorBoardLog
 from warehouse.atomic import write_atomic
+from warehouse.readers import read_text
 
 METRIC_COLUMNS = ("global_step", "wall_time", *EPISODE_KEYS)
 """The columns of a collect-task run's metrics.csv (:func:`metric_columns`)."""
@@ -82,10 +83,9 @@ def read_config_file(path: Path) -> TrainConfig:
     Raises:
         CheckpointError: the file is missing or not such a config.
     """
+    text = read_text(path, "config", CheckpointError)  # regular files only, size-capped
     try:
-        return from_dict(TrainConfig, json.loads(path.read_text()))
-    except OSError as exc:
-        raise CheckpointError(f"cannot read {path} ({exc.strerror})") from None
+        return from_dict(TrainConfig, json.loads(text))
     except (ValueError, TypeError, AttributeError) as exc:  # JSON, or keys of another tool
         raise CheckpointError(f"{path} is not the config.json of an sdrl run ({exc}); choose "
                               "the run's own directory, or another --out") from None

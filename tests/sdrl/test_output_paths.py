@@ -5,6 +5,7 @@ still checks the translation."""
 
 from __future__ import annotations
 
+import os
 import shutil
 import signal
 import subprocess
@@ -217,3 +218,14 @@ def test_ctrl_c_during_start_up_of_a_console_script_names_the_script(tmp_path):
     process.send_signal(signal.SIGINT)
     _, err = process.communicate(timeout=120)
     assert (process.returncode, err) == (130, "sdrl-train: interrupted\n")
+
+
+def test_a_fifo_as_the_config_file_is_refused_at_once(tmp_path):
+    fifo = tmp_path / "config.json"
+    os.mkfifo(fifo)
+    done = subprocess.run([sys.executable, "-m", "sdrl.train", "--config", str(fifo)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.splitlines() == [
+        f"python -m sdrl.train: error: {fifo}: not a regular file (a FIFO); give the config "
+        "as a file"]
