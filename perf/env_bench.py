@@ -7,7 +7,9 @@ at the same B. For the continuous model it also times the swept-disc collision t
 hot path (``warehouse.collide``, batched numpy) against the same queries through FCL
 (``CollisionWorld.segment``, one at a time). Beside each vector row it times the reference
 grid world (:mod:`perf.reference`) at the same B, vehicles and grid size, in the same run; the
-throughput target is a ratio to it.
+throughput target is a ratio to it. Last, the vector env's three autoreset modes on episodes
+of 20 steps (so that resets are frequent), interleaved, as ratios to ``SAME_STEP``, the mode
+the trainers use; ``DISABLED`` resets the ended envs with ``reset_mask`` as a user would.
 """
 
 from __future__ import annotations
@@ -52,6 +54,8 @@ class EnvBenchArgs:
     """Time per measurement."""
     baseline: bool = True
     """Time gymnasium's SyncVectorEnv at each B as the baseline."""
+    autoreset: bool = True
+    """Time the three autoreset modes at B = 256 on ``dynamic`` (lattice)."""
 
 
 def _rate(step: Callable[[int], object], agents_per_step: int, seconds: float) -> float:
@@ -95,6 +99,33 @@ def engine_and_reference(envs: WarehouseVectorEnv, seconds: float) -> tuple[floa
         [lambda: envs.step(actions[next(steps) % 64]), world.step], [b * n, world.agent_steps],
         seconds)
     return engine, reference
+
+def autoreset_rates(seconds: float, batch: int = 256,
+                    max_steps: int = 20) -> dict[str, float]:
+    """Agent-steps/s of the vector env on ``dynamic`` in each autoreset mode, interleaved."""
+    steps = []
+    for mode in gym.vector.AutoresetMode:
+        envs = WarehouseVectorEnv(batch, scenario="dynamic", autoreset_mode=mode,
+                                  max_steps=max_steps)
+        envs.reset(seed=0)
+        actions = np.random.default_rng(0).integers(0, 5, size=(64, batch, envs.n_vehicles))
+        steps.append(_mode_step(envs, actions, mode is gym.vector.AutoresetMode.DISABLED))
+    rates = interleaved_rates(steps, [batch * envs.n_vehicles] * len(steps), seconds)
+    return {mode.name: rate for mode, rate in zip(gym.vector.AutoresetMode, rates, strict=True)}
+
+
+def _mode_step(envs: WarehouseVectorEnv, actions: np.ndarray,
+               resets_by_hand: bool) -> Callable[[], object]:
+    count, ended = iter(range(1 << 62)), np.zeros(envs.num_envs, dtype=bool)
+
+    def step() -> None:
+        if resets_by_hand and ended.any():
+            envs.reset(options={"reset_mask": ended.copy()})
+        _, _, terminated, truncated, _ = envs.step(actions[next(count) % len(actions)])
+        ended[:] = terminated | truncated
+
+    return step
+
 
 def collision_rates(
     scenario: str, count: int = 200_000, fcl_count: int = 5_000
@@ -157,6 +188,12 @@ def main(argv: list[str] | None = None) -> int:
         for scenario in args.scenarios:
             fast, fcl_rate = collision_rates(scenario)
             print(f"{scenario:<15}{fast:>22,.0f}{fcl_rate:>14,.0f}{fast / fcl_rate:>7.0f}x")
+    if args.autoreset:
+        rates = autoreset_rates(3 * args.seconds)
+        print(f"\n{'autoreset mode (B=256, dynamic, 20-step episodes)':<52}{'agent-steps/s':>15}"
+              f"{'vs SAME_STEP':>14}")
+        for mode, rate in rates.items():
+            print(f"{mode:<52}{rate:>15,.0f}{rate / rates['SAME_STEP']:>13.2f}x")
     target = [r for r in rows if r[:3] == TARGET_ROW]
     if target:
         scenario, motion, batch = TARGET_ROW

@@ -468,7 +468,7 @@ class WarehouseCore:
         ``bit_generator.state``; :meth:`restore` puts it back, here or in a fresh engine of
         the same layout, options and batch size.
         """
-        return take_snapshot(self.num_envs, self._state_arrays(), self.rngs)
+        return take_snapshot(self.num_envs, self.state_arrays(), self.rngs)
 
     def restore(self, snapshot: Mapping[str, Any]) -> None:
         """Continue from a :meth:`snapshot`: its arrays (cast to this engine's dtypes) and
@@ -478,14 +478,16 @@ class WarehouseCore:
             StateError: naming the field that does not fit (missing, unknown, wrong shape or
                 env count); then nothing is changed.
         """
-        current = self._state_arrays()
+        current = self.state_arrays()
         arrays, states = check_snapshot(snapshot, current, self.rngs)
         for name, value in arrays.items():
             current[name][...] = value  # in place: views and observers keep their arrays
         for rng, state in zip(self.rngs, states, strict=True):
             rng.bit_generator.state = state
 
-    def _state_arrays(self) -> dict[str, np.ndarray]:
+    def state_arrays(self) -> dict[str, np.ndarray]:
+        """The live arrays of the episodes' state (:attr:`STATE_FIELDS`, and the per-env
+        distance fields), env axis first: what :meth:`snapshot` copies."""
         arrays = {name: getattr(self, name) for name in self.STATE_FIELDS}
         if self.per_env_fields:  # the episodes' own distance fields
             arrays["table"] = self.table

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
@@ -219,22 +218,19 @@ class WarehouseVectorEnv(StepLimitSpec, VectorEnv):
         """NEXT_STEP: reset the ``ended`` envs and step the others.
 
         The engine steps every env at once, so the ended ones are reset first, stepped with
-        the wait action, and then put back (arrays and generators) as their reset left them.
+        the wait action, and then put back (their rows of the state arrays and their
+        generators) as their reset left them; only those rows are copied.
         """
         actions = self.core.check_actions(actions)  # a copy: every env's action is checked
         actions[ended] = 0
         self.core.reset(ended)
-        reset = self.core.snapshot()
+        rows_after_reset = {name: array[ended] for name, array in self.core.state_arrays().items()}
+        generators = [self.core.rngs[i].bit_generator.state for i in ended]
         rewards, terminated, truncated, terms = self.core.step(actions)
-        state = self.core.snapshot()
-        for name, rows in reset["arrays"].items():
-            state["arrays"][name].reshape(self.num_envs, -1)[ended] = rows.reshape(
-                self.num_envs, -1)[ended]
-        generators, before = json.loads(state["rngs"]), json.loads(reset["rngs"])
-        for i in ended:
-            generators[i] = before[i]
-        state["rngs"] = json.dumps(generators)
-        self.core.restore(state)
+        for name, array in self.core.state_arrays().items():
+            array[ended] = rows_after_reset[name]  # in place: observers keep their views
+        for i, state in zip(ended, generators, strict=True):
+            self.core.rngs[i].bit_generator.state = state
         stepped = np.ones(self.num_envs, dtype=bool)
         stepped[ended] = False
         rows = stepped[:, None]
