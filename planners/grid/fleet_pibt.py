@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from planners.corridor import swap_possible, swap_required
 from planners.gc_pause import without_gc
 from planners.grid.graph import GridMap
 from planners.grid.instance import Instance, infeasible_result, make_result
@@ -235,15 +236,15 @@ class Pibt:
         occ_now, dist = self.occ_now, self.dist
         j = occ_now[wanted]
         if (j != NO_AGENT and self.nxt[j] == NO_AGENT
-                and self._swap_required(i, j, here, wanted)
-                and self._swap_possible(wanted, here)):
+                and swap_required(dist[i], dist[j], self._onward, here, wanted)
+                and swap_possible(self._onward, wanted, here)):
             return j
         for u in self.nbrs[here]:  # clear the way for an agent behind
             k = occ_now[u]
             # Unless k heads on through ``wanted``, the swap is not required (i prefers it).
             if (k != NO_AGENT and u != wanted and dist[k][wanted] < dist[k][here]
-                    and self._swap_required(k, i, here, wanted)
-                    and self._swap_possible(wanted, here)):
+                    and swap_required(dist[k], dist[i], self._onward, here, wanted)
+                    and swap_possible(self._onward, wanted, here)):
                 return k
         return NO_AGENT
 
@@ -261,33 +262,6 @@ class Pibt:
             ways += 1
             onward = u
         return ways, onward
-
-    def _swap_required(self, pusher: int, puller: int, pusher_at: int, puller_at: int) -> bool:
-        """Whether ``pusher`` (heading on past ``puller_at``) and ``puller`` (heading back
-        past ``pusher_at``) block each other in a corridor with no branch before the end."""
-        dp = self.dist[pusher]
-        behind, ahead = pusher_at, puller_at
-        while dp[ahead] < dp[behind]:
-            ways, onward = self._onward(behind, ahead)
-            if ways >= 2:
-                return False  # a branch: the puller can step aside there
-            if ways == 0:
-                break
-            behind, ahead = ahead, onward
-        dq = self.dist[puller]
-        return dq[behind] < dq[ahead] and (dp[behind] == 0 or dp[ahead] < dp[behind])
-
-    def _swap_possible(self, pusher_at: int, puller_at: int) -> bool:
-        """Whether retreating from ``puller_at`` (away from ``pusher_at``) reaches a branch."""
-        behind, ahead = pusher_at, puller_at
-        while ahead != pusher_at:
-            ways, onward = self._onward(behind, ahead)
-            if ways >= 2:
-                return True
-            if ways == 0:
-                return False
-            behind, ahead = ahead, onward
-        return False
 
 
 def search_parts(instance: Instance, rng: np.random.Generator | None

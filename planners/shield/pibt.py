@@ -22,6 +22,7 @@ import sys
 
 import numpy as np
 
+from planners.corridor import swap_possible, swap_required
 from planners.shield.frame import Frame, GoalDistances
 
 NO_VEHICLE = -1
@@ -135,13 +136,14 @@ class PIBTShield:
         j = occ_now.get(wanted, NO_VEHICLE)
         if (j != NO_VEHICLE and self.nxt[j] == NO_VEHICLE
                 and self._swap_required(i, j, here, wanted)
-                and self._swap_possible(wanted, here)):
+                and swap_possible(self._corridor_step, wanted, here)):
             return j
         for cell in self.frame.neighbours(here):  # clear the way for a vehicle behind
             k = occ_now.get(cell, NO_VEHICLE)
             if k == NO_VEHICLE or cell == wanted:
                 continue
-            if self._swap_required(k, i, here, wanted) and self._swap_possible(wanted, here):
+            if (self._swap_required(k, i, here, wanted)
+                    and swap_possible(self._corridor_step, wanted, here)):
                 return k
         return NO_VEHICLE
 
@@ -156,31 +158,12 @@ class PIBTShield:
 
     def _swap_required(self, pusher: int, puller: int, pusher_at: int, puller_at: int) -> bool:
         """Whether ``pusher`` (towards its goal) and ``puller`` (towards ``pusher``'s cell)
-        block each other in a corridor with no branch where one could step aside first.
-        Never for two vehicles with one goal: neither needs the other's side of it."""
+        block each other in a corridor (:func:`planners.corridor.swap_required`). Never for
+        two vehicles with one goal: neither needs the other's side of it."""
         rows = self.goals.rows
         if rows[pusher] == rows[puller]:
             return False
-        dist = self.goals.of
-        behind, ahead = pusher_at, puller_at
-        while dist(pusher, ahead) < dist(pusher, behind):
-            ways, onward = self._corridor_step(behind, ahead)
-            if ways >= 2:
-                return False  # a branch: the puller can step aside there
-            if ways == 0:
-                break
-            behind, ahead = ahead, onward
-        return dist(puller, behind) < dist(puller, ahead) and (
-            dist(pusher, behind) == 0 or dist(pusher, ahead) < dist(pusher, behind))
-
-    def _swap_possible(self, pusher_at: int, puller_at: int) -> bool:
-        """Whether retreating from ``puller_at`` (away from ``pusher_at``) reaches a branch."""
-        behind, ahead = pusher_at, puller_at
-        while ahead != pusher_at:
-            ways, onward = self._corridor_step(behind, ahead)
-            if ways >= 2:
-                return True
-            if ways == 0:
-                return False
-            behind, ahead = ahead, onward
-        return False
+        table, cells = self.goals.table, self.goals.cells
+        first, second = int(rows[pusher]) * cells, int(rows[puller]) * cells
+        return swap_required(table[first:first + cells], table[second:second + cells],
+                             self._corridor_step, pusher_at, puller_at)
